@@ -1,0 +1,36 @@
+# Two commands do all set-up on a fresh machine with only Python >= 3.11 and make:
+#   make train   - creates .venv if missing, installs jaxstep, trains SAC with 64 parallel envs
+#   make test    - same set-up, runs the test suite
+# On a machine with an NVIDIA GPU (nvidia-smi works) the CUDA build of JAX is installed too.
+
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+comma := ,
+HAVE_GPU := $(shell nvidia-smi -L >/dev/null 2>&1 && echo 1)
+EXTRAS := test$(if $(HAVE_GPU),$(comma)cuda)
+STAMP := $(VENV)/.installed-$(subst $(comma),-,$(EXTRAS))
+TRAIN_ARGS ?= --num-envs 64
+PYTEST_ARGS ?=
+
+.PHONY: train test install clean picture
+
+install: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --upgrade pip
+	$(BIN)/python -m pip install -e '.[$(EXTRAS)]'
+	touch $@
+
+train: $(STAMP)
+	$(BIN)/python -m train.sac $(TRAIN_ARGS)
+
+test: $(STAMP)
+	$(BIN)/python -m pytest $(PYTEST_ARGS)
+
+picture: $(STAMP)
+	MUJOCO_GL=egl $(BIN)/python -m models.picture --out docs/robot_stairs.png
+
+clean:
+	rm -rf $(VENV) *.egg-info

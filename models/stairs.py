@@ -1,0 +1,171 @@
+"""Stairs scenes around `models/quadruped.xml`, built with MjSpec.
+
+Every step of the stair is a long box on a **mocap body**. Its pose lives in `Data.mocap_pos`, not in
+the model, so each parallel MJX environment can carry its own stair height (and tread) in its own
+`Data` with one compiled model: no rebuild, no recompilation, and nothing batched in `Model`.
+We chose mocap bodies over batched model fields (`in_axes` on `Model`, as MuJoCo Playground does for
+domain randomisation) because the height then resets with the rest of the state, is visible in the
+state the agent's environment carries, and needs no custom vmap axes in Brax's training loop.
+
+Box i (0-based) has its riser at `riser_x + i * tread` and its top at `(i + 1) * height`; it runs on
+past the target, so the last box is the top platform that holds the target at `target_x` (the
+paper's x = 1.5 m, eq. 4). Boxes reach below the floor; terrain geoms never collide with each other
+(contype=1 conaffinity=0), robot geoms only with terrain (contype=0 conaffinity=1).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from jaxstep.kinematics import xp_of
+
+ROBOT_XML = Path(__file__).with_name("quadruped.xml")
+BOX_HALF_LENGTH = 2.0  # [m] x half-extent of each stair box: it runs well past the target
+BOX_HALF_HEIGHT = 0.5  # [m] z half-extent: the box bottom stays below the floor for any height
+BOX_HALF_WIDTH = 1.5  # [m]
+
+
+@dataclasses.dataclass(frozen=True)
+class StairsConfig:
+    """Static layout of a stairs scene (what changes per environment is height and tread)."""
+
+    n_steps: int = 1  # number of steps; 1 is the paper's single stair onto a platform
+    riser_x: float = 0.5  # [m] x of the first riser; the front feet start at x ~ 0.19 m
+    tread: float = 0.3  # [m] default tread of a flight (unused for a single step)
+    target_x: float = 1.5  # [m] x of the goal on the top platform (paper eq. 4)
+    max_height: float = 0.25  # [m] largest step height the scene is meant for (validation only)
+
+    def __post_init__(self):
+        if self.n_steps < 1:
+            raise ValueError(f"n_steps must be >= 1, got {self.n_steps}")
+        if self.tread <= 0.05:
+            raise ValueError(f"tread must be > 0.05 m, got {self.tread}")
+        top_riser = self.riser_x + (self.n_steps - 1) * self.tread
+        if top_riser > self.target_x - 0.35:
+            raise ValueError(
+                f"the flight's last riser at x={top_riser:.2f} m leaves no room for the robot on the "
+                f"top platform before the target at x={self.target_x:.2f} m (need >= 0.35 m)"
+            )
+
+
+def stair_mocap_pos(height, tread, cfg: StairsConfig):
+    """Mocap positions of the stair boxes and the target marker.
+
+    height: () step height [m]; tread: () tread [m] (NumPy or JAX scalars, traceable).
+    Returns (n_steps + 1, 3) positions [m]: the boxes' centres, then the target (on the top surface).
+    """
+    xp = xp_of(height, tread)
+    i = xp.arange(cfg.n_steps)
+    riser = cfg.riser_x + i * tread
+    box = xp.stack(
+        [riser + BOX_HALF_LENGTH, xp.zeros_like(riser), (i + 1) * height - BOX_HALF_HEIGHT], axis=-1
+    )
+    target = xp.stack([xp.asarray(cfg.target_x) + 0 * height, 0 * height, cfg.n_steps * height])
+    return xp.concatenate([box, target[None]], axis=0)
+
+
+def goal_position(height, cfg: StairsConfig):
+    """height: () step height [m] -> (3,) goal in the world frame [m] (on top of the platform)."""
+    xp = xp_of(height)
+    return xp.stack([xp.asarray(cfg.target_x) + 0 * height, 0 * height, cfg.n_steps * height])
+
+
+def build_spec(cfg: StairsConfig = StairsConfig()) -> mujoco.MjSpec:
+    """The robot on flat ground with `cfg.n_steps` mocap stair boxes and a target marker."""
+    spec = mujoco.MjSpec.from_file(str(ROBOT_XML))
+    spec.modelname = f"stairs_{cfg.n_steps}"
+    spec.add_texture(
+        name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+        rgb1=[0.82, 0.84, 0.86], rgb2=[0.70, 0.72, 0.75], width=512, height=512,
+    )
+    spec.add_material(name="grid", textures=["", "grid"], texrepeat=[8, 8], reflectance=0.0)
+    spec.add_texture(
+        name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        rgb1=[0.55, 0.7, 0.9], rgb2=[0.95, 0.97, 1.0], width=256, height=256,
+    )
+    spec.visual.global_.offwidth = 1280
+    spec.visual.global_.offheight = 720
+    spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
+    spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
+    world = spec.worldbody
+    world.add_light(name="sun", pos=[0.5, -1.0, 3.0], dir=[0, 0.3, -1], diffuse=[0.8, 0.8, 0.8],
+                    castshadow=True)
+    world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], material="grid",
+                   contype=1, conaffinity=0, condim=3)
+    for i in range(cfg.n_steps):
+        body = world.add_body(name=f"stair_{i}", mocap=True)
+        shade = 0.45 + 0.08 * (i % 2)
+        body.add_geom(name=f"stair_{i}", type=mujoco.mjtGeom.mjGEOM_BOX,
+                      size=[BOX_HALF_LENGTH, BOX_HALF_WIDTH, BOX_HALF_HEIGHT],
+                      rgba=[shade, shade + 0.05, shade + 0.12, 1], contype=1, conaffinity=0, condim=3)
+    target = world.add_body(name="target", mocap=True)
+    target.add_geom(name="target", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.06, 0.002, 0],
+                    rgba=[0.9, 0.15, 0.15, 1], contype=0, conaffinity=0, group=2)
+    world.add_camera(name="side", pos=[0.55, -1.7, 0.55], xyaxes=[1, 0, 0, 0, 0.3, 0.95])
+    return spec
+
+
+def build_model(cfg: StairsConfig = StairsConfig()) -> mujoco.MjModel:
+    """Compiled scene; set each environment's height with `set_stairs` (CPU) or `stair_mocap_pos`."""
+    return build_spec(cfg).compile()
+
+
+@dataclasses.dataclass(frozen=True)
+class SceneIds:
+    """Ids resolved once from names (never hard-coded indices)."""
+
+    trunk_body: int
+    foot_sites: np.ndarray  # (4,) FR, FL, RR, RL
+    foot_geoms: np.ndarray  # (4,)
+    foot_sensor_adr: np.ndarray  # (4,) sensordata index of each touch sensor
+    trunk_geom: int
+    stair_geoms: np.ndarray  # (n_steps,)
+    floor_geom: int
+    mocap_ids: np.ndarray  # (n_steps + 1,) mocap rows of stair_0.., target
+
+    @classmethod
+    def from_model(cls, m: mujoco.MjModel, n_steps: int | None = None) -> "SceneIds":
+        obj = mujoco.mjtObj
+        legs = ("FR", "FL", "RR", "RL")
+
+        def ident(kind, name):
+            i = mujoco.mj_name2id(m, kind, name)
+            if i < 0:
+                raise KeyError(f"model has no {kind.name} named {name!r}")
+            return i
+
+        if n_steps is None:
+            n_steps = sum(1 for b in range(m.nbody) if m.body(b).name.startswith("stair_"))
+        bodies = [ident(obj.mjOBJ_BODY, f"stair_{i}") for i in range(n_steps)] + [ident(obj.mjOBJ_BODY, "target")]
+        sensors = [ident(obj.mjOBJ_SENSOR, f"{leg}_foot_force") for leg in legs]
+        return cls(
+            trunk_body=ident(obj.mjOBJ_BODY, "trunk"),
+            foot_sites=np.array([ident(obj.mjOBJ_SITE, f"{leg}_foot") for leg in legs]),
+            foot_geoms=np.array([ident(obj.mjOBJ_GEOM, f"{leg}_foot") for leg in legs]),
+            foot_sensor_adr=np.array([m.sensor_adr[s] for s in sensors]),
+            trunk_geom=ident(obj.mjOBJ_GEOM, "trunk_collision"),
+            stair_geoms=np.array([ident(obj.mjOBJ_GEOM, f"stair_{i}") for i in range(n_steps)]),
+            floor_geom=ident(obj.mjOBJ_GEOM, "floor"),
+            mocap_ids=np.array([m.body_mocapid[b] for b in bodies]),
+        )
+
+
+def set_stairs(m: mujoco.MjModel, d: mujoco.MjData, height: float, cfg: StairsConfig,
+               tread: float | None = None) -> None:
+    """CPU MuJoCo: put the stair boxes and target of `d` at step height `height` [m]."""
+    if not 0.0 <= height <= cfg.max_height:
+        raise ValueError(f"stair height must be in [0, {cfg.max_height}] m, got {height}")
+    ids = SceneIds.from_model(m, cfg.n_steps)
+    d.mocap_pos[ids.mocap_ids] = stair_mocap_pos(np.float64(height),
+                                                 np.float64(cfg.tread if tread is None else tread), cfg)
+
+
+def reset_standing(m: mujoco.MjModel, d: mujoco.MjData, height: float, cfg: StairsConfig) -> None:
+    """CPU MuJoCo: the standing keyframe at x = 0 in front of a stair of `height` [m]."""
+    mujoco.mj_resetDataKeyframe(m, d, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "stand"))
+    set_stairs(m, d, height, cfg)
+    mujoco.mj_forward(m, d)
