@@ -10,7 +10,7 @@
   </option>
 
   <default>
-    <joint damping="1.0" armature="0.01" frictionloss="0.0"/>
+    <joint damping="4.0" armature="0.01" frictionloss="0.0"/>
     <geom contype="0" conaffinity="0" density="0" rgba="0.25 0.27 0.30 1"/>
     <position kp="300" inheritrange="1"/>
     <default class="abduction">

@@ -1,0 +1,85 @@
+"""Evaluate a policy on the stair task in CPU MuJoCo (no JAX needed for the baseline or an exported policy).
+
+    python -m eval.run --policy baseline --height 0.10 --episodes 100 --seed 0 --json out.json
+    python -m eval.run --policy baseline --height 0.07 --stairs 3 --tread 0.3 --episodes 20
+
+Prints a one-line summary; --json writes {policy, height, stairs, tread, episodes, success_rate,
+falls, mean_steps, records: [...]}. Episode i uses seed (seed + i).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from eval import baseline, episode
+from models import stairs
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit status 2, no usage dump
+        print(f"error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="python -m eval.run", description=__doc__,
+                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--policy", default="baseline",
+                   help="'baseline' (scripted crawl) or the path of an exported policy (.npz)")
+    p.add_argument("--height", type=float, default=0.10, help="step height [m]")
+    p.add_argument("--stairs", type=int, default=1, help="number of steps of the flight")
+    p.add_argument("--tread", type=float, default=0.3, help="tread of the flight [m]")
+    p.add_argument("--episodes", type=int, default=100, help="number of episodes")
+    p.add_argument("--seed", type=int, default=0, help="seed of the first episode")
+    p.add_argument("--json", dest="json_out", default=None, help="write the results to this JSON file")
+    return p
+
+
+def load_policy(spec: str):
+    """'baseline' or the path of an exported policy file."""
+    if spec == "baseline":
+        return baseline.BaselinePolicy()
+    path = Path(spec)
+    if not path.is_file():
+        raise ValueError(f"policy file not found: {spec}")
+    from eval import policy as np_policy  # NumPy-only loader of exported policies
+
+    return np_policy.Policy.load(path)
+
+
+def evaluate(policy, cfg: episode.EpisodeConfig, episodes: int, seed: int, scene=None) -> dict:
+    scene = scene or episode.Scene(cfg.stairs)
+    records = [episode.run_episode(policy, scene, cfg, seed + i) for i in range(episodes)]
+    return {**episode.summarize(records), "records": records}
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        if args.episodes <= 0:
+            raise ValueError(f"--episodes must be > 0, got {args.episodes}")
+        if not math.isfinite(args.height):
+            raise ValueError(f"--height must be a number, got {args.height}")
+        scfg = stairs.StairsConfig(n_steps=args.stairs, tread=args.tread)
+        if not 0.0 <= args.height <= scfg.max_height:
+            raise ValueError(f"--height must be in [0, {scfg.max_height}] m, got {args.height}")
+        policy = load_policy(args.policy)
+    except (ValueError, OSError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    cfg = episode.EpisodeConfig(height=args.height, stairs=scfg)
+    result = evaluate(policy, cfg, args.episodes, args.seed)
+    summary = {"policy": args.policy, "height": args.height, "stairs": args.stairs, "tread": args.tread,
+               **{k: result[k] for k in ("episodes", "success_rate", "falls", "mean_steps")}}
+    print(json.dumps(summary))
+    if args.json_out:
+        Path(args.json_out).write_text(json.dumps({**summary, "records": result["records"]}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

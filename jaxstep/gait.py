@@ -1,0 +1,305 @@
+"""Gait maths of the stable step (paper Algorithm 1): pure array functions for NumPy and JAX.
+
+Shared, unchanged, by the MJX macro-step (`jaxstep.stable_step`) and the CPU MuJoCo twin
+(`eval.cpu_step`): both only read measurements out of their `Data`, call `plan_step` once, then per
+control tick `tick_targets` -> physics substeps -> `tick_update`. Nothing here imports JAX; the
+array namespace follows the inputs (see `kinematics.xp_of`).
+
+A stable step for leg `leg` with (dx, dy, h) runs in control ticks of `substeps` physics steps:
+  SHIFT  ticks [0, n_shift): trunk moves (smoothstep) so the CoM goes over the centre of the support
+         triangle of the three stance feet; all four feet held in place (IK of all legs).
+  SETTLE ticks [n_shift, n_shift + n_settle): hold.
+  SWING  then: the foot follows a parabola of apex h from its start to start + (dx, dy) in the world
+         frame, then a bounded vertical extension downwards (the ground may be lower). After the apex,
+         the first tick whose vertical foot force exceeds `force_threshold` is the touchdown.
+  HOLD   n_hold ticks at the touchdown point to take the load, then the step is done.
+Every phase has a static bound, so a vmapped batch always finishes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import NamedTuple
+
+import numpy as np
+
+from jaxstep import kinematics as K
+from jaxstep.kinematics import xp_of
+
+# Outcome codes of a stable step.
+TOUCHDOWN, NO_CONTACT, FELL, COM_OUTSIDE = 0, 1, 2, 3
+OUTCOME_NAMES = ("touchdown", "no_contact", "fell", "com_outside")
+
+STANCE_LEGS = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])  # (4, 3) stance legs per swing leg
+
+
+@dataclasses.dataclass(frozen=True)
+class StableStepConfig:
+    """Parameters of the stable step (shared by the MJX and CPU paths)."""
+
+    substeps: int = 5  # physics steps per control tick (5 x 4 ms = 20 ms)
+    n_shift: int = 30  # ticks of CoM shift (0.6 s: faster shifts rock the robot off its feet)
+    n_settle: int = 10  # ticks of hold before the swing
+    n_swing: int = 35  # ticks along the parabola
+    n_extend: int = 15  # ticks of the downward extension after the parabola
+    n_hold: int = 10  # ticks of load transfer after touchdown
+    extend_depth: float = 0.25  # [m] how far below the start height the extension reaches
+    force_threshold: float = 5.0  # [N] eps: vertical foot force that ends the swing
+    com_gain: float = 1.0  # trunk displacement per unit of required CoM displacement
+    max_shift: float = 0.15  # [m] largest trunk shift in one step
+    max_yaw_correction: float = 0.05  # [rad] heading correction towards +x per step
+    fall_tilt: float = 0.6  # [rad] trunk tilt that counts as a fall
+    fall_height: float = 0.12  # [m] trunk height above the lowest foot that counts as a fall
+    dx_range: tuple = (0.05, 0.2)  # [m] paper section 3.6
+    dy_range: tuple = (-0.05, 0.05)  # [m]
+    h_range: tuple = (0.05, 0.2)  # [m]
+
+    @property
+    def swing_start(self) -> int:
+        return self.n_shift + self.n_settle
+
+    @property
+    def max_ticks(self) -> int:
+        """Static bound on the number of control ticks of one stable step."""
+        return self.swing_start + self.n_swing + self.n_extend + self.n_hold
+
+
+class Measurement(NamedTuple):
+    """What the step reads from the simulator after forward kinematics (world frame)."""
+
+    trunk_pos: object  # (3,) [m]
+    trunk_quat: object  # (4,) (w, x, y, z)
+    com: object  # (3,) whole-body CoM [m]
+    feet: object  # (4, 3) foot centres [m]
+    foot_fz: object  # (4,) vertical foot force [N]
+    trunk_contact: object  # () bool, trunk touches terrain
+    ctrl: object  # (12,) joint targets in force [rad] (they hold the servos' preload)
+
+
+class StepPlan(NamedTuple):
+    """Constants of one stable step, fixed at its start."""
+
+    leg: object  # () int
+    feet0: object  # (4, 3) commanded foot positions held during the step [m]
+    trunk0: object  # (3,) trunk start position [m]
+    trunk1: object  # (3,) trunk position after the shift [m]
+    quat0: object  # (4,) trunk start orientation
+    quat1: object  # (4,) trunk orientation after the shift (level, heading corrected)
+    swing_end: object  # (3,) end of the parabola [m]
+    apex: object  # () h [m]
+
+
+class TickState(NamedTuple):
+    """Evolving flags of one stable step (all arrays, so a loop can carry them)."""
+
+    tick: object  # () int, next tick to run
+    touched: object  # () bool
+    touch_tick: object  # () int, tick of touchdown (max_ticks if none)
+    hold_pos: object  # (3,) swing-foot target at touchdown [m]
+    fell: object  # () bool
+    min_margin: object  # () smallest stability margin seen during the swing [m]
+    touch_force: object  # () vertical foot force at touchdown [N]
+    ik_clipped: object  # () int, ticks whose IK had to clip
+    done: object  # () bool
+
+
+# --- support polygon -----------------------------------------------------------------------------
+
+def support_triangle(feet, leg):
+    """feet: (4, 3) [m]; leg: () swing leg -> (3, 2) xy of the three stance feet [m]."""
+    xp = xp_of(feet, leg)
+    return feet[xp.asarray(STANCE_LEGS)[leg], :2]
+
+
+def polygon_centre(tri):
+    """tri: (3, 2) [m] -> (2,) centroid of the support triangle (the paper's CoP) [m]."""
+    return tri.mean(axis=0)
+
+
+def stability_margin(tri, p):
+    """Signed distance [m] of point p (2,) to the nearest edge of triangle tri (3, 2); > 0 inside."""
+    xp = xp_of(tri, p)
+    a, b = tri, xp.roll(tri, -1, axis=0)
+    e = b - a
+    w = p - a
+    cross = e[:, 0] * w[:, 1] - e[:, 1] * w[:, 0]
+    orient = xp.sign((tri[1, 0] - tri[0, 0]) * (tri[2, 1] - tri[0, 1])
+                     - (tri[1, 1] - tri[0, 1]) * (tri[2, 0] - tri[0, 0]))
+    dist = orient * cross / xp.maximum(xp.linalg.norm(e, axis=1), 1e-9)
+    return dist.min()
+
+
+# --- trajectories --------------------------------------------------------------------------------
+
+def smoothstep(s):
+    """s: () phase -> () 3s^2 - 2s^3 on [0, 1], clipped."""
+    xp = xp_of(s)
+    s = xp.clip(s, 0.0, 1.0)
+    return s * s * (3.0 - 2.0 * s)
+
+
+def swing_point(start, end, apex, s, extend):
+    """Swing-foot target [m] (3,): parabola from start (3,) to end (3,) with apex height `apex` over
+    the start at phase s in [0, 1]; for s > 1, `extend` [m] lowers it vertically below `end`."""
+    xp = xp_of(start, end, s)
+    sc = xp.clip(s, 0.0, 1.0)
+    p = start + sc * (end - start)
+    lift = 4.0 * apex * sc * (1.0 - sc)
+    return p + xp.stack([0.0 * sc, 0.0 * sc, lift - extend])
+
+
+def yaw_of(quat):
+    """quat: (4,) (w, x, y, z) -> () heading [rad]."""
+    xp = xp_of(quat)
+    w, x, y, z = quat[0], quat[1], quat[2], quat[3]
+    return xp.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def tilt_of(quat):
+    """quat: (4,) -> () angle between the trunk z axis and world z [rad]."""
+    xp = xp_of(quat)
+    zz = 1.0 - 2.0 * (quat[1] ** 2 + quat[2] ** 2)
+    return xp.arccos(xp.clip(zz, -1.0, 1.0))
+
+
+def vertical_foot_force(touch, foot_geoms, con_geom, con_normal_z, con_active):
+    """Vertical part of each foot's contact force [N] (4,).
+
+    touch: (4,) touch-sensor normal forces [N]; foot_geoms: (4,) geom ids; con_geom: (C, 2) contact
+    geom ids; con_normal_z: (C,) z of each contact normal; con_active: (C,) bool. A foot pressed
+    against a riser (horizontal normal) gives ~0, one on a tread gives its full normal force.
+    """
+    xp = xp_of(touch, con_normal_z)
+    mine = (con_geom[None, :, 0] == foot_geoms[:, None]) | (con_geom[None, :, 1] == foot_geoms[:, None])
+    nz = xp.where(mine & con_active[None, :], xp.abs(con_normal_z)[None, :], 0.0).max(axis=1)
+    return touch * nz
+
+
+# --- the step, tick by tick ----------------------------------------------------------------------
+
+def clip_action(leg, dx, dy, h, cfg: StableStepConfig):
+    """Clips (leg, dx, dy, h) into the valid ranges; NaN/inf become the range's lower end / leg 0."""
+    xp = xp_of(dx, dy, h, leg)
+
+    def fix(v, lo, hi):
+        v = xp.where(xp.isfinite(v), v, lo)
+        return xp.clip(v, lo, hi)
+
+    leg = xp.clip(xp.asarray(leg), 0, 3)
+    return leg, fix(dx, *cfg.dx_range), fix(dy, *cfg.dy_range), fix(h, *cfg.h_range)
+
+
+def nlerp(q0, q1, a):
+    """Normalised linear interpolation of unit quaternions q0, q1 (4,) at a in [0, 1]."""
+    xp = xp_of(q0, q1)
+    q1 = xp.where((q0 * q1).sum() < 0.0, -q1, q1)
+    q = q0 + a * (q1 - q0)
+    return q / xp.linalg.norm(q)
+
+
+def commanded_feet(meas: Measurement):
+    """(4, 3) world foot positions that the joint targets in force command from the current trunk pose.
+
+    Holding these (rather than the measured feet) keeps each loaded servo's preload: re-commanding
+    the measured, sagged joint angles would unload every leg at once and rock the robot."""
+    xp = xp_of(meas.ctrl)
+    feet_trunk = K.leg_fk(xp.reshape(meas.ctrl, (4, 3)))
+    return K.trunk_to_world(feet_trunk, meas.trunk_pos, K.quat_to_mat(meas.trunk_quat))
+
+
+def plan_step(meas: Measurement, leg, dx, dy, h, cfg: StableStepConfig) -> StepPlan:
+    """The step's constants from the measurement at its start; (leg, dx, dy, h) already clipped."""
+    xp = xp_of(meas.feet, dx)
+    feet_cmd = commanded_feet(meas)
+    tri = support_triangle(meas.feet, leg)
+    shift = cfg.com_gain * (polygon_centre(tri) - meas.com[:2])
+    norm = xp.linalg.norm(shift)
+    shift = shift * xp.minimum(1.0, cfg.max_shift / xp.maximum(norm, 1e-9))
+    z1 = feet_cmd[:, 2].mean() + K.STAND_HEIGHT
+    trunk1 = xp.stack([meas.trunk_pos[0] + shift[0], meas.trunk_pos[1] + shift[1], z1])
+    yaw0 = yaw_of(meas.trunk_quat)
+    half_yaw1 = 0.5 * (yaw0 - xp.clip(yaw0, -cfg.max_yaw_correction, cfg.max_yaw_correction))
+    quat1 = xp.stack([xp.cos(half_yaw1), 0.0 * half_yaw1, 0.0 * half_yaw1, xp.sin(half_yaw1)])
+    swing_end = feet_cmd[leg] + xp.stack([dx, dy, 0.0 * dx])
+    return StepPlan(leg=leg, feet0=feet_cmd, trunk0=meas.trunk_pos, trunk1=trunk1, quat0=meas.trunk_quat,
+                    quat1=quat1, swing_end=swing_end, apex=h)
+
+
+def init_tick_state(plan: StepPlan, cfg: StableStepConfig) -> TickState:
+    """Flags at the start of a step."""
+    xp = xp_of(plan.feet0)
+    return TickState(tick=xp.asarray(0), touched=xp.asarray(False), touch_tick=xp.asarray(cfg.max_ticks),
+                     hold_pos=plan.feet0[plan.leg], fell=xp.asarray(False),
+                     min_margin=xp.asarray(np.inf, dtype=plan.feet0.dtype), touch_force=0.0 * plan.apex,
+                     ik_clipped=xp.asarray(0), done=xp.asarray(False))
+
+
+def swing_target(plan: StepPlan, tick, cfg: StableStepConfig):
+    """Swing-foot target [m] (3,) on the trajectory at control tick `tick` (before touchdown)."""
+    xp = xp_of(plan.feet0)
+    k = tick - cfg.swing_start
+    s = (k + 1) / cfg.n_swing
+    ext = cfg.extend_depth * xp.clip((k + 1 - cfg.n_swing) / cfg.n_extend, 0.0, 1.0)
+    return swing_point(plan.feet0[plan.leg], plan.swing_end, plan.apex, s, ext)
+
+
+def tick_targets(plan: StepPlan, st: TickState, cfg: StableStepConfig):
+    """Joint targets (12,) [rad] for tick st.tick, the swing foot's target (3,) and whether IK clipped."""
+    xp = xp_of(plan.feet0)
+    a = smoothstep((st.tick + 1) / cfg.n_shift)
+    trunk = plan.trunk0 + a * (plan.trunk1 - plan.trunk0)
+    mat = K.quat_to_mat(nlerp(plan.quat0, plan.quat1, a))
+    swinging = st.tick >= cfg.swing_start
+    target = xp.where(st.touched, st.hold_pos, swing_target(plan, st.tick, cfg))
+    foot = xp.where(swinging, target, plan.feet0[plan.leg])
+    is_leg = (xp.arange(4) == plan.leg)[:, None]
+    feet = xp.where(is_leg, foot[None, :], plan.feet0)
+    q, clipped = K.body_ik(feet, trunk, mat)
+    return q, foot, clipped.any()
+
+
+def tick_update(plan: StepPlan, st: TickState, meas: Measurement, foot_cmd, clipped,
+                cfg: StableStepConfig) -> TickState:
+    """Flags after the physics substeps of tick st.tick, from the new measurement."""
+    xp = xp_of(plan.feet0)
+    swinging = st.tick >= cfg.swing_start
+    past_apex = st.tick - cfg.swing_start + 1 >= cfg.n_swing // 2
+    fz = meas.foot_fz[plan.leg]
+    new_touch = swinging & past_apex & (~st.touched) & (fz > cfg.force_threshold)
+    touched = st.touched | new_touch
+    tilt = tilt_of(meas.trunk_quat)
+    low = meas.trunk_pos[2] - meas.feet[:, 2].min() < cfg.fall_height
+    fell = st.fell | (tilt > cfg.fall_tilt) | low | meas.trunk_contact
+    margin = stability_margin(support_triangle(meas.feet, plan.leg), meas.com[:2])
+    min_margin = xp.where(swinging & ~st.touched, xp.minimum(st.min_margin, margin), st.min_margin)
+    touch_tick = xp.where(new_touch, st.tick, st.touch_tick)
+    done = fell | (touched & (st.tick >= touch_tick + cfg.n_hold)) | (st.tick + 1 >= cfg.max_ticks)
+    return TickState(
+        tick=st.tick + 1, touched=touched, touch_tick=touch_tick,
+        hold_pos=xp.where(new_touch, foot_cmd, st.hold_pos), fell=fell, min_margin=min_margin,
+        touch_force=xp.where(new_touch, fz, st.touch_force),
+        ik_clipped=st.ik_clipped + xp.where(clipped, 1, 0), done=done,
+    )
+
+
+def outcome(st: TickState):
+    """() outcome code of a finished step: FELL > COM_OUTSIDE > TOUCHDOWN > NO_CONTACT."""
+    xp = xp_of(st.min_margin)
+    return xp.where(st.fell, FELL, xp.where(st.min_margin < 0.0, COM_OUTSIDE,
+                                            xp.where(st.touched, TOUCHDOWN, NO_CONTACT)))
+
+
+class StepResult(NamedTuple):
+    """Summary of one stable step."""
+
+    outcome: object  # () int, one of TOUCHDOWN, NO_CONTACT, FELL, COM_OUTSIDE
+    physics_steps: object  # () int, physics steps the step used
+    stability_margin: object  # () smallest static stability margin during the swing [m]
+    touch_force: object  # () vertical swing-foot force at touchdown [N] (0 if none)
+    ik_clipped: object  # () int, control ticks whose IK clipped a target
+
+
+def result_of(st: TickState, cfg: StableStepConfig) -> StepResult:
+    """The StepResult of a finished step's flags."""
+    return StepResult(outcome=outcome(st), physics_steps=st.tick * cfg.substeps,
+                      stability_margin=st.min_margin, touch_force=st.touch_force, ik_clipped=st.ik_clipped)

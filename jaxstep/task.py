@@ -1,0 +1,116 @@
+"""The stair-climbing task (paper sections 3.6-3.7): action mapping, observation, rewards, termination.
+
+Pure array functions for NumPy and JAX, used unchanged by the Brax/MJX environment and by the CPU
+MuJoCo evaluation, so both define the very same task. Every constant is in `TaskConfig`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import NamedTuple
+
+from jaxstep import gait
+from jaxstep import kinematics as K
+from jaxstep.kinematics import xp_of
+
+# Observation layout: (name, width, units). World frame throughout (section 3.6).
+OBS_LAYOUT = (
+    ("goal", 3, "m"),  # goal position
+    ("com", 3, "m"),  # whole-body centre of mass
+    ("feet", 12, "m"),  # FR, FL, RR, RL foot-tip positions, (x, y, z) each
+    ("foot_forces", 4, "1"),  # vertical foot forces divided by their largest absolute value
+)
+OBS_SIZE = sum(w for _, w, _ in OBS_LAYOUT)
+ACTION_LAYOUT = (
+    ("leg", "[-1, 1] -> four equal bins: FR, FL, RR, RL"),
+    ("dx", "[-1, 1] -> dx_range [m]"),
+    ("dy", "[-1, 1] -> dy_range [m]"),
+    ("h", "[-1, 1] -> h_range [m]"),
+)
+ACTION_SIZE = len(ACTION_LAYOUT)
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskConfig:
+    """Rewards (eqs. 2-6), termination and episode limits."""
+
+    r_fall: float = -0.3  # eq. 2
+    r_y: float = -0.3  # eq. 3, when |y - y_target| > y_tolerance
+    y_tolerance: float = 0.25  # [m]
+    r_x_scale: float = 10.0  # eq. 4: r_x = scale * exp(rate * (x / target_x - 1))
+    r_x_rate: float = 5.0
+    r_nm: float = -0.1  # eq. 5, when forward progress < min_progress
+    min_progress: float = 0.015  # [m]
+    r_stair: float = 200.0  # eq. 6: r_stair / steps when all four feet have passed the stair
+    max_steps: int = 120  # macro-steps per episode
+    success_tolerance: float = 0.0  # [m] CoM x >= target_x - tolerance counts as reaching it
+
+
+class StepReward(NamedTuple):
+    """Reward terms of one macro-step (each one of eqs. 2-6)."""
+
+    fall: object
+    lateral: object
+    forward: object
+    no_move: object
+    stair: object
+
+    def total(self):
+        return self.fall + self.lateral + self.forward + self.no_move + self.stair
+
+
+def action_to_step(action, cfg: gait.StableStepConfig):
+    """action: (4,) in [-1, 1] (clipped; NaN treated as -1) -> (leg (), dx, dy, h [m])."""
+    xp = xp_of(action)
+    a = xp.clip(xp.where(xp.isfinite(action), action, -1.0), -1.0, 1.0)
+    u = 0.5 * (a + 1.0)
+    leg = xp.clip(xp.floor(u[0] * 4.0), 0, 3).astype(xp.int32)
+
+    def scale(v, rng):
+        return rng[0] + v * (rng[1] - rng[0])
+
+    return leg, scale(u[1], cfg.dx_range), scale(u[2], cfg.dy_range), scale(u[3], cfg.h_range)
+
+
+def observation(goal, com, feet, foot_fz):
+    """goal (3,), com (3,), feet (4, 3) [m], foot_fz (4,) [N] -> (OBS_SIZE,) observation."""
+    xp = xp_of(com, feet, foot_fz)
+    scale = xp.maximum(xp.abs(foot_fz).max(), 1e-6)
+    return xp.concatenate([goal, com, xp.reshape(feet, (12,)), foot_fz / scale])
+
+
+def feet_on_top(feet, last_riser_x, top_z):
+    """() bool: every foot (4, 3) [m] is past the last riser and resting on the top platform."""
+    xp = xp_of(feet)
+    past = feet[:, 0] > last_riser_x + K.FOOT_RADIUS
+    high = feet[:, 2] > top_z + 0.5 * K.FOOT_RADIUS
+    return xp.all(past & high)
+
+
+def step_reward(com_before, com_after, goal, fell, passed_now, steps, cfg: TaskConfig) -> StepReward:
+    """Reward terms of one macro-step; `passed_now`: the feet passed the stair in this step;
+    steps: macro-steps taken in the episode so far, this one included."""
+    xp = xp_of(com_after)
+    zero = 0.0 * com_after[0]
+    lateral = xp.where(xp.abs(com_after[1] - goal[1]) > cfg.y_tolerance, cfg.r_y, zero)
+    forward = cfg.r_x_scale * xp.exp(cfg.r_x_rate * (com_after[0] / goal[0] - 1.0))
+    no_move = xp.where(com_after[0] - com_before[0] < cfg.min_progress, cfg.r_nm, zero)
+    stair = xp.where(passed_now, cfg.r_stair / xp.maximum(steps, 1), zero)
+    return StepReward(fall=xp.where(fell, cfg.r_fall, zero), lateral=lateral, forward=forward,
+                      no_move=no_move, stair=stair)
+
+
+def reached_goal(com, goal, on_top, cfg: TaskConfig):
+    """() bool: the CoM reached the target x with all four feet on the top platform."""
+    return (com[0] >= goal[0] - cfg.success_tolerance) & on_top
+
+
+def step_to_action(leg, dx, dy, h, cfg: gait.StableStepConfig):
+    """Inverse of `action_to_step` (leg at its bin's centre): -> (4,) action in [-1, 1]."""
+    xp = xp_of(dx, dy, h)
+
+    def unscale(v, rng):
+        return 2.0 * (v - rng[0]) / (rng[1] - rng[0]) - 1.0
+
+    return xp.stack([xp.asarray((leg + 0.5) / 2.0 - 1.0, dtype=xp.asarray(dx).dtype), unscale(dx, cfg.dx_range),
+                     unscale(dy, cfg.dy_range), unscale(h, cfg.h_range)])
