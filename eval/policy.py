@@ -1,0 +1,92 @@
+"""NumPy-only policy: loads an exported SAC actor (.npz) and acts without JAX.
+
+File layout (written by `train.export.export_policy`): arrays `w0, b0, ..., wK, bK` (the actor MLP,
+ReLU between layers), `obs_mean`, `obs_std` (Brax's running observation normaliser) and `header`,
+a JSON string: format name and version, observation/action layouts and sizes, the stable-step
+action ranges, the training configuration, seed and package versions. The deterministic action is
+tanh of the first `action_size` outputs (the mode of Brax's tanh-normal).
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+FORMAT = "jaxstep-policy"
+VERSION = 1
+
+
+class PolicyFileError(ValueError):
+    """The file is not a policy this version can run (missing, corrupt, or of another layout)."""
+
+
+class Policy:
+    """Deterministic actor: `act(obs, step)` -> action (4,) in [-1, 1]."""
+
+    def __init__(self, weights, biases, obs_mean, obs_std, header: dict):
+        self.weights, self.biases = weights, biases
+        self.obs_mean, self.obs_std = obs_mean, obs_std
+        self.header = header
+        self.action_size = int(header["action_size"])
+        self.name = header.get("name", "sac")
+
+    @classmethod
+    def load(cls, path: str | Path, expect_obs_layout=None, expect_action_size=None) -> "Policy":
+        from jaxstep import task  # layouts only: jaxstep.task imports no JAX
+
+        expect_obs_layout = expect_obs_layout or [list(x) for x in task.OBS_LAYOUT]
+        expect_action_size = expect_action_size or task.ACTION_SIZE
+        path = Path(path)
+        if not path.is_file():
+            raise PolicyFileError(f"policy file not found: {path}")
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                arrays = {k: z[k] for k in z.files}
+        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as e:
+            raise PolicyFileError(f"{path}: not a readable .npz policy file ({type(e).__name__}: {e})") from None
+        if "header" not in arrays:
+            raise PolicyFileError(f"{path}: no header: not a {FORMAT} file")
+        try:
+            header = json.loads(str(arrays["header"]))
+        except json.JSONDecodeError as e:
+            raise PolicyFileError(f"{path}: corrupt header ({e})") from None
+        if header.get("format") != FORMAT:
+            raise PolicyFileError(f"{path}: format {header.get('format')!r}, expected {FORMAT!r}")
+        if header.get("version") != VERSION:
+            raise PolicyFileError(f"{path}: format version {header.get('version')}, this jaxstep reads {VERSION}")
+        if header.get("obs_layout") != expect_obs_layout:
+            raise PolicyFileError(f"{path}: observation layout {header.get('obs_layout')} differs from "
+                                  f"this jaxstep's {expect_obs_layout}")
+        if header.get("action_size") != expect_action_size:
+            raise PolicyFileError(f"{path}: action size {header.get('action_size')}, expected {expect_action_size}")
+        n = int(header.get("n_layers", -1))
+        try:
+            weights = [arrays[f"w{i}"].astype(np.float64) for i in range(n)]
+            biases = [arrays[f"b{i}"].astype(np.float64) for i in range(n)]
+            mean, std = arrays["obs_mean"].astype(np.float64), arrays["obs_std"].astype(np.float64)
+        except KeyError as e:
+            raise PolicyFileError(f"{path}: missing array {e}") from None
+        obs_size = sum(w for _, w, _ in expect_obs_layout)
+        shapes_ok = n > 0 and weights[0].shape[0] == obs_size and weights[-1].shape[1] == 2 * expect_action_size
+        shapes_ok &= all(w.shape[1] == b.shape[0] for w, b in zip(weights, biases))
+        shapes_ok &= all(a.shape[1] == b.shape[0] for a, b in zip(weights[:-1], weights[1:]))
+        shapes_ok &= mean.shape == (obs_size,) and std.shape == (obs_size,)
+        if not shapes_ok:
+            raise PolicyFileError(f"{path}: array shapes do not form a {obs_size} -> {2 * expect_action_size} MLP")
+        if not all(np.all(np.isfinite(a)) for a in weights + biases + [mean, std]):
+            raise PolicyFileError(f"{path}: non-finite parameters")
+        return cls(weights, biases, mean, std, header)
+
+    def logits(self, obs: np.ndarray) -> np.ndarray:
+        x = (np.asarray(obs, dtype=np.float64) - self.obs_mean) / self.obs_std
+        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
+            x = x @ w + b
+            if i < len(self.weights) - 1:
+                x = np.maximum(x, 0.0)
+        return x
+
+    def act(self, obs: np.ndarray, step: int = 0) -> np.ndarray:
+        return np.tanh(self.logits(obs)[..., : self.action_size])

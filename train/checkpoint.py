@@ -1,0 +1,75 @@
+"""Orbax checkpoints of the whole run state (networks, optimisers, alpha, counters, envs, replay).
+
+Orbax writes each checkpoint into a temporary directory and renames it into place when complete,
+so a run killed mid-save leaves at most a temporary directory, which `CheckpointManager` ignores.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import jax
+import numpy as np
+import orbax.checkpoint as ocp
+
+from train.loop import RunState
+
+
+def manager(out: str | Path, keep: int) -> ocp.CheckpointManager:
+    path = (Path(out) / "checkpoints").absolute()
+    return ocp.CheckpointManager(path, options=ocp.CheckpointManagerOptions(max_to_keep=keep, create=True))
+
+
+def _tree(rs: RunState, with_buffer: bool) -> dict:
+    tree = {"training": rs.training, "env": rs.env, "key": rs.key}
+    if with_buffer:
+        tree["buffer"] = rs.buffer
+    return tree
+
+
+def _pack(tree) -> dict:
+    """Leaves by index, without the zero-size ones (MJX data has some; orbax cannot store them)."""
+    return {f"{i:05d}": x for i, x in enumerate(jax.tree.leaves(tree)) if np.size(x) > 0}
+
+
+def _unpack(packed: dict, template):
+    leaves, treedef = jax.tree.flatten(template)
+    if len(packed) != sum(np.size(x) > 0 for x in leaves):
+        raise ValueError("checkpoint does not match this configuration's state layout")
+    return jax.tree.unflatten(treedef, [packed.get(f"{i:05d}", x) for i, x in enumerate(leaves)])
+
+
+def buffer_megabytes(rs: RunState) -> float:
+    return sum(x.nbytes for x in jax.tree.leaves(rs.buffer)) / 2**20
+
+
+def save(mngr: ocp.CheckpointManager, step: int, rs: RunState, meta: dict, with_buffer: bool) -> None:
+    """Saves at `step` (env steps) and waits until it is on disk; a step already saved is kept."""
+    if mngr.latest_step() == step:
+        return
+    meta = {**meta, "with_buffer": with_buffer}
+    mngr.save(step, args=ocp.args.Composite(state=ocp.args.StandardSave(_pack(_tree(rs, with_buffer))),
+                                            meta=ocp.args.JsonSave(meta)), force=True)
+    mngr.wait_until_finished()
+
+
+def restore(mngr: ocp.CheckpointManager, template: RunState) -> tuple[RunState, dict, int]:
+    """The latest checkpoint restored into the structure of `template`; (state, meta, step)."""
+    step = mngr.latest_step()
+    if step is None:
+        raise FileNotFoundError(f"no complete checkpoint in {mngr.directory}")
+    meta = mngr.restore(step, args=ocp.args.Composite(meta=ocp.args.JsonRestore()))["meta"]
+    template_tree = _tree(template, meta["with_buffer"])
+    abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, _pack(template_tree))
+    packed = mngr.restore(step, args=ocp.args.Composite(state=ocp.args.StandardRestore(abstract)))["state"]
+    tree = _unpack(packed, template_tree)
+    rs = RunState(training=tree["training"], env=tree["env"], buffer=tree.get("buffer", template.buffer),
+                  key=tree["key"])
+    return rs, meta, step
+
+
+def dump_json(path: Path, obj) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(obj, indent=1))
+    tmp.replace(path)

@@ -1,0 +1,57 @@
+"""The paper's Figures 8-9 from a run's episode log: rolling success (window 50) and rolling return
+(window 100) with its 95% band c = 1.96 sigma / sqrt(n) (eq. 7)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+def rolling(x: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(mean, std, n) over the trailing `window` values at each index (shorter at the start)."""
+    x = np.asarray(x, dtype=np.float64)
+    mean, std, n = np.empty(len(x)), np.empty(len(x)), np.empty(len(x))
+    for i in range(len(x)):
+        w = x[max(0, i - window + 1): i + 1]
+        mean[i], std[i], n[i] = w.mean(), w.std(), len(w)
+    return mean, std, n
+
+
+def plot_curves(episodes: list[dict], out_dir: str | Path) -> list[Path]:
+    """Writes success_rate.png (Fig. 8) and return.png (Fig. 9); returns their paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir = Path(out_dir)
+    succ = np.array([e["success"] for e in episodes], dtype=float)
+    ret = np.array([e["return"] for e in episodes], dtype=float)
+    idx = np.arange(1, len(episodes) + 1)
+    paths = []
+
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    if len(succ):
+        ax.plot(idx, succ, ".", ms=2, alpha=0.3, label="episode (0/1)")
+        ax.plot(idx, rolling(succ, 50)[0], lw=2, label="rolling mean, window 50")
+    ax.set(xlabel="episode", ylabel="stair climbed", ylim=(-0.05, 1.05), title="Stair-climbing success (paper Fig. 8)")
+    ax.legend(loc="lower right")
+    fig.tight_layout()
+    paths.append(out_dir / "success_rate.png")
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    if len(ret):
+        mean, std, n = rolling(ret, 100)
+        band = 1.96 * std / np.sqrt(n)
+        ax.plot(idx, mean, lw=2, label="rolling mean, window 100")
+        ax.fill_between(idx, mean - band, mean + band, alpha=0.3, label="95% band, 1.96 sigma / sqrt(n)")
+    ax.set(xlabel="episode", ylabel="episode return", title="Cumulative reward per episode (paper Fig. 9)")
+    ax.legend(loc="lower right")
+    fig.tight_layout()
+    paths.append(out_dir / "return.png")
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+    return paths
