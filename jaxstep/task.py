@@ -60,7 +60,7 @@ class StepReward(NamedTuple):
 
 
 def action_to_step(action, cfg: gait.StableStepConfig):
-    """action: (4,) in [-1, 1] (clipped; NaN treated as -1) -> (leg (), dx, dy, h [m])."""
+    """action: (4,) in [-1, 1] (clipped; NaN and inf treated as -1) -> (leg (), dx, dy, h [m])."""
     xp = xp_of(action)
     a = xp.clip(xp.where(xp.isfinite(action), action, -1.0), -1.0, 1.0)
     u = 0.5 * (a + 1.0)

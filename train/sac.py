@@ -46,7 +46,7 @@ class Logger:
         from tensorboardX import SummaryWriter
 
         self.writer = SummaryWriter(str(out / "tb"))
-        self.bar = None
+        self.bar, self.last_line = None, 0.0
         if cfg.progress:
             from tqdm import tqdm
 
@@ -59,6 +59,9 @@ class Logger:
         if self.bar is not None:
             self.bar.update(advanced)
             self.bar.set_postfix(postfix, refresh=False)
+        elif time.time() - self.last_line >= 30.0:  # no bar: a plain log line every 30 s
+            self.last_line = time.time()
+            print(json.dumps({"env_steps": step, **postfix}), file=sys.stderr, flush=True)
 
     def close(self):
         self.writer.close()

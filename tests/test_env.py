@@ -1,0 +1,114 @@
+"""The Brax stair environment and the shared task definition."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxstep import gait, task
+from jaxstep.env import METRIC_NAMES, EnvConfig, StairClimbEnv, wrap_for_training
+
+STEP = gait.StableStepConfig()
+TASK = task.TaskConfig()
+
+
+@pytest.fixture(scope="module")
+def env():
+    return StairClimbEnv()
+
+
+@pytest.fixture(scope="module")
+def wrapped(env):
+    w = wrap_for_training(env, episode_length=2)
+    return w, jax.jit(w.reset), jax.jit(w.step)
+
+
+def test_action_mapping_at_the_bin_edges():
+    def leg(a0):
+        return int(task.action_to_step(np.array([a0, 0.0, 0.0, 0.0]), STEP)[0])
+
+    assert [leg(-1.0), leg(-0.5 - 1e-6), leg(-0.5), leg(-1e-6), leg(0.0), leg(0.5 - 1e-6), leg(0.5), leg(1.0)] == \
+        [0, 0, 1, 1, 2, 2, 3, 3]
+    _, dx, dy, h = task.action_to_step(np.array([0.0, -1.0, -1.0, -1.0]), STEP)
+    assert (dx, dy, h) == (0.05, -0.05, 0.05)
+    _, dx, dy, h = task.action_to_step(np.array([0.0, 1.0, 1.0, 1.0]), STEP)
+    assert (dx, dy, h) == pytest.approx((0.2, 0.05, 0.2))
+    # out of range and NaN are clipped, never passed on
+    legn, dx, dy, h = task.action_to_step(np.array([np.nan, 7.0, -7.0, np.inf]), STEP)
+    assert (int(legn), dx, dy, h) == (0, 0.2, -0.05, 0.05)  # non-finite -> -1
+    # the inverse used by the baseline lands in the bin's centre
+    for leg_id in range(4):
+        a = task.step_to_action(leg_id, np.float64(0.1), np.float64(0.01), np.float64(0.15), STEP)
+        got = task.action_to_step(a, STEP)
+        assert int(got[0]) == leg_id and got[1:] == pytest.approx((0.1, 0.01, 0.15))
+
+
+def test_each_reward_term_on_constructed_states():
+    goal = np.array([1.5, 0.0, 0.1])
+    still = np.array([0.3, 0.0, 0.27])
+    r = task.step_reward(still, still, goal, False, False, 10, TASK)
+    assert r.fall == 0 and r.lateral == 0 and r.stair == 0
+    assert r.no_move == -0.1  # eq. 5: moved less than 1.5 cm
+    assert r.forward == pytest.approx(10 * np.exp(5 * (0.3 / 1.5 - 1)))  # eq. 4
+    moved = still + [0.02, 0.3, 0.0]
+    r = task.step_reward(still, moved, goal, True, True, 40, TASK)
+    assert r.fall == -0.3  # eq. 2
+    assert r.lateral == -0.3  # eq. 3: |y - y_target| = 0.3 > 0.25
+    assert r.no_move == 0.0
+    assert r.stair == pytest.approx(200 / 40)  # eq. 6
+    at_goal = np.array([1.5, 0.0, 0.37])
+    assert task.step_reward(still, at_goal, goal, False, False, 1, TASK).forward == pytest.approx(10.0)
+    assert float(r.total()) == pytest.approx(sum(float(v) for v in r))
+
+
+def test_observation_layout():
+    feet = np.arange(12.0).reshape(4, 3)
+    obs = task.observation(np.array([1.5, 0, 0.1]), np.array([0.1, 0.2, 0.3]), feet, np.array([10.0, 20, 40, 0]))
+    assert obs.shape == (task.OBS_SIZE,) == (22,)
+    np.testing.assert_allclose(obs[6:18], feet.ravel())
+    np.testing.assert_allclose(obs[18:], [0.25, 0.5, 1.0, 0.0])  # max-normalised
+    assert np.all(task.observation(obs[:3], obs[3:6], feet, np.zeros(4))[18:] == 0)  # no force: no NaN
+
+
+def test_reset_and_step_jit_with_documented_shapes(env):
+    state = jax.jit(env.reset)(jax.random.PRNGKey(0))
+    assert state.obs.shape == (env.observation_size,) == (22,)
+    assert env.action_size == 4 and env.backend == "mjx"
+    assert set(METRIC_NAMES) <= set(state.metrics)
+    nxt = jax.jit(env.step)(state, jnp.array([0.3, 0.0, 0.0, 0.2]))  # RL (bin 2), mid dx, h
+    assert nxt.obs.shape == (22,) and nxt.reward.shape == () and nxt.done.shape == ()
+    assert np.all(np.isfinite(np.asarray(nxt.obs)))
+    np.testing.assert_allclose(float(nxt.reward), sum(float(nxt.metrics[f"reward/{n}"])
+                                                      for n in task.StepReward._fields), rtol=1e-5)
+    assert float(nxt.metrics["physics_steps"]) > 0
+    assert EnvConfig().height_min <= float(state.info["height"]) <= EnvConfig().height_max
+
+
+def test_heights_differ_across_envs_and_episodes(wrapped):
+    w, reset, step = wrapped
+    state = reset(jax.random.split(jax.random.PRNGKey(1), 4))
+    seen = [np.asarray(state.info["height"])]
+    action = jnp.tile(jnp.array([[0.3, 0.0, 0.0, 0.2]]), (4, 1))
+    for _ in range(6):  # episode_length=2: every second step starts new episodes
+        state = step(state, action)
+        seen.append(np.asarray(state.info["height"]))
+    heights = np.unique(np.round(np.concatenate(seen), 6))
+    assert len(np.unique(np.round(seen[0], 6))) == 4  # across envs
+    assert len(heights) >= 4 * 4  # 4 envs x (first + 3 new episodes)
+    assert np.all((heights >= 0.05) & (heights <= 0.15))
+    finished = np.asarray(state.info["finished"]["done"])
+    assert finished.all()  # step 6 ended every env's third episode
+
+
+def test_blowup_in_one_env_ends_it_and_the_others_carry_on(wrapped):
+    w, reset, step = wrapped
+    state = reset(jax.random.split(jax.random.PRNGKey(2), 3))
+    ps = state.pipeline_state
+    state = state.replace(pipeline_state=ps.replace(qvel=ps.qvel.at[1, 0].set(jnp.nan)))
+    nxt = step(state, jnp.tile(jnp.array([[0.3, 0.0, 0.0, 0.2]]), (3, 1)))
+    done, blowup = np.asarray(nxt.info["finished"]["done"]), np.asarray(nxt.metrics["blowup"])
+    assert blowup.tolist() == [0.0, 1.0, 0.0]
+    assert done.tolist() == [0.0, 1.0, 0.0]
+    assert float(nxt.reward[1]) == pytest.approx(TASK.r_fall)
+    for leaf in (nxt.obs, nxt.reward, nxt.pipeline_state.qpos, nxt.pipeline_state.qvel):
+        assert np.all(np.isfinite(np.asarray(leaf)))  # the blown-up env was reset, nothing non-finite left

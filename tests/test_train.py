@@ -1,0 +1,135 @@
+"""train.sac: CLI, a tiny CPU run with checkpoints/events/policy/plots, resume, and the export."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import jax
+import numpy as np
+import pytest
+
+from eval.policy import Policy, PolicyFileError
+from train.config import TrainConfig, parse_args
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ["--num-envs", "4", "--hidden", "16", "--layers", "2", "--min-replay", "8", "--batch-size", "8",
+        "--grad-updates-per-step", "2", "--steps-per-chunk", "2", "--checkpoint-every", "8",
+        "--replay-size", "512", "--progress", "false"]
+
+
+def run_cli(args, timeout=600):
+    env = {**os.environ, "JAX_PLATFORMS": "cpu"}
+    return subprocess.run([sys.executable, "-m", "train.sac", *args], cwd=ROOT, env=env, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def test_help_lists_the_flags():
+    out = subprocess.run([sys.executable, "-m", "train.sac", "--help"], cwd=ROOT, capture_output=True, text=True)
+    assert out.returncode == 0
+    for flag in ("--num-envs", "--num-timesteps", "--height-min", "--height-max", "--seed", "--out", "--resume",
+                 "--hidden", "--grad-updates-per-step"):
+        assert flag in out.stdout
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--num-envs", "0"], "num-envs"),
+    (["--height-min", "0.2", "--height-max", "0.1"], "height-min"),
+    (["--height-min", "-0.05"], ">= 0"),
+    (["--bogus"], "unrecognized"),
+    (["--num-envs", "many"], "invalid int"),
+])
+def test_bad_cli_values_exit_2_with_one_line(args, words, tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        parse_args([*args, "--out", str(tmp_path / "run")])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0]
+    assert not (tmp_path / "run").exists()
+
+
+def test_resume_without_checkpoints_is_refused(tmp_path):
+    out = run_cli(["--resume", "--out", str(tmp_path / "none")], timeout=120)
+    assert out.returncode == 2
+    assert out.stderr.strip().splitlines() == [f"error: --resume: no checkpoints in {tmp_path / 'none'}"]
+
+
+def test_tiny_training_run_writes_everything_and_resumes(tmp_path):
+    run = tmp_path / "run"
+    first = run_cli([*TINY, "--num-timesteps", "16", "--out", str(run)])
+    assert first.returncode == 0, first.stderr[-2000:]
+    summary = json.loads(first.stdout.strip().splitlines()[-1])
+    assert summary["env_steps"] == 16
+    steps = sorted(int(p.name) for p in (run / "checkpoints").iterdir() if p.name.isdigit())
+    assert steps[-1] == 16
+    assert list((run / "tb").glob("events.out.tfevents.*"))
+    for name in ("policy.npz", "success_rate.png", "return.png", "episodes.json", "config.json"):
+        assert (run / name).stat().st_size > 0, name
+    Policy.load(run / "policy.npz")
+
+    second = run_cli([*TINY, "--num-timesteps", "32", "--out", str(run), "--resume"])
+    assert second.returncode == 0, second.stderr[-2000:]
+    assert json.loads(second.stdout.strip().splitlines()[-1])["env_steps"] == 32
+    steps = sorted(int(p.name) for p in (run / "checkpoints").iterdir() if p.name.isdigit())
+    assert steps[-1] == 32 and 16 in steps
+
+
+@pytest.fixture(scope="module")
+def tiny_parts():
+    from train import loop
+
+    cfg = TrainConfig(num_envs=2, hidden=32, layers=2)
+    parts = loop.build(cfg)
+    nets = parts.networks
+    key = jax.random.PRNGKey(3)
+    policy_params = nets.policy_network.init(key)
+    from brax.training.acme import running_statistics, specs
+
+    norm = running_statistics.init_state(specs.Array((22,), np.dtype("float32")))
+    obs = jax.random.normal(jax.random.PRNGKey(4), (256, 22)) * 0.5 + 0.2
+    norm = running_statistics.update(norm, obs)
+    return cfg, parts, norm, policy_params
+
+
+def test_exported_numpy_policy_matches_jax(tiny_parts, tmp_path):
+    from train.export import export_policy
+
+    cfg, parts, norm, params = tiny_parts
+    path = export_policy(tmp_path / "p.npz", norm, params, cfg, seed=0)
+    obs = np.random.default_rng(0).normal(size=(64, 22)).astype(np.float32)
+    act_jax, _ = parts.make_policy((norm, params), deterministic=True)(obs, jax.random.PRNGKey(0))
+    act_np = Policy.load(path).act(obs)
+    np.testing.assert_allclose(act_np, np.asarray(act_jax), atol=1e-5)
+    # and it loads and acts with JAX blocked
+    code = ("import sys; sys.modules['jax'] = None\n"
+            "import numpy as np\nfrom eval.policy import Policy\n"
+            f"p = Policy.load({str(path)!r}); a = p.act(np.zeros(22)); assert a.shape == (4,)\n"
+            "assert 'jax' not in [m for m in sys.modules if sys.modules[m] is not None]\nprint('ok')")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    assert out.stdout.strip() == "ok", out.stderr
+
+
+def test_bad_policy_files_are_refused_with_a_reason(tiny_parts, tmp_path):
+    from train.export import export_policy
+
+    cfg, parts, norm, params = tiny_parts
+    good = export_policy(tmp_path / "good.npz", norm, params, cfg, seed=0)
+    truncated = tmp_path / "truncated.npz"
+    truncated.write_bytes(good.read_bytes()[: good.stat().st_size // 2])
+    with pytest.raises(PolicyFileError, match="not a readable"):
+        Policy.load(truncated)
+    with pytest.raises(PolicyFileError, match="not found"):
+        Policy.load(tmp_path / "missing.npz")
+    with np.load(good) as z:
+        arrays = {k: z[k] for k in z.files}
+    header = json.loads(str(arrays["header"]))
+    for change, words in ((dict(version=99), "version"), (dict(format="other"), "format"),
+                          (dict(obs_layout=[["goal", 3, "m"]]), "observation layout")):
+        bad = tmp_path / "bad.npz"
+        np.savez(bad, **{**arrays, "header": np.array(json.dumps({**header, **change}))})
+        with pytest.raises(PolicyFileError, match=words):
+            Policy.load(bad)
+    np.savez(tmp_path / "noheader.npz", w0=np.zeros((22, 8)))
+    with pytest.raises(PolicyFileError, match="no header"):
+        Policy.load(tmp_path / "noheader.npz")
