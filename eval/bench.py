@@ -111,21 +111,23 @@ def main(argv=None) -> int:
     p.add_argument("--raw-steps", type=int, default=200, help="physics steps per raw measurement")
     p.add_argument("--macro-steps", type=int, default=3, help="timed macro-steps per batch size")
     p.add_argument("--cpu-twin", type=int, default=8, help="macro-steps of the CPU twin (0 to skip)")
+    p.add_argument("--unroll", action="store_true", help="unroll the macro-step's substep loop")
+    p.add_argument("--skip-raw", action="store_true", help="skip the raw mjx.step measurements")
     p.add_argument("--json", dest="json_out", default=None, help="write results here")
     args = p.parse_args(argv)
     batches = [int(b) for b in args.batch.split(",")]
-    layout, cfg = stairs.StairsConfig(), gait.StableStepConfig()
+    layout, cfg = stairs.StairsConfig(), gait.StableStepConfig(unroll_substeps=args.unroll)
     m = stairs.build_model(layout)
     ids = stairs.SceneIds.from_model(m)
     mx = mjx.put_model(m)
     rng = np.random.default_rng(0)
-    out = {"date": time.strftime("%Y-%m-%d"), "device": str(jax.devices()[0].device_kind),
+    out = {"date": time.strftime("%Y-%m-%d"), "unroll_substeps": args.unroll, "device": str(jax.devices()[0].device_kind),
            "backend": jax.default_backend(), "jax": jax.__version__, "mujoco": mujoco.__version__,
            "python": platform.python_version(), "rows": []}
     for b in batches:
         data = _batch_data(m, ids, layout, b, rng)
-        raw = bench_raw(mx, data, args.raw_steps)
-        raw_moving = bench_raw(mx, data, args.raw_steps, moving=True)
+        raw = float("nan") if args.skip_raw else bench_raw(mx, data, args.raw_steps)
+        raw_moving = float("nan") if args.skip_raw else bench_raw(mx, data, args.raw_steps, moving=True)
         macro = bench_macro(mx, ids, cfg, data, args.macro_steps, rng)
         row = {"batch": b, "raw_steps_per_s": raw, "raw_moving_steps_per_s": raw_moving, **macro,
                "efficiency": macro["physics_steps_in_macro_per_s"] / raw,

@@ -50,6 +50,7 @@ class StableStepConfig:
     max_yaw_correction: float = 0.05  # [rad] heading correction towards +x per step
     fall_tilt: float = 0.6  # [rad] trunk tilt that counts as a fall
     fall_height: float = 0.12  # [m] trunk height above the lowest foot that counts as a fall
+    unroll_substeps: bool = False  # MJX only: unroll the substep loop (faster on GPU, slower to compile)
     dx_range: tuple = (0.05, 0.2)  # [m] paper section 3.6
     dy_range: tuple = (-0.05, 0.05)  # [m]
     h_range: tuple = (0.05, 0.2)  # [m]

@@ -44,7 +44,8 @@ def stable_step(model: mjx.Model, data: mjx.Data, leg_id, dx, dy, h, cfg: gait.S
         d, st = carry
         q, foot, clipped = gait.tick_targets(plan, st, cfg)
         d = d.replace(ctrl=q.astype(d.ctrl.dtype))
-        d = jax.lax.fori_loop(0, cfg.substeps, lambda _, x: mjx.step(model, x), d)
+        d = jax.lax.fori_loop(0, cfg.substeps, lambda _, x: mjx.step(model, x), d,
+                              unroll=cfg.unroll_substeps)
         return d, gait.tick_update(plan, st, measure(ids, d), foot, clipped, cfg)
 
     data, st = jax.lax.while_loop(lambda c: ~c[1].done, tick, (data, gait.init_tick_state(plan, cfg)))
