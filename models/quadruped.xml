@@ -5,7 +5,10 @@
      robot geoms have contype=0 conaffinity=1, terrain geoms contype=1 conaffinity=0. -->
 <mujoco model="jaxstep_quadruped">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.004" iterations="8" ls_iterations="8" integrator="implicitfast">
+  <!-- 4 Newton iterations of 4 line-search steps: on CPU MuJoCo the baseline's episodes come out the
+       same as with 8/8, and MJX (whose vmapped solver runs until the slowest env converges, and whose
+       line search always costs ls_iterations) does about half the work per step. -->
+  <option timestep="0.004" iterations="4" ls_iterations="4" integrator="implicitfast">
     <flag eulerdamp="disable"/>
   </option>
 
