@@ -124,3 +124,12 @@ def test_short_cpu_training_is_deterministic(tmp_path):
     assert results[0][0] == results[1][0]
     for wa, wb in zip(results[0][1], results[1][1]):
         np.testing.assert_array_equal(wa, wb)
+
+
+def test_cpu_evaluation_runs_without_jax():
+    code = ("import sys; sys.modules['jax'] = None\n"
+            "from eval import run\n"
+            "sys.exit(run.main(['--policy', 'baseline', '--height', '0.07', '--episodes', '1']))")
+    res = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout.strip().splitlines()[-1])["episodes"] == 1
