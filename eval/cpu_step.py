@@ -30,8 +30,9 @@ def measure(ids: SceneIds, m: mujoco.MjModel, d: mujoco.MjData) -> gait.Measurem
 
 
 def stable_step(m: mujoco.MjModel, d: mujoco.MjData, leg_id, dx, dy, h, cfg: gait.StableStepConfig,
-                ids: SceneIds) -> gait.StepResult:
-    """Runs one stable step in place on `d`; same contract as `jaxstep.stable_step.stable_step`."""
+                ids: SceneIds, on_tick=None) -> gait.StepResult:
+    """Runs one stable step in place on `d`; same contract as `jaxstep.stable_step.stable_step`.
+    `on_tick(d)`, if given, is called after every control tick (e.g. to render a frame)."""
     leg, dx, dy, h = gait.clip_action(np.int64(leg_id), np.float64(dx), np.float64(dy), np.float64(h), cfg)
     plan = gait.plan_step(measure(ids, m, d), int(leg), dx, dy, h, cfg)
     st = gait.init_tick_state(plan, cfg)
@@ -41,5 +42,7 @@ def stable_step(m: mujoco.MjModel, d: mujoco.MjData, leg_id, dx, dy, h, cfg: gai
         for _ in range(cfg.substeps):
             mujoco.mj_step(m, d)
         st = gait.tick_update(plan, st, measure(ids, m, d), foot, clipped, cfg)
+        if on_tick is not None:
+            on_tick(d)
     res = gait.result_of(st, cfg)
     return gait.StepResult(*(np.asarray(v).item() for v in res))

@@ -34,12 +34,20 @@ class Scene:
         self.ids = stairs.SceneIds.from_model(self.model, cfg.n_steps)
 
 
-def reset(scene: Scene, cfg: EpisodeConfig, rng: np.random.Generator) -> None:
+def start_noise(cfg: EpisodeConfig, seed: int) -> tuple[np.ndarray, float]:
+    """The seeded start perturbation of episode `seed`: (xy offset (2,) [m], yaw [rad]).
+    Shared by the CPU episodes and the MJX sweep, so both start episode `seed` identically."""
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(-cfg.start_xy_noise, cfg.start_xy_noise, size=2)
+    return xy, float(rng.uniform(-cfg.start_yaw_noise, cfg.start_yaw_noise))
+
+
+def reset(scene: Scene, cfg: EpisodeConfig, seed: int) -> None:
     """Standing keyframe at x ~ 0, perturbed by the seeded start noise, in front of the stair."""
     m, d = scene.model, scene.data
     stairs.reset_standing(m, d, cfg.height, cfg.stairs)
-    d.qpos[0:2] += rng.uniform(-cfg.start_xy_noise, cfg.start_xy_noise, size=2)
-    yaw = rng.uniform(-cfg.start_yaw_noise, cfg.start_yaw_noise)
+    xy, yaw = start_noise(cfg, seed)
+    d.qpos[0:2] += xy
     rot = np.zeros(4)
     mujoco.mju_mulQuat(rot, np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]), d.qpos[3:7].copy())
     d.qpos[3:7] = rot
@@ -51,10 +59,10 @@ def observe(scene: Scene, goal: np.ndarray) -> tuple[np.ndarray, gait.Measuremen
     return task.observation(goal, meas.com, meas.feet, meas.foot_fz), meas
 
 
-def run_episode(policy, scene: Scene, cfg: EpisodeConfig, seed: int) -> dict:
-    """One episode; returns its record (success, fall, macro-steps, return, reward terms, outcomes)."""
-    rng = np.random.default_rng(seed)
-    reset(scene, cfg, rng)
+def run_episode(policy, scene: Scene, cfg: EpisodeConfig, seed: int, on_tick=None) -> dict:
+    """One episode; returns its record (success, fall, macro-steps, return, reward terms, outcomes).
+    `on_tick(data)` is called after every control tick of every stable step (rendering)."""
+    reset(scene, cfg, seed)
     goal = np.asarray(stairs.goal_position(np.float64(cfg.height), cfg.stairs))
     last_riser = cfg.stairs.riser_x + (cfg.stairs.n_steps - 1) * cfg.stairs.tread
     obs, meas = observe(scene, goal)
@@ -67,7 +75,7 @@ def run_episode(policy, scene: Scene, cfg: EpisodeConfig, seed: int) -> dict:
         action = np.asarray(policy.act(obs, steps), dtype=np.float64)
         leg, dx, dy, h = task.action_to_step(action, cfg.step)
         com_before = meas.com
-        res = cpu_step.stable_step(scene.model, scene.data, int(leg), dx, dy, h, cfg.step, scene.ids)
+        res = cpu_step.stable_step(scene.model, scene.data, int(leg), dx, dy, h, cfg.step, scene.ids, on_tick)
         steps += 1
         physics_steps += res.physics_steps
         outcomes[res.outcome] += 1

@@ -80,12 +80,17 @@ class StairClimbEnv(brax_base.Env):
         return "mjx"
 
     def start_data(self, rng: jax.Array, height: jax.Array) -> mjx.Data:
-        """Standing keyframe, perturbed by the start noise, before a stair of `height` [m]."""
+        """Standing keyframe, perturbed by the random start noise, before a stair of `height` [m]."""
         cfg = self.cfg
         k_xy, k_yaw = jax.random.split(rng)
-        d = self._data0
         xy = jax.random.uniform(k_xy, (2,), minval=-cfg.start_xy_noise, maxval=cfg.start_xy_noise)
         yaw = jax.random.uniform(k_yaw, (), minval=-cfg.start_yaw_noise, maxval=cfg.start_yaw_noise)
+        return self.start_data_at(xy, yaw, height)
+
+    def start_data_at(self, xy: jax.Array, yaw: jax.Array, height: jax.Array) -> mjx.Data:
+        """Standing keyframe moved by xy (2,) [m] and turned by yaw [rad], before a stair of `height` [m]."""
+        cfg = self.cfg
+        d = self._data0
         quat = jnp.array([jnp.cos(yaw / 2), 0.0, 0.0, jnp.sin(yaw / 2)])
         qpos = d.qpos.at[:2].add(xy).at[3:7].set(_quat_mul(quat, d.qpos[3:7]))
         mocap = d.mocap_pos.at[self.ids.mocap_ids].set(
@@ -100,7 +105,10 @@ class StairClimbEnv(brax_base.Env):
     def reset(self, rng: jax.Array) -> brax_base.State:
         rng, k_h, k_start = jax.random.split(rng, 3)
         height = jax.random.uniform(k_h, (), minval=self.cfg.height_min, maxval=self.cfg.height_max)
-        data = self.start_data(k_start, height)
+        return self.state_from(self.start_data(k_start, height), height, rng)
+
+    def state_from(self, data: mjx.Data, height: jax.Array, rng: jax.Array) -> brax_base.State:
+        """The first State of an episode that starts at `data` before a stair of `height` [m]."""
         obs, meas, _ = self._observe(data, height)
         metrics = {name: jnp.zeros(()) for name in METRIC_NAMES}
         metrics["height"] = height

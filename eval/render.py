@@ -1,0 +1,79 @@
+"""Offscreen render of one CPU MuJoCo episode, so you can watch the climb.
+
+    MUJOCO_GL=egl python -m eval.render --policy baseline --height 0.10 --out climb.gif
+
+Writes an animated GIF (Pillow; no video encoder needed), or a folder of PNG frames when --out has no
+.gif suffix. Needs an OpenGL backend: MUJOCO_GL=egl (libegl1) or MUJOCO_GL=osmesa (libosmesa6).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco  # noqa: E402
+
+from eval import episode  # noqa: E402
+from eval.run import _Parser, load_policy  # noqa: E402
+from models import stairs  # noqa: E402
+
+
+def render_episode(policy, cfg: episode.EpisodeConfig, seed: int, every: int = 25, width: int = 480,
+                   height: int = 270):
+    """(frames, record): one frame every `every` control ticks of the episode."""
+    scene = episode.Scene(cfg.stairs)
+    frames, tick = [], [0]
+    with mujoco.Renderer(scene.model, height=height, width=width) as renderer:
+        def on_tick(d):
+            if tick[0] % every == 0:
+                cam = mujoco.MjvCamera()
+                cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+                cam.trackbodyid = scene.ids.trunk_body
+                cam.distance, cam.azimuth, cam.elevation = 1.6, 110.0, -18.0
+                renderer.update_scene(d, camera=cam)
+                frames.append(renderer.render().copy())
+            tick[0] += 1
+
+        record = episode.run_episode(policy, scene, cfg, seed, on_tick=on_tick)
+    return frames, record
+
+
+def main(argv=None) -> int:
+    p = _Parser(prog="python -m eval.render", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--policy", default="baseline", help="'baseline' or an exported policy (.npz)")
+    p.add_argument("--height", type=float, default=0.10, help="stair height [m]")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--every", type=int, default=25, help="render one frame every N control ticks (20 ms each)")
+    p.add_argument("--out", default="climb.gif", help=".gif file, or a directory for PNG frames")
+    args = p.parse_args(argv)
+    try:
+        if not 0.0 <= args.height <= stairs.StairsConfig().max_height:
+            raise ValueError(f"--height must be in [0, {stairs.StairsConfig().max_height}] m, got {args.height}")
+        if args.every <= 0:
+            raise ValueError(f"--every must be > 0, got {args.every}")
+        policy = load_policy(args.policy)
+    except (ValueError, OSError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    frames, record = render_episode(policy, episode.EpisodeConfig(height=args.height), args.seed, args.every)
+    from PIL import Image
+
+    out = Path(args.out)
+    images = [Image.fromarray(f) for f in frames]
+    if out.suffix.lower() == ".gif":
+        images[0].save(out, save_all=True, append_images=images[1:], duration=20 * args.every, loop=0)
+    else:
+        out.mkdir(parents=True, exist_ok=True)
+        for i, im in enumerate(images):
+            im.save(out / f"frame_{i:05d}.png")
+    print(f"wrote {out}: {len(frames)} frames; success={record['success']} fell={record['fell']} "
+          f"steps={record['steps']}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

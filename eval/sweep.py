@@ -1,0 +1,177 @@
+"""Height-generalisation sweep: success and falls against stair height.
+
+    python -m eval.sweep --policy runs/sac/policy.npz --heights 0.03:0.20:0.01 --episodes 20 --backend mjx
+    python -m eval.sweep --policy baseline --heights 0.05:0.15:0.02 --episodes 10 --backend cpu
+
+`--backend mjx` runs every (height, episode) pair as one vmapped batch (GPU if present, else CPU);
+`--backend cpu` runs the CPU MuJoCo twin episode by episode. Episode i of every height uses seed
+(seed + i), with the same start perturbation on both backends. With an exported policy the scripted
+baseline is swept too, for comparison. Writes OUT/sweep.csv and OUT/sweep.png (success rate and falls
+against height, the policy's training height range shaded).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from eval import baseline, episode
+from eval.run import _Parser, load_policy
+from models import stairs
+
+
+def parse_heights(text: str) -> np.ndarray:
+    """'lo:hi:step' (inclusive of hi) or 'h1,h2,...' [m]."""
+    try:
+        if ":" in text:
+            lo, hi, step = (float(x) for x in text.split(":"))
+            if step <= 0 or hi < lo:
+                raise ValueError
+            heights = np.round(np.arange(lo, hi + step / 2, step), 6)
+        else:
+            heights = np.array([float(x) for x in text.split(",")])
+    except ValueError:
+        raise ValueError(f"--heights: expected lo:hi:step or a comma list of heights in m, got {text!r}") from None
+    if len(heights) == 0 or not np.all(np.isfinite(heights)) or heights.min() < 0 or heights.max() > 0.25:
+        raise ValueError(f"--heights must lie in [0, 0.25] m, got {text!r}")
+    return heights
+
+
+def _row(name, height, records):
+    s = episode.summarize(records)
+    return {"policy": name, "height": float(height), "episodes": s["episodes"], "success_rate": s["success_rate"],
+            "falls": s["falls"], "mean_steps": s["mean_steps"]}
+
+
+def sweep_cpu(policy, heights, episodes: int, seed: int, layout: stairs.StairsConfig) -> list[dict]:
+    scene = episode.Scene(layout)
+    rows = []
+    for h in heights:
+        cfg = episode.EpisodeConfig(height=float(h), stairs=layout)
+        rows.append(_row(policy.name, h, [episode.run_episode(policy, scene, cfg, seed + i) for i in range(episodes)]))
+    return rows
+
+
+def _jax_policy(policy):
+    """(obs (B, 22), step) -> actions (B, 4) in JAX, the same arithmetic as the NumPy policy."""
+    import jax.numpy as jnp
+
+    from jaxstep import task
+
+    if isinstance(policy, baseline.BaselinePolicy):
+        table = jnp.stack([jnp.asarray(policy.act(None, k), jnp.float32) for k in range(len(policy.order))])
+        return lambda obs, step: jnp.broadcast_to(table[step % len(policy.order)], (obs.shape[0], task.ACTION_SIZE))
+    ws = [jnp.asarray(w, jnp.float32) for w in policy.weights]
+    bs = [jnp.asarray(b, jnp.float32) for b in policy.biases]
+    mean, std = jnp.asarray(policy.obs_mean, jnp.float32), jnp.asarray(policy.obs_std, jnp.float32)
+
+    def act(obs, step):
+        x = (obs - mean) / std
+        for i, (w, b) in enumerate(zip(ws, bs)):
+            x = x @ w + b
+            x = jnp.maximum(x, 0.0) if i < len(ws) - 1 else x
+        return jnp.tanh(x[:, : policy.action_size])
+
+    return act
+
+
+def sweep_mjx(policy, heights, episodes: int, seed: int, layout: stairs.StairsConfig) -> list[dict]:
+    import jax
+    import jax.numpy as jnp
+
+    from jaxstep.env import EnvConfig, StairClimbEnv
+
+    env = StairClimbEnv(EnvConfig(height_min=0.0, height_max=float(max(heights)), stairs=layout))
+    cfgs = [episode.EpisodeConfig(height=float(h), stairs=layout) for h in heights]
+    noise = [episode.start_noise(c, seed + i) for c in cfgs for i in range(episodes)]
+    xy = jnp.asarray(np.array([n[0] for n in noise]), jnp.float32)
+    yaw = jnp.asarray(np.array([n[1] for n in noise]), jnp.float32)
+    hs = jnp.asarray(np.repeat(heights, episodes), jnp.float32)
+    keys = jax.random.split(jax.random.PRNGKey(seed), len(noise))
+    state = jax.jit(jax.vmap(lambda a, b, h, k: env.state_from(env.start_data_at(a, b, h), h, k)))(xy, yaw, hs, keys)
+    act = _jax_policy(policy)
+    step_fn = jax.jit(lambda s, k: jax.vmap(env.step)(s, act(s.obs, k)))
+    n = len(noise)
+    done, success, fell, steps = (np.zeros(n, bool), np.zeros(n, bool), np.zeros(n, bool), np.zeros(n, int))
+    for k in range(env.cfg.task.max_steps):
+        state = step_fn(state, k)
+        d, s, f = (np.asarray(state.done) > 0, np.asarray(state.metrics["success"]) > 0,
+                   np.asarray(state.metrics["fell"]) > 0)
+        new = d & ~done
+        success[new], fell[new], steps[new] = s[new], f[new], k + 1
+        done |= d
+        if done.all():
+            break
+    steps[~done] = env.cfg.task.max_steps
+    rows = []
+    for j, h in enumerate(heights):
+        sl = slice(j * episodes, (j + 1) * episodes)
+        records = [{"success": bool(a), "fell": bool(b), "steps": int(c)} for a, b, c in
+                   zip(success[sl], fell[sl], steps[sl])]
+        rows.append(_row(policy.name, h, records))
+    return rows
+
+
+def plot(rows: list[dict], path: Path, train_range=(0.05, 0.15)) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 3.8))
+    ax.axvspan(100 * train_range[0], 100 * train_range[1], color="0.9", label="training heights")
+    for name in dict.fromkeys(r["policy"] for r in rows):
+        rs = [r for r in rows if r["policy"] == name]
+        h = [100 * r["height"] for r in rs]
+        line, = ax.plot(h, [100 * r["success_rate"] for r in rs], "o-", label=f"{name}: success")
+        ax.plot(h, [100 * r["falls"] / r["episodes"] for r in rs], "x--", color=line.get_color(),
+                label=f"{name}: falls")
+    ax.set(xlabel="stair height [cm]", ylabel="% of episodes", ylim=(-3, 103), title="Height generalisation")
+    ax.legend(fontsize=8, loc="center left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    p = _Parser(prog="python -m eval.sweep", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--policy", default="baseline", help="'baseline' or an exported policy (.npz)")
+    p.add_argument("--heights", default="0.03:0.20:0.01", help="lo:hi:step or a comma list [m]")
+    p.add_argument("--episodes", type=int, default=20, help="episodes per height")
+    p.add_argument("--backend", choices=("mjx", "cpu"), default="mjx")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default="sweep", help="output directory")
+    args = p.parse_args(argv)
+    try:
+        heights = parse_heights(args.heights)
+        if args.episodes <= 0:
+            raise ValueError(f"--episodes must be > 0, got {args.episodes}")
+        policy = load_policy(args.policy)
+    except (ValueError, OSError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    policies = [policy] if args.policy == "baseline" else [policy, baseline.BaselinePolicy()]
+    run = sweep_mjx if args.backend == "mjx" else sweep_cpu
+    layout = stairs.StairsConfig()
+    rows = [r for pol in policies for r in run(pol, heights, args.episodes, args.seed, layout)]
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "sweep.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    tc = getattr(policy, "header", {}).get("train_config", {})
+    plot(rows, out / "sweep.png", (tc.get("height_min", 0.05), tc.get("height_max", 0.15)))
+    for r in rows:
+        print(f"{r['policy']:>9} {100 * r['height']:5.1f} cm  success {100 * r['success_rate']:5.1f} %  "
+              f"falls {r['falls']}/{r['episodes']}")
+    print(f"wrote {out / 'sweep.csv'} and {out / 'sweep.png'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

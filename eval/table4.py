@@ -1,0 +1,65 @@
+"""The paper's Table 4 protocol: 100 episodes each at 7, 10 and 13 cm, beside the paper's figures.
+
+    python -m eval.table4 --policy runs/sac/policy.npz --json table4.json
+    python -m eval.table4 --episodes 20          # the scripted baseline only, quicker
+
+Rows {policy, height, episodes, success_rate, falls, mean_steps} for the given policy (if any) and
+the scripted baseline, in CPU MuJoCo.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from eval import baseline, episode
+from eval.run import _Parser, evaluate, load_policy
+
+PAPER = {0.07: 0.98, 0.10: 0.93, 0.13: 0.65}  # Table 4: CoppeliaSim, SAC trained on a fixed 10 cm stair
+
+
+def table(policies, episodes: int, seed: int) -> list[dict]:
+    rows = []
+    for pol in policies:
+        for height in PAPER:
+            cfg = episode.EpisodeConfig(height=height)
+            res = evaluate(pol, cfg, episodes, seed)
+            rows.append({"policy": pol.name, "height": height,
+                         **{k: res[k] for k in ("episodes", "success_rate", "falls", "mean_steps")}})
+    return rows
+
+
+def format_rows(rows: list[dict]) -> str:
+    lines = [f"{'policy':>9} {'height':>7} {'success':>8} {'paper':>6} {'falls':>6} {'mean steps':>10}"]
+    for r in rows:
+        steps = f"{r['mean_steps']:.1f}" if r["mean_steps"] is not None else "-"
+        lines.append(f"{r['policy']:>9} {100 * r['height']:5.0f}cm {100 * r['success_rate']:7.0f}% "
+                     f"{100 * PAPER[r['height']]:5.0f}% {r['falls']:>6} {steps:>10}")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    p = _Parser(prog="python -m eval.table4", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--policy", default=None, help="an exported policy (.npz); the baseline is always evaluated")
+    p.add_argument("--episodes", type=int, default=100, help="episodes per height (paper: 100)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", dest="json_out", default=None)
+    args = p.parse_args(argv)
+    try:
+        if args.episodes <= 0:
+            raise ValueError(f"--episodes must be > 0, got {args.episodes}")
+        policies = ([load_policy(args.policy)] if args.policy else []) + [baseline.BaselinePolicy()]
+    except (ValueError, OSError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    rows = table(policies, args.episodes, args.seed)
+    print(format_rows(rows))
+    if args.json_out:
+        Path(args.json_out).write_text(json.dumps(rows, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,63 @@
+"""eval.sweep (MJX and CPU backends agree), eval.table4, eval.render."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from eval import baseline, sweep, table4
+from models import stairs
+from tests.test_train import ROOT
+
+
+def test_sweep_backends_agree_for_the_scripted_baseline():
+    heights = np.array([0.07, 0.15])
+    pol = baseline.BaselinePolicy()
+    layout = stairs.StairsConfig()
+    cpu = sweep.sweep_cpu(pol, heights, episodes=2, seed=3, layout=layout)
+    mjx = sweep.sweep_mjx(pol, heights, episodes=2, seed=3, layout=layout)
+    key = [(r["height"], r["success_rate"], r["falls"]) for r in cpu]
+    assert key == [(r["height"], r["success_rate"], r["falls"]) for r in mjx]
+    assert cpu[0]["success_rate"] == 1.0 and cpu[1]["success_rate"] == 0.0  # both outcomes are exercised
+
+
+def test_sweep_cli_writes_csv_and_plot(tmp_path):
+    res = subprocess.run([sys.executable, "-m", "eval.sweep", "--policy", "baseline", "--heights", "0.07",
+                          "--episodes", "1", "--backend", "cpu", "--out", str(tmp_path)],
+                         cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    lines = (tmp_path / "sweep.csv").read_text().splitlines()
+    assert lines[0] == "policy,height,episodes,success_rate,falls,mean_steps" and len(lines) == 2
+    assert (tmp_path / "sweep.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("text", ["0.2:0.1:0.01", "a,b", "0.1:0.3:0.1", "-0.1"])
+def test_sweep_rejects_bad_heights(text):
+    with pytest.raises(ValueError, match="--heights"):
+        sweep.parse_heights(text)
+
+
+def test_table4_rows(tmp_path):
+    out = tmp_path / "t4.json"
+    assert table4.main(["--episodes", "1", "--json", str(out)]) == 0
+    rows = json.loads(out.read_text())
+    assert [(r["policy"], r["height"]) for r in rows] == [("baseline", 0.07), ("baseline", 0.10), ("baseline", 0.13)]
+    assert all(set(r) == {"policy", "height", "episodes", "success_rate", "falls", "mean_steps"} for r in rows)
+
+
+def test_render_writes_frames(tmp_path):
+    import mujoco
+
+    try:
+        mujoco.Renderer(stairs.build_model(), 32, 32).close()
+    except Exception as e:  # no OpenGL backend on this machine
+        pytest.skip(f"no offscreen OpenGL: {e}")
+    res = subprocess.run([sys.executable, "-m", "eval.render", "--height", "0.07", "--every", "200",
+                          "--out", str(tmp_path / "frames")], cwd=ROOT, capture_output=True, text=True,
+                         timeout=300, env={**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")})
+    assert res.returncode == 0, res.stderr
+    frames = sorted((tmp_path / "frames").glob("frame_*.png"))
+    assert len(frames) >= 5
