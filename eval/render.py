@@ -18,7 +18,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 
 from eval import episode  # noqa: E402
-from eval.run import _Parser, load_policy  # noqa: E402
+from eval.run import load_policy
+from jaxstep.cli import ArgumentParser, fail, require_positive  # noqa: E402
 from models import stairs  # noqa: E402
 
 
@@ -43,7 +44,7 @@ def render_episode(policy, cfg: episode.EpisodeConfig, seed: int, every: int = 2
 
 
 def main(argv=None) -> int:
-    p = _Parser(prog="python -m eval.render", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = ArgumentParser(prog="python -m eval.render", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--policy", default="baseline", help="'baseline' or an exported policy (.npz)")
     p.add_argument("--height", type=float, default=0.10, help="stair height [m]")
     p.add_argument("--seed", type=int, default=0)
@@ -53,12 +54,10 @@ def main(argv=None) -> int:
     try:
         if not 0.0 <= args.height <= stairs.StairsConfig().max_height:
             raise ValueError(f"--height must be in [0, {stairs.StairsConfig().max_height}] m, got {args.height}")
-        if args.every <= 0:
-            raise ValueError(f"--every must be > 0, got {args.every}")
+        require_positive("--every", args.every)
         policy = load_policy(args.policy)
     except (ValueError, OSError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        return fail(e)
     frames, record = render_episode(policy, episode.EpisodeConfig(height=args.height), args.seed, args.every)
     from PIL import Image
 

@@ -16,17 +16,12 @@ import sys
 from pathlib import Path
 
 from eval import baseline, episode
+from jaxstep.cli import ArgumentParser, fail, require_positive
 from models import stairs
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, exit status 2, no usage dump
-        print(f"error: {message}", file=sys.stderr)
-        raise SystemExit(2)
-
-
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="python -m eval.run", description=__doc__,
+    p = ArgumentParser(prog="python -m eval.run", description=__doc__,
                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--policy", default="baseline",
                    help="'baseline' (scripted crawl) or the path of an exported policy (.npz)")
@@ -60,8 +55,7 @@ def evaluate(policy, cfg: episode.EpisodeConfig, episodes: int, seed: int, scene
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        if args.episodes <= 0:
-            raise ValueError(f"--episodes must be > 0, got {args.episodes}")
+        require_positive("--episodes", args.episodes)
         if not math.isfinite(args.height):
             raise ValueError(f"--height must be a number, got {args.height}")
         scfg = stairs.StairsConfig(n_steps=args.stairs, tread=args.tread)
@@ -69,8 +63,7 @@ def main(argv=None) -> int:
             raise ValueError(f"--height must be in [0, {scfg.max_height}] m, got {args.height}")
         policy = load_policy(args.policy)
     except (ValueError, OSError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        return fail(e)
     cfg = episode.EpisodeConfig(height=args.height, stairs=scfg)
     result = evaluate(policy, cfg, args.episodes, args.seed)
     summary = {"policy": args.policy, "height": args.height, "stairs": args.stairs, "tread": args.tread,

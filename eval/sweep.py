@@ -20,7 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from eval import baseline, episode
-from eval.run import _Parser, load_policy
+from eval.run import load_policy
+from jaxstep.cli import ArgumentParser, fail, require_positive
 from models import stairs
 
 
@@ -138,7 +139,7 @@ def plot(rows: list[dict], path: Path, train_range=(0.05, 0.15)) -> None:
 
 
 def main(argv=None) -> int:
-    p = _Parser(prog="python -m eval.sweep", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = ArgumentParser(prog="python -m eval.sweep", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--policy", default="baseline", help="'baseline' or an exported policy (.npz)")
     p.add_argument("--heights", default="0.03:0.20:0.01", help="lo:hi:step or a comma list [m]")
     p.add_argument("--episodes", type=int, default=20, help="episodes per height")
@@ -148,12 +149,10 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     try:
         heights = parse_heights(args.heights)
-        if args.episodes <= 0:
-            raise ValueError(f"--episodes must be > 0, got {args.episodes}")
+        require_positive("--episodes", args.episodes)
         policy = load_policy(args.policy)
     except (ValueError, OSError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        return fail(e)
     policies = [policy] if args.policy == "baseline" else [policy, baseline.BaselinePolicy()]
     run = sweep_mjx if args.backend == "mjx" else sweep_cpu
     layout = stairs.StairsConfig()

@@ -15,7 +15,8 @@ import sys
 from pathlib import Path
 
 from eval import baseline, episode
-from eval.run import _Parser, evaluate, load_policy
+from eval.run import evaluate, load_policy
+from jaxstep.cli import ArgumentParser, fail, require_positive
 
 PAPER = {0.07: 0.98, 0.10: 0.93, 0.13: 0.65}  # Table 4: CoppeliaSim, SAC trained on a fixed 10 cm stair
 
@@ -41,19 +42,17 @@ def format_rows(rows: list[dict]) -> str:
 
 
 def main(argv=None) -> int:
-    p = _Parser(prog="python -m eval.table4", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = ArgumentParser(prog="python -m eval.table4", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--policy", default=None, help="an exported policy (.npz); the baseline is always evaluated")
     p.add_argument("--episodes", type=int, default=100, help="episodes per height (paper: 100)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", dest="json_out", default=None)
     args = p.parse_args(argv)
     try:
-        if args.episodes <= 0:
-            raise ValueError(f"--episodes must be > 0, got {args.episodes}")
+        require_positive("--episodes", args.episodes)
         policies = ([load_policy(args.policy)] if args.policy else []) + [baseline.BaselinePolicy()]
     except (ValueError, OSError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        return fail(e)
     rows = table(policies, args.episodes, args.seed)
     print(format_rows(rows))
     if args.json_out:

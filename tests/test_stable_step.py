@@ -1,6 +1,5 @@
 """The stable step: gait maths, MJX macro-step, its CPU twin, their parity, and the outcome codes."""
 
-import functools
 
 import jax
 import jax.numpy as jnp

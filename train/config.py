@@ -5,8 +5,9 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
-import sys
 from pathlib import Path
+
+from jaxstep.cli import ArgumentParser, fail
 
 
 @dataclasses.dataclass(frozen=True)
@@ -62,12 +63,6 @@ class TrainConfig:
             raise ValueError(f"--resume: no checkpoints in {self.out}")
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line naming the problem, exit status 2
-        print(f"error: {message}", file=sys.stderr)
-        raise SystemExit(2)
-
-
 def _bool(text: str) -> bool:
     if text.lower() in ("1", "true", "yes", "on"):
         return True
@@ -77,7 +72,7 @@ def _bool(text: str) -> bool:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="python -m train.sac",
+    p = ArgumentParser(prog="python -m train.sac",
                 description="Train SAC (Brax) over the MJX stable step to climb randomised stairs.")
     for f in dataclasses.fields(TrainConfig):
         flag = "--" + f.name.replace("_", "-")
@@ -100,6 +95,5 @@ def parse_args(argv=None) -> TrainConfig:
     try:
         cfg.validate()
     except ValueError as e:
-        print(f"error: {e}", file=sys.stderr)
-        raise SystemExit(2)
+        raise SystemExit(fail(e))
     return cfg

@@ -18,18 +18,15 @@ from pathlib import Path
 
 os.environ.setdefault("XLA_FLAGS", "--xla_gpu_triton_gemm_any=true")  # as MuJoCo Playground, for MJX on GPU
 
-import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
-from train import checkpoint as ckpt  # noqa: E402
-from train import loop  # noqa: E402
+from jaxstep.cli import fail  # noqa: E402
 from train.config import TrainConfig, parse_args  # noqa: E402
-from train.export import export_policy  # noqa: E402
 from train.plots import plot_curves  # noqa: E402
 
 
 def _episodes_from_logs(logs, start_env_step: int, num_envs: int) -> list[dict]:
-    fin = jax.tree.map(np.asarray, logs["finished"])
+    fin = {k: np.asarray(v) for k, v in logs["finished"].items()}
     rows = []
     for t, i in zip(*np.nonzero(fin["done"] > 0)):
         rows.append({"env_step": start_env_step + (int(t) + 1) * num_envs, "env": int(i),
@@ -71,6 +68,13 @@ class Logger:
 
 def train(cfg: TrainConfig) -> dict:
     """Runs (or resumes) training; returns a summary dict."""
+    # imported here, after the command line is checked: a bad flag fails fast, without JAX/MJX start-up
+    import jax
+
+    from train import checkpoint as ckpt
+    from train import loop
+    from train.export import export_policy
+
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     parts = loop.build(cfg)
@@ -143,8 +147,7 @@ def main(argv=None) -> int:
     try:
         train(cfg)
     except (ValueError, FileNotFoundError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        return fail(e)
     return 0
 
 

@@ -1,0 +1,26 @@
+"""Command-line helpers shared by `train.sac` and the `eval` tools (no JAX imported)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse that reports a bad command line as one line on stderr and exit status 2."""
+
+    def error(self, message):
+        print(f"error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def require_positive(flag: str, value) -> None:
+    """Raises ValueError naming `flag` unless value > 0."""
+    if not value > 0:
+        raise ValueError(f"{flag} must be > 0, got {value}")
+
+
+def fail(error: Exception) -> int:
+    """Prints `error: ...` on one line and returns the exit status 2."""
+    print(f"error: {error}", file=sys.stderr)
+    return 2
