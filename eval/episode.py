@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -42,11 +43,10 @@ def start_noise(cfg: EpisodeConfig, seed: int) -> tuple[np.ndarray, float]:
     return xy, float(rng.uniform(-cfg.start_yaw_noise, cfg.start_yaw_noise))
 
 
-def reset(scene: Scene, cfg: EpisodeConfig, seed: int) -> None:
-    """Standing keyframe at x ~ 0, perturbed by the seeded start noise, in front of the stair."""
+def start_pose(scene: Scene, cfg: stairs.StairsConfig, height: float, xy, yaw: float) -> None:
+    """Standing keyframe moved by xy (2,) [m] and turned by yaw [rad], in front of a stair of `height` [m]."""
     m, d = scene.model, scene.data
-    stairs.reset_standing(m, d, cfg.height, cfg.stairs)
-    xy, yaw = start_noise(cfg, seed)
+    stairs.reset_standing(m, d, height, cfg)
     d.qpos[0:2] += xy
     rot = np.zeros(4)
     mujoco.mju_mulQuat(rot, np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]), d.qpos[3:7].copy())
@@ -59,41 +59,74 @@ def observe(scene: Scene, goal: np.ndarray) -> tuple[np.ndarray, gait.Measuremen
     return task.observation(goal, meas.com, meas.feet, meas.foot_fz), meas
 
 
+class StepOutcome(NamedTuple):
+    """What one macro-step of `CpuTask` gives back."""
+
+    obs: np.ndarray  # (OBS_SIZE,) float64
+    verdict: task.Verdict
+    result: gait.StepResult
+
+
+class CpuTask:
+    """The stair task in CPU MuJoCo: the CPU stable step judged by `task.judge_step`, the same
+    definition as the Brax env's. Used by `run_episode` and the Gymnasium env."""
+
+    def __init__(self, scene: Scene, cfg: EpisodeConfig):
+        self.scene, self.cfg = scene, cfg
+        self.last_riser = cfg.stairs.riser_x + (cfg.stairs.n_steps - 1) * cfg.stairs.tread
+        self.height, self.goal, self.steps, self.passed = 0.0, np.zeros(3), 0, False
+        self.meas = None
+
+    def reset(self, height: float, xy=(0.0, 0.0), yaw: float = 0.0) -> np.ndarray:
+        """Starts an episode before a stair of `height` [m]; returns the first observation."""
+        start_pose(self.scene, self.cfg.stairs, height, np.asarray(xy, dtype=np.float64), yaw)
+        self.height, self.steps, self.passed = float(height), 0, False
+        self.goal = np.asarray(stairs.goal_position(np.float64(height), self.cfg.stairs))
+        obs, self.meas = observe(self.scene, self.goal)
+        return obs
+
+    def step(self, action, on_tick=None) -> StepOutcome:
+        """One macro-step for action (4,) in [-1, 1]; `on_tick(data)` after every control tick."""
+        sc, cfg = self.scene, self.cfg
+        leg, dx, dy, h = task.action_to_step(np.asarray(action, dtype=np.float64), cfg.step)
+        com_before = self.meas.com
+        res = cpu_step.stable_step(sc.model, sc.data, int(leg), dx, dy, h, cfg.step, sc.ids, on_tick)
+        self.steps += 1
+        obs, self.meas = observe(sc, self.goal)
+        finite = bool(np.all(np.isfinite(obs)) and np.all(np.isfinite(sc.data.qpos)) and np.all(np.isfinite(sc.data.qvel)))
+        if not finite:
+            obs = np.zeros_like(obs)
+        v = task.judge_step(com_before, self.meas.com, self.meas.feet, self.goal, res.outcome == gait.FELL, finite,
+                            self.passed, self.steps, self.last_riser, cfg.task)
+        self.passed = bool(v.passed)
+        return StepOutcome(obs=obs, verdict=v, result=res)
+
+
 def run_episode(policy, scene: Scene, cfg: EpisodeConfig, seed: int, on_tick=None) -> dict:
     """One episode; returns its record (success, fall, macro-steps, return, reward terms, outcomes).
     `on_tick(data)` is called after every control tick of every stable step (rendering)."""
-    reset(scene, cfg, seed)
-    goal = np.asarray(stairs.goal_position(np.float64(cfg.height), cfg.stairs))
-    last_riser = cfg.stairs.riser_x + (cfg.stairs.n_steps - 1) * cfg.stairs.tread
-    obs, meas = observe(scene, goal)
-    passed, ret, outcomes = False, 0.0, [0, 0, 0, 0]
+    env = CpuTask(scene, cfg)
+    xy, yaw = start_noise(cfg, seed)
+    obs = env.reset(cfg.height, xy, yaw)
+    ret, outcomes = 0.0, [0, 0, 0, 0]
     terms = {name: 0.0 for name in task.StepReward._fields}
     success = fell = False
-    steps = 0
     physics_steps = 0
-    while steps < cfg.task.max_steps:
-        action = np.asarray(policy.act(obs, steps), dtype=np.float64)
-        leg, dx, dy, h = task.action_to_step(action, cfg.step)
-        com_before = meas.com
-        res = cpu_step.stable_step(scene.model, scene.data, int(leg), dx, dy, h, cfg.step, scene.ids, on_tick)
-        steps += 1
-        physics_steps += res.physics_steps
-        outcomes[res.outcome] += 1
-        obs, meas = observe(scene, goal)
-        fell = res.outcome == gait.FELL or not np.all(np.isfinite(obs))
-        on_top = bool(task.feet_on_top(meas.feet, last_riser, goal[2]))
-        passed_now = on_top and not passed
-        passed = passed or on_top
-        r = task.step_reward(com_before, meas.com, goal, fell, passed_now, steps, cfg.task)
-        for name, v in zip(task.StepReward._fields, r):
-            terms[name] += float(v)
-        ret += float(r.total())
-        success = bool(task.reached_goal(meas.com, goal, on_top, cfg.task)) and not fell
+    com_x = float(env.meas.com[0])
+    while env.steps < cfg.task.max_steps:
+        out = env.step(policy.act(obs, env.steps), on_tick)
+        obs, v = out.obs, out.verdict
+        physics_steps += out.result.physics_steps
+        outcomes[out.result.outcome] += 1
+        for name, x in zip(task.StepReward._fields, v.terms):
+            terms[name] += float(x)
+        ret += float(v.reward)
+        fell, success, com_x = bool(v.fell), bool(v.success), float(v.com[0])
         if fell or success:
             break
     return {
-        "seed": seed, "height": cfg.height, "success": success, "fell": fell, "steps": steps,
-        "physics_steps": physics_steps, "final_x": float(meas.com[0]), "return": ret,
+        "seed": seed, "height": cfg.height, "success": success, "fell": fell, "steps": env.steps,
+        "physics_steps": physics_steps, "final_x": com_x, "return": ret,
         "reward_terms": terms, "outcomes": dict(zip(gait.OUTCOME_NAMES, outcomes)),
     }
 

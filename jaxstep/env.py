@@ -122,23 +122,18 @@ class StairClimbEnv(brax_base.Env):
         com_before = measure(self.ids, state.pipeline_state).com
         data, res = stable_step(self.mjx_model, state.pipeline_state, leg, dx, dy, h, cfg.step, self.ids)
         obs, meas, goal = self._observe(data, height)
-        blowup = ~(jnp.all(jnp.isfinite(obs)) & jnp.all(jnp.isfinite(data.qpos)) & jnp.all(jnp.isfinite(data.qvel)))
-        obs = jnp.where(blowup, jnp.zeros_like(obs), obs)
-        com = jnp.where(blowup, com_before, meas.com)
-        fell = (res.outcome == gait.FELL) | blowup
+        finite = jnp.all(jnp.isfinite(obs)) & jnp.all(jnp.isfinite(data.qpos)) & jnp.all(jnp.isfinite(data.qvel))
+        obs = jnp.where(finite, obs, jnp.zeros_like(obs))
         steps = state.info["ep_steps"] + 1
-        on_top = task.feet_on_top(meas.feet, self._last_riser, goal[2]) & ~blowup
-        passed_now = on_top & ~state.info["passed"]
-        terms = task.step_reward(com_before, com, goal, fell, passed_now, steps, cfg.task)
-        success = task.reached_goal(com, goal, on_top, cfg.task) & ~fell
-        done = fell | success
-        reward = jnp.where(blowup, cfg.task.r_fall, terms.total())
-        metrics = {f"reward/{n}": v for n, v in zip(task.StepReward._fields, terms)}
-        metrics.update(success=success.astype(jnp.float32), fell=fell.astype(jnp.float32),
-                       blowup=blowup.astype(jnp.float32), height=height, com_x=com[0],
+        v = task.judge_step(com_before, meas.com, meas.feet, goal, res.outcome == gait.FELL, finite,
+                            state.info["passed"], steps, self._last_riser, cfg.task)
+        done = v.fell | v.success
+        metrics = {f"reward/{n}": x for n, x in zip(task.StepReward._fields, v.terms)}
+        metrics.update(success=v.success.astype(jnp.float32), fell=v.fell.astype(jnp.float32),
+                       blowup=v.blowup.astype(jnp.float32), height=height, com_x=v.com[0],
                        physics_steps=res.physics_steps.astype(jnp.float32))
-        info = {**state.info, "passed": state.info["passed"] | on_top, "ep_steps": steps}
-        return state.replace(pipeline_state=data, obs=obs, reward=reward, done=done.astype(jnp.float32),
+        info = {**state.info, "passed": v.passed, "ep_steps": steps}
+        return state.replace(pipeline_state=data, obs=obs, reward=v.reward, done=done.astype(jnp.float32),
                              metrics=metrics, info=info)
 
 

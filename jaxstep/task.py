@@ -105,6 +105,36 @@ def reached_goal(com, goal, on_top, cfg: TaskConfig):
     return (com[0] >= goal[0] - cfg.success_tolerance) & on_top
 
 
+class Verdict(NamedTuple):
+    """The task's verdict on one macro-step (shared by the MJX, CPU and Gymnasium environments)."""
+
+    terms: StepReward  # eqs. 2-6
+    reward: object  # their sum; r_fall alone after a physics blow-up
+    com: object  # (3,) CoM [m] after the step (the one before it after a blow-up)
+    fell: object  # () bool, the stable step fell or the physics blew up
+    blowup: object  # () bool, non-finite state
+    success: object  # () bool
+    passed: object  # () bool, all four feet have passed the stair (in this step or before)
+
+
+def judge_step(com_before, com_after, feet, goal, step_fell, finite, passed_before, steps, last_riser_x,
+               cfg: TaskConfig) -> Verdict:
+    """Rewards and termination of one macro-step. com_before/after (3,), feet (4, 3), goal (3,) [m];
+    step_fell: the stable step's outcome was FELL; finite: the new state is all finite;
+    passed_before: the feet had passed the stair already; steps: macro-steps so far, this one included."""
+    xp = xp_of(com_after, feet)
+    blowup = xp.logical_not(xp.asarray(finite))
+    com = xp.where(blowup, com_before, com_after)
+    fell = xp.logical_or(step_fell, blowup)
+    on_top = xp.logical_and(feet_on_top(feet, last_riser_x, goal[2]), xp.logical_not(blowup))
+    passed_now = xp.logical_and(on_top, xp.logical_not(passed_before))
+    terms = step_reward(com_before, com, goal, fell, passed_now, steps, cfg)
+    success = xp.logical_and(reached_goal(com, goal, on_top, cfg), xp.logical_not(fell))
+    reward = xp.where(blowup, cfg.r_fall, terms.total())
+    return Verdict(terms=terms, reward=reward, com=com, fell=fell, blowup=blowup, success=success,
+                   passed=xp.logical_or(passed_before, on_top))
+
+
 def step_to_action(leg, dx, dy, h, cfg: gait.StableStepConfig):
     """Inverse of `action_to_step` (leg at its bin's centre): -> (4,) action in [-1, 1]."""
     xp = xp_of(dx, dy, h)
