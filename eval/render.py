@@ -23,6 +23,15 @@ from jaxstep.cli import ArgumentParser, fail, require_positive  # noqa: E402
 from models import stairs  # noqa: E402
 
 
+def tracking_camera(scene: episode.Scene) -> mujoco.MjvCamera:
+    """A camera that follows the trunk from the front left."""
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+    cam.trackbodyid = scene.ids.trunk_body
+    cam.distance, cam.azimuth, cam.elevation = 1.6, 110.0, -18.0
+    return cam
+
+
 def render_episode(policy, cfg: episode.EpisodeConfig, seed: int, every: int = 25, width: int = 480,
                    height: int = 270):
     """(frames, record): one frame every `every` control ticks of the episode."""
@@ -31,11 +40,7 @@ def render_episode(policy, cfg: episode.EpisodeConfig, seed: int, every: int = 2
     with mujoco.Renderer(scene.model, height=height, width=width) as renderer:
         def on_tick(d):
             if tick[0] % every == 0:
-                cam = mujoco.MjvCamera()
-                cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-                cam.trackbodyid = scene.ids.trunk_body
-                cam.distance, cam.azimuth, cam.elevation = 1.6, 110.0, -18.0
-                renderer.update_scene(d, camera=cam)
+                renderer.update_scene(d, camera=tracking_camera(scene))
                 frames.append(renderer.render().copy())
             tick[0] += 1
 

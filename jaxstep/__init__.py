@@ -4,3 +4,16 @@ Pure gait maths live in `jaxstep.kinematics`, shared with the CPU MuJoCo twin in
 """
 
 __version__ = "0.1.0"
+
+
+def _register_gymnasium() -> None:
+    """Registers `jaxstep/StairClimb-v0` (the CPU MuJoCo twin, `eval.gym_env`) when Gymnasium is installed."""
+    try:
+        import gymnasium
+    except ImportError:
+        return
+    if "jaxstep/StairClimb-v0" not in gymnasium.registry:
+        gymnasium.register(id="jaxstep/StairClimb-v0", entry_point="eval.gym_env:StairClimbGymEnv")
+
+
+_register_gymnasium()

@@ -41,6 +41,11 @@ class TaskConfig:
     r_x_rate: float = 5.0
     r_nm: float = -0.1  # eq. 5, when forward progress < min_progress
     min_progress: float = 0.015  # [m]
+    # r_x only for a step that moved forward by >= min_progress (eq. 5 then pays r_nm instead). The
+    # paper's stated aim for eq. 5 is "to prevent the robot from standing still"; paid on every step,
+    # r_x exceeds |r_nm| past x ~ 0.2 m and standing still pays: our first H100 run learned to walk
+    # to the stair and then hold a refused step for the rest of the episode (docs/RESULTS.md).
+    forward_needs_progress: bool = True
     r_stair: float = 200.0  # eq. 6: r_stair / steps when all four feet have passed the stair
     max_steps: int = 120  # macro-steps per episode
     success_tolerance: float = 0.0  # [m] CoM x >= target_x - tolerance counts as reaching it
@@ -93,8 +98,11 @@ def step_reward(com_before, com_after, goal, fell, passed_now, steps, cfg: TaskC
     xp = xp_of(com_after)
     zero = 0.0 * com_after[0]
     lateral = xp.where(xp.abs(com_after[1] - goal[1]) > cfg.y_tolerance, cfg.r_y, zero)
+    stood_still = com_after[0] - com_before[0] < cfg.min_progress
     forward = cfg.r_x_scale * xp.exp(cfg.r_x_rate * (com_after[0] / goal[0] - 1.0))
-    no_move = xp.where(com_after[0] - com_before[0] < cfg.min_progress, cfg.r_nm, zero)
+    if cfg.forward_needs_progress:
+        forward = xp.where(stood_still, zero, forward)
+    no_move = xp.where(stood_still, cfg.r_nm, zero)
     stair = xp.where(passed_now, cfg.r_stair / xp.maximum(steps, 1), zero)
     return StepReward(fall=xp.where(fell, cfg.r_fall, zero), lateral=lateral, forward=forward,
                       no_move=no_move, stair=stair)

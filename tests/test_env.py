@@ -49,14 +49,18 @@ def test_each_reward_term_on_constructed_states():
     r = task.step_reward(still, still, goal, False, False, 10, TASK)
     assert r.fall == 0 and r.lateral == 0 and r.stair == 0
     assert r.no_move == -0.1  # eq. 5: moved less than 1.5 cm
-    assert r.forward == pytest.approx(10 * np.exp(5 * (0.3 / 1.5 - 1)))  # eq. 4
+    assert r.forward == 0.0  # standing still earns no r_x
+    ungated = task.TaskConfig(forward_needs_progress=False)
+    assert task.step_reward(still, still, goal, False, False, 10, ungated).forward == pytest.approx(
+        10 * np.exp(5 * (0.3 / 1.5 - 1)))  # eq. 4 on every step (the literal reading)
     moved = still + [0.02, 0.3, 0.0]
     r = task.step_reward(still, moved, goal, True, True, 40, TASK)
+    assert r.forward == pytest.approx(10 * np.exp(5 * (0.32 / 1.5 - 1)))  # eq. 4
     assert r.fall == -0.3  # eq. 2
     assert r.lateral == -0.3  # eq. 3: |y - y_target| = 0.3 > 0.25
     assert r.no_move == 0.0
     assert r.stair == pytest.approx(200 / 40)  # eq. 6
-    at_goal = np.array([1.5, 0.0, 0.37])
+    at_goal = np.array([1.5, 0.0, 0.37])  # moved 1.2 m: r_x = 10
     assert task.step_reward(still, at_goal, goal, False, False, 1, TASK).forward == pytest.approx(10.0)
     assert float(r.total()) == pytest.approx(sum(float(v) for v in r))
 

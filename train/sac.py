@@ -4,7 +4,7 @@ Writes into --out: `checkpoints/` (orbax, every --checkpoint-every env steps and
 optimiser states, alpha, step counters, the environments' states, the PRNG key and, when it fits,
 the replay buffer), `tb/` (TensorBoard events), `episodes.json` (every finished episode),
 `policy.npz` (the exported actor for `eval.run`), `success_rate.png` and `return.png` (the paper's
-Figs. 8-9) and `config.json`. `--resume` continues from the latest complete checkpoint.
+Figs. 8-9), `config.json` and `summary.json`. `--resume` continues from the latest complete checkpoint.
 """
 
 from __future__ import annotations
@@ -25,11 +25,12 @@ from train.config import TrainConfig, parse_args  # noqa: E402
 from train.plots import plot_curves  # noqa: E402
 
 
-def _episodes_from_logs(logs, start_env_step: int, num_envs: int) -> list[dict]:
+def _episodes_from_logs(logs, start_env_step: int, num_envs: int, wall_s: float) -> list[dict]:
+    """Finished episodes of one chunk; `wall_s`: training wall time at the chunk's end [s]."""
     fin = {k: np.asarray(v) for k, v in logs["finished"].items()}
     rows = []
     for t, i in zip(*np.nonzero(fin["done"] > 0)):
-        rows.append({"env_step": start_env_step + (int(t) + 1) * num_envs, "env": int(i),
+        rows.append({"env_step": start_env_step + (int(t) + 1) * num_envs, "env": int(i), "wall_s": round(wall_s, 2),
                      "success": bool(fin["success"][t, i] > 0), "fell": bool(fin["fell"][t, i] > 0),
                      "blowup": bool(fin["blowup"][t, i] > 0), "return": float(fin["return"][t, i]),
                      "length": int(fin["length"][t, i]), "height": float(fin["height"][t, i])})
@@ -81,9 +82,11 @@ def train(cfg: TrainConfig) -> dict:
     mngr = ckpt.manager(out, cfg.keep_checkpoints)
     rs = loop.init_state(parts, cfg.seed)
     episodes: list[dict] = []
+    wall0 = 0.0  # training wall time of the runs before this one (resume) [s]
     if cfg.resume:
         rs, meta, _ = ckpt.restore(mngr, rs)
         episodes = meta.get("episodes", [])
+        wall0 = float(meta.get("wall_s", 0.0))
         saved = meta.get("config", {})
         for name in ("num_envs", "hidden", "layers", "replay_size", "batch_size", "grad_updates_per_step"):
             if name in saved and saved[name] != getattr(cfg, name):
@@ -97,7 +100,7 @@ def train(cfg: TrainConfig) -> dict:
 
     def save():
         meta = {"config": dataclasses.asdict(cfg), "env_steps": step, "episodes": episodes,
-                "wall_s": time.time() - t0}
+                "wall_s": wall0 + time.time() - t0}
         ckpt.save(mngr, step, rs, meta, with_buffer)
 
     stopped_early = False
@@ -106,7 +109,7 @@ def train(cfg: TrainConfig) -> dict:
         rs, logs = chunk(rs)
         new_step = loop.env_steps(rs)  # syncs
         dt = time.time() - t
-        episodes.extend(_episodes_from_logs(logs, step, cfg.num_envs))
+        episodes.extend(_episodes_from_logs(logs, step, cfg.num_envs, wall0 + time.time() - t0))
         recent_s = [e["success"] for e in episodes[-50:]]
         recent_r = [e["return"] for e in episodes[-100:]]
         sgd = jax.tree.map(lambda x: float(np.mean(np.asarray(x))), logs["sgd"])
@@ -135,9 +138,11 @@ def train(cfg: TrainConfig) -> dict:
     plot_curves(episodes, out)
     recent = episodes[-200:]
     summary = {"env_steps": step, "episodes": len(episodes), "wall_s": time.time() - t0,
+               "gradient_steps": int(rs.training.gradient_steps.hi) * 2**32 + int(rs.training.gradient_steps.lo),
                "stopped_early": stopped_early,
                "success_rate_last_200": float(np.mean([e["success"] for e in recent])) if recent else None,
                "return_last_200": float(np.mean([e["return"] for e in recent])) if recent else None}
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
     print(json.dumps(summary), flush=True)
     return summary
 

@@ -1,0 +1,91 @@
+"""The stair task as a Gymnasium env on the CPU MuJoCo twin: `gymnasium.make("jaxstep/StairClimb-v0")`.
+
+Same observation, action mapping, rewards and termination as the Brax env (`jaxstep.env`): both step
+through `jaxstep.task` (`action_to_step`, `observation`, `judge_step`), only the physics differ (CPU
+MuJoCo here, MJX there). One env step is one stable step. Each episode draws its stair height
+uniformly from `height_range` unless `reset(options={"height": h})` fixes it.
+
+    import gymnasium, jaxstep  # importing jaxstep registers the id
+    env = gymnasium.make("jaxstep/StairClimb-v0", height_range=(0.05, 0.15), stairs=1, render_mode="rgb_array")
+
+`render_mode="rgb_array"` renders the current state offscreen with MuJoCo's renderer (set
+MUJOCO_GL=egl or osmesa before MuJoCo is first imported on a machine without a display).
+"""
+
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+
+from eval import episode
+from jaxstep import task
+from models.stairs import StairsConfig
+
+
+POSITION_BOUND = 10.0  # [m] |world coordinate| bound of the observation space (the scene is a few metres)
+
+
+class StairClimbGymEnv(gymnasium.Env):
+    """Gymnasium env of the stair task (see the module docstring)."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
+
+    def __init__(self, height_range: tuple[float, float] = (0.05, 0.15), stairs: int = 1, tread: float = 0.3,
+                 start_xy_noise: float = 0.02, start_yaw_noise: float = 0.03, render_mode: str | None = None,
+                 width: int = 480, height: int = 270):
+        lo, hi = (float(x) for x in height_range)
+        scfg = StairsConfig(n_steps=int(stairs), tread=float(tread))
+        if not 0.0 <= lo <= hi <= scfg.max_height:
+            raise ValueError(f"need 0 <= height_range[0] <= height_range[1] <= {scfg.max_height} m, got {height_range}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.height_range, self.render_mode = (lo, hi), render_mode
+        self.cfg = episode.EpisodeConfig(stairs=scfg, start_xy_noise=start_xy_noise, start_yaw_noise=start_yaw_noise)
+        self.scene = episode.Scene(scfg)
+        self.task = episode.CpuTask(self.scene, self.cfg)
+        bound = np.full(task.OBS_SIZE, POSITION_BOUND, dtype=np.float32)
+        bound[-4:] = 1.0  # max-normalised foot forces
+        self.observation_space = spaces.Box(-bound, bound, dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(task.ACTION_SIZE,), dtype=np.float32)
+        self._size, self._renderer = (width, height), None
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        lo, hi = self.height_range
+        h = float(options["height"]) if "height" in options else float(self.np_random.uniform(lo, hi))
+        n_xy, n_yaw = self.cfg.start_xy_noise, self.cfg.start_yaw_noise
+        xy = self.np_random.uniform(-n_xy, n_xy, size=2)
+        yaw = float(self.np_random.uniform(-n_yaw, n_yaw))
+        obs = self.task.reset(h, xy, yaw)
+        return obs.astype(np.float32), {"height": h}
+
+    def step(self, action):
+        out = self.task.step(np.asarray(action, dtype=np.float64))
+        v = out.verdict
+        terminated = bool(v.fell or v.success)
+        truncated = not terminated and self.task.steps >= self.cfg.task.max_steps
+        info = {"height": self.task.height, "success": bool(v.success), "fell": bool(v.fell),
+                "blowup": bool(v.blowup), "outcome": int(out.result.outcome), "steps": self.task.steps,
+                "physics_steps": int(out.result.physics_steps),
+                "reward_terms": {n: float(x) for n, x in zip(task.StepReward._fields, v.terms)}}
+        return out.obs.astype(np.float32), float(v.reward), terminated, truncated, info
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        import mujoco
+
+        from eval.render import tracking_camera
+
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.scene.model, height=self._size[1], width=self._size[0])
+        self._renderer.update_scene(self.scene.data, camera=tracking_camera(self.scene))
+        return self._renderer.render().copy()
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
