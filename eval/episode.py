@@ -74,7 +74,7 @@ class CpuTask:
     def __init__(self, scene: Scene, cfg: EpisodeConfig):
         self.scene, self.cfg = scene, cfg
         self.last_riser = cfg.stairs.riser_x + (cfg.stairs.n_steps - 1) * cfg.stairs.tread
-        self.height, self.goal, self.steps, self.passed = 0.0, np.zeros(3), 0, False
+        self.height, self.goal, self.steps, self.passed, self.best_x = 0.0, np.zeros(3), 0, False, 0.0
         self.meas = None
 
     def reset(self, height: float, xy=(0.0, 0.0), yaw: float = 0.0) -> np.ndarray:
@@ -83,6 +83,7 @@ class CpuTask:
         self.height, self.steps, self.passed = float(height), 0, False
         self.goal = np.asarray(stairs.goal_position(np.float64(height), self.cfg.stairs))
         obs, self.meas = observe(self.scene, self.goal)
+        self.best_x = float(self.meas.com[0])
         return obs
 
     def step(self, action, on_tick=None) -> StepOutcome:
@@ -97,8 +98,8 @@ class CpuTask:
         if not finite:
             obs = np.zeros_like(obs)
         v = task.judge_step(com_before, self.meas.com, self.meas.feet, self.goal, res.outcome == gait.FELL, finite,
-                            self.passed, self.steps, self.last_riser, cfg.task)
-        self.passed = bool(v.passed)
+                            self.passed, self.best_x, self.steps, self.last_riser, cfg.task)
+        self.passed, self.best_x = bool(v.passed), float(v.best_x)
         return StepOutcome(obs=obs, verdict=v, result=res)
 
 

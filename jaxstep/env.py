@@ -112,7 +112,8 @@ class StairClimbEnv(brax_base.Env):
         obs, meas, _ = self._observe(data, height)
         metrics = {name: jnp.zeros(()) for name in METRIC_NAMES}
         metrics["height"] = height
-        info = {"rng": rng, "height": height, "passed": jnp.array(False), "ep_steps": jnp.zeros((), jnp.int32)}
+        info = {"rng": rng, "height": height, "passed": jnp.array(False), "best_x": meas.com[0],
+                "ep_steps": jnp.zeros((), jnp.int32)}
         return brax_base.State(pipeline_state=data, obs=obs, reward=jnp.zeros(()), done=jnp.zeros(()),
                                metrics=metrics, info=info)
 
@@ -126,13 +127,13 @@ class StairClimbEnv(brax_base.Env):
         obs = jnp.where(finite, obs, jnp.zeros_like(obs))
         steps = state.info["ep_steps"] + 1
         v = task.judge_step(com_before, meas.com, meas.feet, goal, res.outcome == gait.FELL, finite,
-                            state.info["passed"], steps, self._last_riser, cfg.task)
+                            state.info["passed"], state.info["best_x"], steps, self._last_riser, cfg.task)
         done = v.fell | v.success
         metrics = {f"reward/{n}": x for n, x in zip(task.StepReward._fields, v.terms)}
         metrics.update(success=v.success.astype(jnp.float32), fell=v.fell.astype(jnp.float32),
                        blowup=v.blowup.astype(jnp.float32), height=height, com_x=v.com[0],
                        physics_steps=res.physics_steps.astype(jnp.float32))
-        info = {**state.info, "passed": v.passed, "ep_steps": steps}
+        info = {**state.info, "passed": v.passed, "best_x": v.best_x, "ep_steps": steps}
         return state.replace(pipeline_state=data, obs=obs, reward=v.reward, done=done.astype(jnp.float32),
                              metrics=metrics, info=info)
 
@@ -171,7 +172,7 @@ class FreshAutoResetWrapper(brax_training.Wrapper):
         pipeline_state = jax.tree.map(pick, fresh.pipeline_state, state.pipeline_state)
         obs = pick(fresh.obs, state.obs)
         info = dict(state.info)
-        for k in ("height", "passed", "ep_steps"):
+        for k in ("height", "passed", "best_x", "ep_steps"):
             info[k] = pick(fresh.info[k], state.info[k])
         info["rng"] = pick(fresh.info["rng"], jax.vmap(lambda k: jax.random.split(k)[0])(state.info["rng"]))
         info["finished"] = finished

@@ -41,14 +41,20 @@ class TaskConfig:
     r_x_rate: float = 5.0
     r_nm: float = -0.1  # eq. 5, when forward progress < min_progress
     min_progress: float = 0.015  # [m]
-    # r_x only for a step that moved forward by >= min_progress (eq. 5 then pays r_nm instead). The
-    # paper's stated aim for eq. 5 is "to prevent the robot from standing still"; paid on every step,
-    # r_x exceeds |r_nm| past x ~ 0.2 m and standing still pays: our first H100 run learned to walk
-    # to the stair and then hold a refused step for the rest of the episode (docs/RESULTS.md).
+    # Forward progress is measured from the furthest CoM x of the episode so far ("best"), and r_x is
+    # paid only for a step that made progress (eq. 5 pays r_nm instead). The literal reading - progress
+    # from the previous step, r_x on every step: progress_from="previous", forward_needs_progress=False -
+    # pays a robot for standing still (r_x > |r_nm| past x ~ 0.2 m) and, gated per step only, for
+    # rocking its CoM back and forth; our first H100 run learnt exactly that (docs/RESULTS.md).
+    progress_from: str = "best"  # "best" | "previous"
     forward_needs_progress: bool = True
     r_stair: float = 200.0  # eq. 6: r_stair / steps when all four feet have passed the stair
     max_steps: int = 120  # macro-steps per episode
     success_tolerance: float = 0.0  # [m] CoM x >= target_x - tolerance counts as reaching it
+
+    def __post_init__(self):
+        if self.progress_from not in ("best", "previous"):
+            raise ValueError(f"progress_from must be 'best' or 'previous', got {self.progress_from!r}")
 
 
 class StepReward(NamedTuple):
@@ -92,13 +98,14 @@ def feet_on_top(feet, last_riser_x, top_z):
     return xp.all(past & high)
 
 
-def step_reward(com_before, com_after, goal, fell, passed_now, steps, cfg: TaskConfig) -> StepReward:
-    """Reward terms of one macro-step; `passed_now`: the feet passed the stair in this step;
+def step_reward(ref_x, com_after, goal, fell, passed_now, steps, cfg: TaskConfig) -> StepReward:
+    """Reward terms of one macro-step. ref_x: () the x [m] progress counts from (`progress_reference`);
+    com_after (3,), goal (3,) [m]; `passed_now`: the feet passed the stair in this step;
     steps: macro-steps taken in the episode so far, this one included."""
     xp = xp_of(com_after)
     zero = 0.0 * com_after[0]
     lateral = xp.where(xp.abs(com_after[1] - goal[1]) > cfg.y_tolerance, cfg.r_y, zero)
-    stood_still = com_after[0] - com_before[0] < cfg.min_progress
+    stood_still = com_after[0] - ref_x < cfg.min_progress
     forward = cfg.r_x_scale * xp.exp(cfg.r_x_rate * (com_after[0] / goal[0] - 1.0))
     if cfg.forward_needs_progress:
         forward = xp.where(stood_still, zero, forward)
@@ -123,24 +130,31 @@ class Verdict(NamedTuple):
     blowup: object  # () bool, non-finite state
     success: object  # () bool
     passed: object  # () bool, all four feet have passed the stair (in this step or before)
+    best_x: object  # () furthest CoM x of the episode so far [m]
 
 
-def judge_step(com_before, com_after, feet, goal, step_fell, finite, passed_before, steps, last_riser_x,
-               cfg: TaskConfig) -> Verdict:
+def progress_reference(com_before, best_x, cfg: TaskConfig):
+    """() the x [m] a step's forward progress counts from: the episode's furthest x, or the last one."""
+    return best_x if cfg.progress_from == "best" else com_before[0]
+
+
+def judge_step(com_before, com_after, feet, goal, step_fell, finite, passed_before, best_x, steps,
+               last_riser_x, cfg: TaskConfig) -> Verdict:
     """Rewards and termination of one macro-step. com_before/after (3,), feet (4, 3), goal (3,) [m];
     step_fell: the stable step's outcome was FELL; finite: the new state is all finite;
-    passed_before: the feet had passed the stair already; steps: macro-steps so far, this one included."""
+    passed_before: the feet had passed the stair already; best_x: furthest CoM x so far [m] (the
+    start x at an episode's start); steps: macro-steps so far, this one included."""
     xp = xp_of(com_after, feet)
     blowup = xp.logical_not(xp.asarray(finite))
     com = xp.where(blowup, com_before, com_after)
     fell = xp.logical_or(step_fell, blowup)
     on_top = xp.logical_and(feet_on_top(feet, last_riser_x, goal[2]), xp.logical_not(blowup))
     passed_now = xp.logical_and(on_top, xp.logical_not(passed_before))
-    terms = step_reward(com_before, com, goal, fell, passed_now, steps, cfg)
+    terms = step_reward(progress_reference(com_before, best_x, cfg), com, goal, fell, passed_now, steps, cfg)
     success = xp.logical_and(reached_goal(com, goal, on_top, cfg), xp.logical_not(fell))
     reward = xp.where(blowup, cfg.r_fall, terms.total())
     return Verdict(terms=terms, reward=reward, com=com, fell=fell, blowup=blowup, success=success,
-                   passed=xp.logical_or(passed_before, on_top))
+                   passed=xp.logical_or(passed_before, on_top), best_x=xp.maximum(best_x, com[0]))
 
 
 def step_to_action(leg, dx, dy, h, cfg: gait.StableStepConfig):

@@ -46,23 +46,45 @@ def test_action_mapping_at_the_bin_edges():
 def test_each_reward_term_on_constructed_states():
     goal = np.array([1.5, 0.0, 0.1])
     still = np.array([0.3, 0.0, 0.27])
-    r = task.step_reward(still, still, goal, False, False, 10, TASK)
+    r = task.step_reward(0.3, still, goal, False, False, 10, TASK)
     assert r.fall == 0 and r.lateral == 0 and r.stair == 0
     assert r.no_move == -0.1  # eq. 5: moved less than 1.5 cm
     assert r.forward == 0.0  # standing still earns no r_x
-    ungated = task.TaskConfig(forward_needs_progress=False)
-    assert task.step_reward(still, still, goal, False, False, 10, ungated).forward == pytest.approx(
+    literal = task.TaskConfig(progress_from="previous", forward_needs_progress=False)
+    assert task.step_reward(0.3, still, goal, False, False, 10, literal).forward == pytest.approx(
         10 * np.exp(5 * (0.3 / 1.5 - 1)))  # eq. 4 on every step (the literal reading)
     moved = still + [0.02, 0.3, 0.0]
-    r = task.step_reward(still, moved, goal, True, True, 40, TASK)
+    r = task.step_reward(0.3, moved, goal, True, True, 40, TASK)
     assert r.forward == pytest.approx(10 * np.exp(5 * (0.32 / 1.5 - 1)))  # eq. 4
     assert r.fall == -0.3  # eq. 2
     assert r.lateral == -0.3  # eq. 3: |y - y_target| = 0.3 > 0.25
     assert r.no_move == 0.0
     assert r.stair == pytest.approx(200 / 40)  # eq. 6
-    at_goal = np.array([1.5, 0.0, 0.37])  # moved 1.2 m: r_x = 10
-    assert task.step_reward(still, at_goal, goal, False, False, 1, TASK).forward == pytest.approx(10.0)
+    at_goal = np.array([1.5, 0.0, 0.37])
+    assert task.step_reward(0.3, at_goal, goal, False, False, 1, TASK).forward == pytest.approx(10.0)
     assert float(r.total()) == pytest.approx(sum(float(v) for v in r))
+
+
+def test_progress_counts_from_the_furthest_x_so_rocking_earns_nothing():
+    """CoM x over five steps: 0.30 -> 0.40 -> 0.30 -> 0.40 -> 0.45. Only new ground pays r_x."""
+    goal, feet = np.array([1.5, 0.0, 0.1]), np.zeros((4, 3))
+    xs = [0.30, 0.40, 0.30, 0.40, 0.45]
+
+    def run(cfg):
+        best, paid = xs[0], []
+        for k in range(1, len(xs)):
+            v = task.judge_step(np.array([xs[k - 1], 0, 0.27]), np.array([xs[k], 0, 0.27]), feet, goal, False, True,
+                                False, best, k, 0.5, cfg)
+            best = float(v.best_x)
+            paid.append((float(v.terms.forward) > 0, float(v.terms.no_move)))
+        return paid, best
+
+    paid, best = run(TASK)
+    assert paid == [(True, 0.0), (False, -0.1), (False, -0.1), (True, 0.0)] and best == 0.45
+    per_step, _ = run(task.TaskConfig(progress_from="previous"))
+    assert per_step == [(True, 0.0), (False, -0.1), (True, 0.0), (True, 0.0)]  # rocking pays per step
+    with pytest.raises(ValueError, match="progress_from"):
+        task.TaskConfig(progress_from="start")
 
 
 def test_observation_layout():
