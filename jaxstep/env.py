@@ -6,7 +6,8 @@ Observation (`task.OBS_LAYOUT`, 22 floats, world frame, blind: no stair height, 
   [6:18]  foot-tip positions FR, FL, RR, RL, (x, y, z) each [m]
   [18:22] vertical foot forces, divided by the largest of the four (max-normalised, section 3.6)
 Action (`task.ACTION_LAYOUT`) in [-1, 1]^4: leg bin, dx, dy, h mapped onto the paper's ranges.
-Reward: eqs. 2-6 (`task.step_reward`), each term in `metrics`. Termination: fall, success, or a
+Reward: eqs. 2-6 (`task.step_reward`; forward progress counts from the episode's furthest CoM x,
+`TaskConfig.progress_from`), each term in `metrics`. Termination: fall, success, or a
 physics blow-up (NaN/inf: counted in `metrics['blowup']`, ended as a fall); `EpisodeWrapper`
 truncates at `TaskConfig.max_steps`.
 
