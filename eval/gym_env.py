@@ -44,8 +44,8 @@ class StairClimbGymEnv(gymnasium.Env):
         self.cfg = episode.EpisodeConfig(stairs=scfg, start_xy_noise=start_xy_noise, start_yaw_noise=start_yaw_noise)
         self.scene = episode.Scene(scfg)
         self.task = episode.CpuTask(self.scene, self.cfg)
-        bound = np.full(task.OBS_SIZE, POSITION_BOUND, dtype=np.float32)
-        bound[-4:] = 1.0  # max-normalised foot forces
+        bound = np.concatenate([np.full(w, 1.0 if unit == "1" else POSITION_BOUND, dtype=np.float32)
+                                for _, w, unit in task.OBS_LAYOUT])  # metres, or max-normalised forces
         self.observation_space = spaces.Box(-bound, bound, dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(task.ACTION_SIZE,), dtype=np.float32)
         self._size, self._renderer = (width, height), None
