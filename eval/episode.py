@@ -35,12 +35,16 @@ class Scene:
         self.ids = stairs.SceneIds.from_model(self.model, cfg.n_steps)
 
 
+def draw_start_noise(cfg: EpisodeConfig, rng: np.random.Generator) -> tuple[np.ndarray, float]:
+    """A start perturbation drawn from `rng`: (xy offset (2,) [m], yaw [rad])."""
+    xy = rng.uniform(-cfg.start_xy_noise, cfg.start_xy_noise, size=2)
+    return xy, float(rng.uniform(-cfg.start_yaw_noise, cfg.start_yaw_noise))
+
+
 def start_noise(cfg: EpisodeConfig, seed: int) -> tuple[np.ndarray, float]:
     """The seeded start perturbation of episode `seed`: (xy offset (2,) [m], yaw [rad]).
     Shared by the CPU episodes and the MJX sweep, so both start episode `seed` identically."""
-    rng = np.random.default_rng(seed)
-    xy = rng.uniform(-cfg.start_xy_noise, cfg.start_xy_noise, size=2)
-    return xy, float(rng.uniform(-cfg.start_yaw_noise, cfg.start_yaw_noise))
+    return draw_start_noise(cfg, np.random.default_rng(seed))
 
 
 def start_pose(scene: Scene, cfg: stairs.StairsConfig, height: float, xy, yaw: float) -> None:
@@ -73,7 +77,6 @@ class CpuTask:
 
     def __init__(self, scene: Scene, cfg: EpisodeConfig):
         self.scene, self.cfg = scene, cfg
-        self.last_riser = cfg.stairs.riser_x + (cfg.stairs.n_steps - 1) * cfg.stairs.tread
         self.height, self.goal, self.steps, self.passed, self.best_x = 0.0, np.zeros(3), 0, False, 0.0
         self.meas = None
 
@@ -94,11 +97,9 @@ class CpuTask:
         res = cpu_step.stable_step(sc.model, sc.data, int(leg), dx, dy, h, cfg.step, sc.ids, on_tick)
         self.steps += 1
         obs, self.meas = observe(sc, self.goal)
-        finite = bool(np.all(np.isfinite(obs)) and np.all(np.isfinite(sc.data.qpos)) and np.all(np.isfinite(sc.data.qvel)))
-        if not finite:
-            obs = np.zeros_like(obs)
+        obs, finite = task.finite_observation(obs, sc.data.qpos, sc.data.qvel)
         v = task.judge_step(com_before, self.meas.com, self.meas.feet, self.goal, res.outcome == gait.FELL, finite,
-                            self.passed, self.best_x, self.steps, self.last_riser, cfg.task)
+                            self.passed, self.best_x, self.steps, cfg.stairs.last_riser_x, cfg.task)
         self.passed, self.best_x = bool(v.passed), float(v.best_x)
         return StepOutcome(obs=obs, verdict=v, result=res)
 

@@ -55,10 +55,7 @@ class StairClimbGymEnv(gymnasium.Env):
         options = options or {}
         lo, hi = self.height_range
         h = float(options["height"]) if "height" in options else float(self.np_random.uniform(lo, hi))
-        n_xy, n_yaw = self.cfg.start_xy_noise, self.cfg.start_yaw_noise
-        xy = self.np_random.uniform(-n_xy, n_xy, size=2)
-        yaw = float(self.np_random.uniform(-n_yaw, n_yaw))
-        obs = self.task.reset(h, xy, yaw)
+        obs = self.task.reset(h, *episode.draw_start_noise(self.cfg, self.np_random))
         return obs.astype(np.float32), {"height": h}
 
     def step(self, action):

@@ -66,7 +66,6 @@ class StairClimbEnv(brax_base.Env):
         d = mujoco.MjData(self.mj_model)
         stairs.reset_standing(self.mj_model, d, 0.0, cfg.stairs)
         self._data0 = mjx.put_data(self.mj_model, d)
-        self._last_riser = cfg.stairs.riser_x + (cfg.stairs.n_steps - 1) * cfg.stairs.tread
 
     @property
     def observation_size(self) -> int:
@@ -124,11 +123,10 @@ class StairClimbEnv(brax_base.Env):
         com_before = measure(self.ids, state.pipeline_state).com
         data, res = stable_step(self.mjx_model, state.pipeline_state, leg, dx, dy, h, cfg.step, self.ids)
         obs, meas, goal = self._observe(data, height)
-        finite = jnp.all(jnp.isfinite(obs)) & jnp.all(jnp.isfinite(data.qpos)) & jnp.all(jnp.isfinite(data.qvel))
-        obs = jnp.where(finite, obs, jnp.zeros_like(obs))
+        obs, finite = task.finite_observation(obs, data.qpos, data.qvel)
         steps = state.info["ep_steps"] + 1
         v = task.judge_step(com_before, meas.com, meas.feet, goal, res.outcome == gait.FELL, finite,
-                            state.info["passed"], state.info["best_x"], steps, self._last_riser, cfg.task)
+                            state.info["passed"], state.info["best_x"], steps, cfg.stairs.last_riser_x, cfg.task)
         done = v.fell | v.success
         metrics = {f"reward/{n}": x for n, x in zip(task.StepReward._fields, v.terms)}
         metrics.update(success=v.success.astype(jnp.float32), fell=v.fell.astype(jnp.float32),

@@ -83,6 +83,13 @@ def action_to_step(action, cfg: gait.StableStepConfig):
     return leg, scale(u[1], cfg.dx_range), scale(u[2], cfg.dy_range), scale(u[3], cfg.h_range)
 
 
+def finite_observation(obs, qpos, qvel):
+    """(obs, finite): obs zeroed unless obs, qpos and qvel are all finite (a physics blow-up)."""
+    xp = xp_of(obs, qpos, qvel)
+    finite = xp.all(xp.isfinite(obs)) & xp.all(xp.isfinite(qpos)) & xp.all(xp.isfinite(qvel))
+    return xp.where(finite, obs, xp.zeros_like(obs)), finite
+
+
 def observation(goal, com, feet, foot_fz):
     """goal (3,), com (3,), feet (4, 3) [m], foot_fz (4,) [N] -> (OBS_SIZE,) observation."""
     xp = xp_of(com, feet, foot_fz)

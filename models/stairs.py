@@ -39,15 +39,19 @@ class StairsConfig:
     target_x: float = 1.5  # [m] x of the goal on the top platform (paper eq. 4)
     max_height: float = 0.25  # [m] largest step height the scene is meant for (validation only)
 
+    @property
+    def last_riser_x(self) -> float:
+        """[m] x of the flight's last riser (the edge of the top platform)."""
+        return self.riser_x + (self.n_steps - 1) * self.tread
+
     def __post_init__(self):
         if self.n_steps < 1:
             raise ValueError(f"n_steps must be >= 1, got {self.n_steps}")
         if self.tread <= 0.05:
             raise ValueError(f"tread must be > 0.05 m, got {self.tread}")
-        top_riser = self.riser_x + (self.n_steps - 1) * self.tread
-        if top_riser > self.target_x - 0.35:
+        if self.last_riser_x > self.target_x - 0.35:
             raise ValueError(
-                f"the flight's last riser at x={top_riser:.2f} m leaves no room for the robot on the "
+                f"the flight's last riser at x={self.last_riser_x:.2f} m leaves no room for the robot on the "
                 f"top platform before the target at x={self.target_x:.2f} m (need >= 0.35 m)"
             )
 

@@ -171,6 +171,10 @@ def make_chunk(parts: SacParts):
     return jax.jit(chunk, donate_argnums=0)
 
 
-def env_steps(rs: RunState) -> int:
-    u = rs.training.env_steps
+def as_int(u: types.UInt64) -> int:
+    """A Brax UInt64 counter as a Python int."""
     return int(u.hi) * 2**32 + int(u.lo)
+
+
+def env_steps(rs: RunState) -> int:
+    return as_int(rs.training.env_steps)

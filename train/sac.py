@@ -138,7 +138,7 @@ def train(cfg: TrainConfig) -> dict:
     plot_curves(episodes, out)
     recent = episodes[-200:]
     summary = {"env_steps": step, "episodes": len(episodes), "wall_s": time.time() - t0,
-               "gradient_steps": int(rs.training.gradient_steps.hi) * 2**32 + int(rs.training.gradient_steps.lo),
+               "gradient_steps": loop.as_int(rs.training.gradient_steps),
                "stopped_early": stopped_early,
                "success_rate_last_200": float(np.mean([e["success"] for e in recent])) if recent else None,
                "return_last_200": float(np.mean([e["return"] for e in recent])) if recent else None}
