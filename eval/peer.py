@@ -81,7 +81,7 @@ def _wait(name, proc_t0_log, walls):
     walls[name] = time.time() - t0
     log.close()
     if rc != 0:
-        raise RuntimeError(f"{name} training failed with exit status {rc}: see its log")
+        raise RuntimeError(f"{name} training failed with exit status {rc}: see {log.name}")
 
 
 def _side(name: str, out: Path, process_wall: float) -> dict:
@@ -116,7 +116,10 @@ def main(argv=None) -> int:
         return fail(e)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    walls = _train(_commands(args, out), out, args.concurrent)
+    try:
+        walls = _train(_commands(args, out), out, args.concurrent)
+    except RuntimeError as e:
+        return fail(e)
     policies = {"jaxstep": ("npz", str(out / "jaxstep" / "policy.npz")), "sb3": ("sb3", str(out / "sb3" / "sb3_sac.zip"))}
     jobs = [(name, h) for name in policies for h in EVAL_HEIGHTS]
     with ProcessPoolExecutor(max_workers=min(args.workers, len(jobs))) as pool:

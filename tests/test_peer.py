@@ -47,3 +47,10 @@ def test_report_table_has_both_sides():
 def test_bad_minutes_fail_with_one_line():
     res = subprocess.run([sys.executable, "-m", "eval.peer", "--minutes", "0"], capture_output=True, text=True, timeout=60)
     assert res.returncode == 2 and res.stderr.strip().count("\n") == 0 and "--minutes" in res.stderr
+
+
+def test_a_failing_training_side_fails_with_one_line(tmp_path):
+    res = subprocess.run([sys.executable, "-m", "eval.peer", "--minutes", "0.1", "--out", str(tmp_path),
+                          "--jaxstep-args", "--num-envs 0"], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and res.stderr.strip().count("\n") == 0 and "jaxstep.log" in res.stderr
+    assert "--num-envs must be > 0" in (tmp_path / "jaxstep.log").read_text()
