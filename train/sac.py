@@ -2,8 +2,8 @@
 
 Writes into --out: `checkpoints/` (orbax, every --checkpoint-every env steps and at the end: networks,
 optimiser states, alpha, step counters, the environments' states, the PRNG key and, when it fits,
-the replay buffer), `tb/` (TensorBoard events), `episodes.json` (every finished episode),
-`policy.npz` (the exported actor for `eval.run`), `success_rate.png` and `return.png` (the paper's
+the replay buffer), `tb/` (TensorBoard events), `episodes.json` (every finished episode) and
+`policy.npz` (the exported actor for `eval.run`; both rewritten at every checkpoint), `success_rate.png` and `return.png` (the paper's
 Figs. 8-9), `config.json` and `summary.json`. `--resume` continues from the latest complete checkpoint.
 """
 
@@ -98,10 +98,14 @@ def train(cfg: TrainConfig) -> dict:
     t0, last_ckpt, wall_limit = time.time(), step, cfg.max_minutes * 60.0
     with_buffer = cfg.save_buffer and ckpt.buffer_megabytes(rs) <= cfg.max_buffer_mb
 
-    def save():
+    def save(complete=False):
+        """Checkpoint, and export the policy and episode records so far (usable while training runs)."""
         meta = {"config": dataclasses.asdict(cfg), "env_steps": step, "episodes": episodes,
                 "wall_s": wall0 + time.time() - t0}
         ckpt.save(mngr, step, rs, meta, with_buffer)
+        ckpt.dump_json(out / "episodes.json", episodes)
+        export_policy(out / "policy.npz", rs.training.normalizer_params, rs.training.policy_params, cfg, cfg.seed,
+                      extra={"env_steps": step, "complete": complete})
 
     stopped_early = False
     while step < cfg.num_timesteps:
@@ -130,11 +134,8 @@ def train(cfg: TrainConfig) -> dict:
         if wall_limit and time.time() - t0 >= wall_limit and step < cfg.num_timesteps:
             stopped_early = True
             break
-    save()
+    save(complete=not stopped_early)
     logger.close()
-    ckpt.dump_json(out / "episodes.json", episodes)
-    export_policy(out / "policy.npz", rs.training.normalizer_params, rs.training.policy_params, cfg, cfg.seed,
-                  extra={"env_steps": step, "complete": not stopped_early})
     plot_curves(episodes, out)
     recent = episodes[-200:]
     summary = {"env_steps": step, "episodes": len(episodes), "wall_s": time.time() - t0,
