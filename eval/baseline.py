@@ -10,6 +10,8 @@ import dataclasses
 import numpy as np
 
 from jaxstep import gait, task
+from jaxstep import kinematics as K
+from models import stairs
 
 CRAWL_ORDER = (2, 0, 3, 1)  # RR, FR, RL, FL
 
@@ -29,3 +31,46 @@ class BaselinePolicy:
         leg = self.order[step % len(self.order)]
         return task.step_to_action(leg, np.float64(self.dx), np.float64(self.dy), np.float64(self.h),
                                    self.step_cfg)
+
+
+@dataclasses.dataclass(frozen=True)
+class EdgeAwareCrawl:
+    """The same crawl, but each foot's step is chosen from its own x so that it never lands on an edge.
+
+    Knows where the risers are in x (a fixed layout, as the goal is), not how high they are. A foot
+    far from its next riser steps dx = 0.10 m with h = 0.10 m, but stops `approach` short of the riser;
+    from there it crosses in one step with the riser under the parabola's apex (h = 0.20 m), landing
+    at least `clearance` past the edge. Not the paper's ablation: a reference for what foot
+    placement alone buys on this robot."""
+
+    stairs_cfg: stairs.StairsConfig = stairs.StairsConfig()
+    approach: float = 0.10  # [m] where a foot waits before its crossing step, short of the riser
+    clearance: float = 0.06  # [m] how far past the edge a crossing step lands, at least
+    over: float = 0.03  # [m] a foot this far past a riser counts as over it
+    order: tuple = CRAWL_ORDER
+    step_cfg: gait.StableStepConfig = gait.StableStepConfig()
+    name: str = "edge-aware"
+
+    def foot_step(self, foot_x):
+        """foot_x: (B,) foot x [m] (NumPy or JAX) -> (dx, h): (B,) each [m]."""
+        xp = K.xp_of(foot_x)
+        c, (lo, hi) = self.stairs_cfg, self.step_cfg.dx_range
+        risers = c.riser_x + c.tread * xp.arange(c.n_steps)
+        gaps = risers[None, :] - foot_x[:, None]
+        gap = xp.min(xp.where(gaps > -self.over, gaps, xp.inf), axis=1)  # to the next riser; inf past the last
+        far = gap - self.approach > 0.08  # a normal step ends near or short of the waiting point
+        closing = gap > self.approach + 0.03
+        dx = xp.where(far, 0.10, xp.where(closing, gap - self.approach,
+                                            xp.maximum(2.0 * gap, gap + self.clearance)))
+        h = xp.where(far | closing, 0.10, self.step_cfg.h_range[1])
+        return xp.clip(xp.where(xp.isfinite(gap), dx, 0.10), lo, hi), h
+
+    def actions(self, obs, step):
+        """obs: (B, OBS_SIZE), step: macro-step index -> (B, 4) actions in [-1, 1] (NumPy or JAX)."""
+        leg = K.xp_of(obs).asarray(self.order)[step % len(self.order)]  # step may be traced
+        dx, h = self.foot_step(obs[:, 6 + 3 * leg])
+        zero = 0.0 * dx
+        return task.step_to_action(leg + zero, dx, zero, h, self.step_cfg).T
+
+    def act(self, obs: np.ndarray, step: int) -> np.ndarray:
+        return self.actions(np.asarray(obs, dtype=np.float64)[None, :], step)[0]

@@ -24,7 +24,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = ArgumentParser(prog="python -m eval.run", description=__doc__,
                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--policy", default="baseline",
-                   help="'baseline' (scripted crawl) or the path of an exported policy (.npz)")
+                   help="'baseline' (the scripted crawl), 'edge-aware' (the crawl with edge-aware foot placement) "
+                        "or the path of an exported policy (.npz)")
     p.add_argument("--height", type=float, default=0.10, help="step height [m]")
     p.add_argument("--stairs", type=int, default=1, help="number of steps of the flight")
     p.add_argument("--tread", type=float, default=0.3, help="tread of the flight [m]")
@@ -34,10 +35,13 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+SCRIPTED = {"baseline": baseline.BaselinePolicy, "edge-aware": baseline.EdgeAwareCrawl}
+
+
 def load_policy(spec: str):
-    """'baseline' or the path of an exported policy file."""
-    if spec == "baseline":
-        return baseline.BaselinePolicy()
+    """'baseline', 'edge-aware' or the path of an exported policy file."""
+    if spec in SCRIPTED:
+        return SCRIPTED[spec]()
     path = Path(spec)
     if not path.is_file():
         raise ValueError(f"policy file not found: {spec}")

@@ -5,8 +5,8 @@
 
 `--backend mjx` runs every (height, episode) pair as one vmapped batch (GPU if present, else CPU);
 `--backend cpu` runs the CPU MuJoCo twin episode by episode. Episode i of every height uses seed
-(seed + i), with the same start perturbation on both backends. With an exported policy the scripted
-baseline is swept too, for comparison. Writes OUT/sweep.csv and OUT/sweep.png (success rate and falls
+(seed + i), with the same start perturbation on both backends. The scripted policies named by
+--compare (default: the baseline crawl) are swept beside it. Writes OUT/sweep.csv and OUT/sweep.png (success rate and falls
 against height, the policy's training height range shaded).
 """
 
@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from eval import baseline, episode
-from eval.run import load_policy
+from eval.run import SCRIPTED, load_policy
 from jaxstep.cli import ArgumentParser, fail, require_positive
 from models import stairs
 
@@ -66,6 +66,8 @@ def _jax_policy(policy):
     if isinstance(policy, baseline.BaselinePolicy):
         table = jnp.stack([jnp.asarray(policy.act(None, k), jnp.float32) for k in range(len(policy.order))])
         return lambda obs, step: jnp.broadcast_to(table[step % len(policy.order)], (obs.shape[0], task.ACTION_SIZE))
+    if isinstance(policy, baseline.EdgeAwareCrawl):
+        return policy.actions
     ws = [jnp.asarray(w, jnp.float32) for w in policy.weights]
     bs = [jnp.asarray(b, jnp.float32) for b in policy.biases]
     mean, std = jnp.asarray(policy.obs_mean, jnp.float32), jnp.asarray(policy.obs_std, jnp.float32)
@@ -140,7 +142,9 @@ def plot(rows: list[dict], path: Path, train_range=(0.05, 0.15)) -> None:
 
 def main(argv=None) -> int:
     p = ArgumentParser(prog="python -m eval.sweep", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--policy", default="baseline", help="'baseline' or an exported policy (.npz)")
+    p.add_argument("--policy", default="baseline", help="'baseline', 'edge-aware' or an exported policy (.npz)")
+    p.add_argument("--compare", default="baseline",
+                   help="comma list of scripted policies swept beside it ('baseline', 'edge-aware'; '' for none)")
     p.add_argument("--heights", default="0.03:0.20:0.01", help="lo:hi:step or a comma list [m]")
     p.add_argument("--episodes", type=int, default=20, help="episodes per height")
     p.add_argument("--backend", choices=("mjx", "cpu"), default="mjx")
@@ -151,9 +155,13 @@ def main(argv=None) -> int:
         heights = parse_heights(args.heights)
         require_positive("--episodes", args.episodes)
         policy = load_policy(args.policy)
+        names = [n for n in args.compare.split(",") if n and n != args.policy]
+        unknown = [n for n in names if n not in SCRIPTED]
+        if unknown:
+            raise ValueError(f"--compare takes {', '.join(SCRIPTED)}; got {', '.join(unknown)}")
     except (ValueError, OSError) as e:
         return fail(e)
-    policies = [policy] if args.policy == "baseline" else [policy, baseline.BaselinePolicy()]
+    policies = [policy] + [SCRIPTED[n]() for n in names]
     run = sweep_mjx if args.backend == "mjx" else sweep_cpu
     layout = stairs.StairsConfig()
     rows = [r for pol in policies for r in run(pol, heights, args.episodes, args.seed, layout)]
@@ -166,7 +174,7 @@ def main(argv=None) -> int:
     tc = getattr(policy, "header", {}).get("train_config", {})
     plot(rows, out / "sweep.png", (tc.get("height_min", 0.05), tc.get("height_max", 0.15)))
     for r in rows:
-        print(f"{r['policy']:>9} {100 * r['height']:5.1f} cm  success {100 * r['success_rate']:5.1f} %  "
+        print(f"{r['policy']:>10} {100 * r['height']:5.1f} cm  success {100 * r['success_rate']:5.1f} %  "
               f"falls {r['falls']}/{r['episodes']}")
     print(f"wrote {out / 'sweep.csv'} and {out / 'sweep.png'}")
     return 0

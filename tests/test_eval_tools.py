@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from eval import baseline, sweep, table4
+from eval import baseline, episode, sweep, table4
 from models import stairs
 from tests.test_train import ROOT
 
@@ -22,6 +22,42 @@ def test_sweep_backends_agree_for_the_scripted_baseline():
     key = [(r["height"], r["success_rate"], r["falls"]) for r in cpu]
     assert key == [(r["height"], r["success_rate"], r["falls"]) for r in mjx]
     assert cpu[0]["success_rate"] == 1.0 and cpu[1]["success_rate"] == 0.0  # both outcomes are exercised
+
+
+def test_edge_aware_crawl_acts_the_same_in_numpy_and_in_jit():
+    import jax
+    import jax.numpy as jnp
+
+    pol = baseline.EdgeAwareCrawl()
+    obs = np.random.default_rng(0).uniform(-0.2, 0.9, size=(64, 22))
+    jitted = jax.jit(pol.actions)
+    for step in range(4):
+        np.testing.assert_allclose(np.asarray(jitted(jnp.asarray(obs, jnp.float32), step)),
+                                   pol.actions(obs, step), atol=1e-5)
+        assert np.allclose(pol.act(obs[0], step), pol.actions(obs, step)[0])
+
+
+def test_edge_aware_crawl_climbs_the_stair_the_fixed_crawl_falls_from():
+    cfg = episode.EpisodeConfig(height=0.15)
+    scene = episode.Scene(cfg.stairs)
+    edge = episode.run_episode(baseline.EdgeAwareCrawl(), scene, cfg, seed=0)
+    fixed = episode.run_episode(baseline.BaselinePolicy(), scene, cfg, seed=0)
+    assert edge["success"] and not edge["fell"]
+    assert fixed["fell"] and not fixed["success"]
+
+
+def test_edge_aware_crossing_step_puts_the_riser_under_the_apex():
+    pol = baseline.EdgeAwareCrawl()
+    riser = pol.stairs_cfg.riser_x
+    dx, h = pol.foot_step(np.array([riser - 0.09, riser - 0.5, riser + 0.2]))
+    assert np.isclose(dx[0], 0.18) and h[0] == pol.step_cfg.h_range[1]  # apex over the riser
+    assert riser - 0.09 + dx[0] >= riser + pol.clearance  # lands past the edge
+    assert np.allclose(dx[1:], 0.10) and np.allclose(h[1:], 0.10)  # far before it, and past the last riser
+
+
+def test_sweep_rejects_an_unknown_compare_policy(capsys):
+    assert sweep.main(["--policy", "baseline", "--compare", "edge-aware,nope", "--heights", "0.07"]) != 0
+    assert "--compare" in capsys.readouterr().err
 
 
 def test_sweep_cli_writes_csv_and_plot(tmp_path):
