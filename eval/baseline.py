@@ -66,9 +66,11 @@ class EdgeAwareCrawl:
         return xp.clip(xp.where(xp.isfinite(gap), dx, 0.10), lo, hi), h
 
     def actions(self, obs, step):
-        """obs: (B, OBS_SIZE), step: macro-step index -> (B, 4) actions in [-1, 1] (NumPy or JAX)."""
-        leg = K.xp_of(obs).asarray(self.order)[step % len(self.order)]  # step may be traced
-        dx, h = self.foot_step(obs[:, 6 + 3 * leg])
+        """obs: (B, OBS_SIZE), step: () or (B,) macro-step index of each episode (may be traced)
+        -> (B, 4) actions in [-1, 1] (NumPy or JAX)."""
+        xp = K.xp_of(obs, step)
+        leg = xp.asarray(self.order)[xp.asarray(step) % len(self.order)] + xp.zeros(obs.shape[0], dtype=int)
+        dx, h = self.foot_step(xp.take_along_axis(obs, (6 + 3 * leg)[:, None], axis=1)[:, 0])
         zero = 0.0 * dx
         return task.step_to_action(leg + zero, dx, zero, h, self.step_cfg).T
 

@@ -133,3 +133,20 @@ def test_bad_policy_files_are_refused_with_a_reason(tiny_parts, tmp_path):
     np.savez(tmp_path / "noheader.npz", w0=np.zeros((22, 8)))
     with pytest.raises(PolicyFileError, match="no header"):
         Policy.load(tmp_path / "noheader.npz")
+
+
+def test_demo_prefill_puts_the_scripted_crawl_into_the_replay_buffer(tiny_parts):
+    from eval.baseline import EdgeAwareCrawl
+    from train import loop
+
+    cfg, parts, _, _ = tiny_parts
+    rs = loop.init_state(parts, seed=0)
+    first_obs = np.asarray(rs.env.obs)
+    filled = loop.make_prefill(parts, EdgeAwareCrawl(), steps=2)(rs)
+    assert int(parts.replay.size(filled.buffer)) == 2 * cfg.num_envs
+    stored = parts.replay._unflatten_fn(filled.buffer.data[: cfg.num_envs])  # the first batched step
+    np.testing.assert_allclose(np.asarray(stored.observation), first_obs, atol=1e-6)
+    np.testing.assert_allclose(np.asarray(stored.action), EdgeAwareCrawl().actions(first_obs, 0), atol=1e-5)
+    assert int(filled.training.normalizer_params.count) == 2 * cfg.num_envs
+    assert np.all(np.asarray(filled.env.info["ep_steps"]) == 0)  # training starts on fresh episodes
+    assert loop.env_steps(filled) == 0  # demonstrations are not counted as training env steps

@@ -36,6 +36,7 @@ class TrainConfig:
     keep_checkpoints: int = dataclasses.field(default=3, metadata={"help": "checkpoints kept on disk"})
     save_buffer: bool = dataclasses.field(default=True, metadata={"help": "include the replay buffer in checkpoints when it is under --max-buffer-mb"})
     max_buffer_mb: float = dataclasses.field(default=512.0, metadata={"help": "largest replay buffer saved with a checkpoint [MB]"})
+    demo_steps: int = dataclasses.field(default=0, metadata={"help": "batched env steps of the scripted edge-aware crawl (eval.baseline.EdgeAwareCrawl) put into the replay buffer before training; 0: none (the paper's setup)"})
     max_minutes: float = dataclasses.field(default=0.0, metadata={"help": "stop (with a checkpoint) after this wall time; 0: no limit"})
     progress: bool = dataclasses.field(default=True, metadata={"help": "show a progress bar"})
 

@@ -131,6 +131,32 @@ def init_state(parts: SacParts, seed: int) -> RunState:
     return RunState(training=ts, env=env_state, buffer=parts.replay.init(k_buffer), key=key)
 
 
+def make_prefill(parts: SacParts, demo, steps: int):
+    """jit(run_state) -> run_state with `steps` batched env steps of the scripted policy `demo`
+    (`demo.actions(obs, episode_step)`) in the replay buffer and the normaliser, through Brax's
+    `acting.actor_step`; the envs are then reset, so no training episode starts mid-demonstration."""
+    env, replay = parts.env, parts.replay
+
+    def one_step(rs: RunState, _):
+        key, k_act, k_reset = jax.random.split(rs.key, 3)
+        steps_in_episode = rs.env.info["ep_steps"]
+
+        def policy(obs, _key):
+            return demo.actions(obs, steps_in_episode), {}
+
+        env_state, transitions = acting.actor_step(env, rs.env, policy, k_act, extra_fields=("truncation",))
+        ts = rs.training.replace(normalizer_params=running_statistics.update(rs.training.normalizer_params,
+                                                                             transitions.observation))
+        return RunState(training=ts, env=env_state, buffer=replay.insert(rs.buffer, transitions), key=key), None
+
+    def prefill(rs: RunState):
+        rs, _ = jax.lax.scan(one_step, rs, None, length=steps)
+        key, k_env = jax.random.split(rs.key)
+        return rs._replace(env=env.reset(jax.random.split(k_env, parts.cfg.num_envs)), key=key)
+
+    return jax.jit(prefill)
+
+
 def make_chunk(parts: SacParts):
     """jit(run_state) -> (run_state, logs): `steps_per_chunk` batched env steps, each followed by
     `grad_updates_per_step` SGD steps once the buffer holds `min_replay` transitions."""

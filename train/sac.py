@@ -83,14 +83,21 @@ def train(cfg: TrainConfig) -> dict:
     rs = loop.init_state(parts, cfg.seed)
     episodes: list[dict] = []
     wall0 = 0.0  # training wall time of the runs before this one (resume) [s]
+    demo_transitions = 0  # scripted transitions put into the replay buffer before training
     if cfg.resume:
         rs, meta, _ = ckpt.restore(mngr, rs)
         episodes = meta.get("episodes", [])
         wall0 = float(meta.get("wall_s", 0.0))
+        demo_transitions = int(meta.get("demo_transitions", 0))
         saved = meta.get("config", {})
         for name in ("num_envs", "hidden", "layers", "replay_size", "batch_size", "grad_updates_per_step"):
             if name in saved and saved[name] != getattr(cfg, name):
                 raise ValueError(f"--resume: {name} is {getattr(cfg, name)} but the checkpoint has {saved[name]}")
+    elif cfg.demo_steps:
+        from eval.baseline import EdgeAwareCrawl
+
+        rs = loop.make_prefill(parts, EdgeAwareCrawl(), cfg.demo_steps)(rs)
+        demo_transitions = cfg.demo_steps * cfg.num_envs
     (out / "config.json").write_text(json.dumps(dataclasses.asdict(cfg), indent=1))
     chunk = loop.make_chunk(parts)
     step = loop.env_steps(rs)
@@ -101,7 +108,7 @@ def train(cfg: TrainConfig) -> dict:
     def save(complete=False):
         """Checkpoint, and export the policy and episode records so far (usable while training runs)."""
         meta = {"config": dataclasses.asdict(cfg), "env_steps": step, "episodes": episodes,
-                "wall_s": wall0 + time.time() - t0}
+                "wall_s": wall0 + time.time() - t0, "demo_transitions": demo_transitions}
         ckpt.save(mngr, step, rs, meta, with_buffer)
         ckpt.dump_json(out / "episodes.json", episodes)
         export_policy(out / "policy.npz", rs.training.normalizer_params, rs.training.policy_params, cfg, cfg.seed,
@@ -139,7 +146,7 @@ def train(cfg: TrainConfig) -> dict:
     plot_curves(episodes, out)
     recent = episodes[-200:]
     summary = {"env_steps": step, "episodes": len(episodes), "wall_s": time.time() - t0,
-               "gradient_steps": loop.as_int(rs.training.gradient_steps),
+               "gradient_steps": loop.as_int(rs.training.gradient_steps), "demo_transitions": demo_transitions,
                "stopped_early": stopped_early,
                "success_rate_last_200": float(np.mean([e["success"] for e in recent])) if recent else None,
                "return_last_200": float(np.mean([e["return"] for e in recent])) if recent else None}
