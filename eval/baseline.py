@@ -38,12 +38,14 @@ class EdgeAwareCrawl:
     """The same crawl, but each foot's step is chosen from its own x so that it never lands on an edge.
 
     Knows where the risers are in x (a fixed layout, as the goal is), not how high they are. A foot
-    far from its next riser steps dx = 0.10 m with h = 0.10 m, but stops `approach` short of the riser;
+    far from its next riser takes steps of (`dx`, `h`), but stops `approach` short of the riser;
     from there it crosses in one step with the riser under the parabola's apex (h = 0.20 m), landing
     at least `clearance` past the edge. Not the paper's ablation: a reference for what foot
     placement alone buys on this robot."""
 
     stairs_cfg: stairs.StairsConfig = stairs.StairsConfig()
+    dx: float = 0.10  # [m] step length away from the risers
+    h: float = 0.10  # [m] apex height away from the risers
     approach: float = 0.10  # [m] where a foot waits before its crossing step, short of the riser
     clearance: float = 0.06  # [m] how far past the edge a crossing step lands, at least
     over: float = 0.03  # [m] a foot this far past a riser counts as over it
@@ -58,19 +60,20 @@ class EdgeAwareCrawl:
         risers = c.riser_x + c.tread * xp.arange(c.n_steps)
         gaps = risers[None, :] - foot_x[:, None]
         gap = xp.min(xp.where(gaps > -self.over, gaps, xp.inf), axis=1)  # to the next riser; inf past the last
-        far = gap - self.approach > 0.08  # a normal step ends near or short of the waiting point
+        far = gap - self.approach > self.dx - 0.02  # a normal step ends near or short of the waiting point
         closing = gap > self.approach + 0.03
-        dx = xp.where(far, 0.10, xp.where(closing, gap - self.approach,
-                                            xp.maximum(2.0 * gap, gap + self.clearance)))
-        h = xp.where(far | closing, 0.10, self.step_cfg.h_range[1])
-        return xp.clip(xp.where(xp.isfinite(gap), dx, 0.10), lo, hi), h
+        dx = xp.where(far, self.dx, xp.where(closing, gap - self.approach,
+                                               xp.maximum(2.0 * gap, gap + self.clearance)))
+        h = xp.where(far | closing, self.h, self.step_cfg.h_range[1])
+        return xp.clip(xp.where(xp.isfinite(gap), dx, self.dx), lo, hi), h
 
     def actions(self, obs, step):
         """obs: (B, OBS_SIZE), step: () or (B,) macro-step index of each episode (may be traced)
         -> (B, 4) actions in [-1, 1] (NumPy or JAX)."""
         xp = K.xp_of(obs, step)
         leg = xp.asarray(self.order)[xp.asarray(step) % len(self.order)] + xp.zeros(obs.shape[0], dtype=int)
-        dx, h = self.foot_step(xp.take_along_axis(obs, (6 + 3 * leg)[:, None], axis=1)[:, 0])
+        foot_x = task.obs_slice("feet").start + 3 * leg  # column of the moving foot's x
+        dx, h = self.foot_step(xp.take_along_axis(obs, foot_x[:, None], axis=1)[:, 0])
         zero = 0.0 * dx
         return task.step_to_action(leg + zero, dx, zero, h, self.step_cfg).T
 

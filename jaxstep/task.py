@@ -21,6 +21,16 @@ OBS_LAYOUT = (
     ("foot_forces", 4, "1"),  # vertical foot forces divided by their largest absolute value
 )
 OBS_SIZE = sum(w for _, w, _ in OBS_LAYOUT)
+
+
+def obs_slice(name: str) -> slice:
+    """Where the observation field `name` of OBS_LAYOUT lies in the observation vector."""
+    start = 0
+    for field, width, _ in OBS_LAYOUT:
+        if field == name:
+            return slice(start, start + width)
+        start += width
+    raise KeyError(f"no observation field {name!r}")
 ACTION_LAYOUT = (
     ("leg", "[-1, 1] -> four equal bins: FR, FL, RR, RL"),
     ("dx", "[-1, 1] -> dx_range [m]"),

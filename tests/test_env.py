@@ -93,6 +93,9 @@ def test_observation_layout():
     assert obs.shape == (task.OBS_SIZE,) == (22,)
     np.testing.assert_allclose(obs[6:18], feet.ravel())
     np.testing.assert_allclose(obs[18:], [0.25, 0.5, 1.0, 0.0])  # max-normalised
+    assert task.obs_slice("feet") == slice(6, 18) and task.obs_slice("foot_forces") == slice(18, 22)
+    with pytest.raises(KeyError, match="terrain"):
+        task.obs_slice("terrain")
     assert np.all(task.observation(obs[:3], obs[3:6], feet, np.zeros(4))[18:] == 0)  # no force: no NaN
 
 

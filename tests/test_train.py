@@ -39,6 +39,8 @@ def test_help_lists_the_flags():
     (["--height-min", "-0.05"], ">= 0"),
     (["--bogus"], "unrecognized"),
     (["--num-envs", "many"], "invalid int"),
+    (["--demo-steps", "-1"], "demo-steps"),
+    (["--demo-steps", "9", "--num-envs", "4", "--replay-size", "32"], "demo-steps"),
 ])
 def test_bad_cli_values_exit_2_with_one_line(args, words, tmp_path, capsys):
     with pytest.raises(SystemExit) as e:

@@ -36,7 +36,7 @@ class TrainConfig:
     keep_checkpoints: int = dataclasses.field(default=3, metadata={"help": "checkpoints kept on disk"})
     save_buffer: bool = dataclasses.field(default=True, metadata={"help": "include the replay buffer in checkpoints when it is under --max-buffer-mb"})
     max_buffer_mb: float = dataclasses.field(default=512.0, metadata={"help": "largest replay buffer saved with a checkpoint [MB]"})
-    demo_steps: int = dataclasses.field(default=0, metadata={"help": "batched env steps of the scripted edge-aware crawl (eval.baseline.EdgeAwareCrawl) put into the replay buffer before training; 0: none (the paper's setup)"})
+    demo_steps: int = dataclasses.field(default=0, metadata={"help": "batched env steps of the scripted edge-aware crawl (eval.baseline.EdgeAwareCrawl) put into the replay buffer before a fresh run (a resume restores its buffer instead); 0: none (the paper's setup)"})
     max_minutes: float = dataclasses.field(default=0.0, metadata={"help": "stop (with a checkpoint) after this wall time; 0: no limit"})
     progress: bool = dataclasses.field(default=True, metadata={"help": "show a progress bar"})
 
@@ -58,6 +58,9 @@ class TrainConfig:
             raise ValueError(f"--height-max must be <= 0.25 m, got {self.height_max}")
         if not 0.0 < self.discounting <= 1.0:
             raise ValueError(f"--discounting must be in (0, 1], got {self.discounting}")
+        if self.demo_steps < 0 or self.demo_steps * self.num_envs > self.replay_size:
+            raise ValueError(f"--demo-steps x --num-envs must be in [0, --replay-size], got "
+                             f"{self.demo_steps} x {self.num_envs}")
         if self.min_replay < 0 or self.min_replay > self.replay_size:
             raise ValueError(f"--min-replay must be in [0, --replay-size], got {self.min_replay}")
         if self.resume and not (Path(self.out) / "checkpoints").is_dir():

@@ -138,7 +138,7 @@ def make_prefill(parts: SacParts, demo, steps: int):
     env, replay = parts.env, parts.replay
 
     def one_step(rs: RunState, _):
-        key, k_act, k_reset = jax.random.split(rs.key, 3)
+        key, k_act = jax.random.split(rs.key)
         steps_in_episode = rs.env.info["ep_steps"]
 
         def policy(obs, _key):

@@ -89,6 +89,8 @@ def train(cfg: TrainConfig) -> dict:
         episodes = meta.get("episodes", [])
         wall0 = float(meta.get("wall_s", 0.0))
         demo_transitions = int(meta.get("demo_transitions", 0))
+        if cfg.demo_steps:
+            print("--demo-steps: ignored on --resume (the restored run keeps its own buffer)", file=sys.stderr)
         saved = meta.get("config", {})
         for name in ("num_envs", "hidden", "layers", "replay_size", "batch_size", "grad_updates_per_step"):
             if name in saved and saved[name] != getattr(cfg, name):
