@@ -32,6 +32,14 @@ class BaselinePolicy:
         return task.step_to_action(leg, np.float64(self.dx), np.float64(self.dy), np.float64(self.h),
                                    self.step_cfg)
 
+    def actions(self, obs, step):
+        """obs: (B, OBS_SIZE), step: () or (B,) macro-step index of each episode (may be traced)
+        -> (B, 4) actions in [-1, 1] (NumPy or JAX)."""
+        xp = K.xp_of(obs, step)
+        leg = xp.asarray(self.order)[xp.asarray(step) % len(self.order)] + xp.zeros(obs.shape[0], dtype=int)
+        zero = 0.0 * obs[:, 0]
+        return task.step_to_action(leg + zero, self.dx + zero, self.dy + zero, self.h + zero, self.step_cfg).T
+
 
 @dataclasses.dataclass(frozen=True)
 class EdgeAwareCrawl:
@@ -79,3 +87,18 @@ class EdgeAwareCrawl:
 
     def act(self, obs: np.ndarray, step: int) -> np.ndarray:
         return self.actions(np.asarray(obs, dtype=np.float64)[None, :], step)[0]
+
+
+@dataclasses.dataclass(frozen=True)
+class SplitDemo:
+    """Several scripted crawls side by side, for demonstrations: of a batch of B envs, env i follows
+    `policies[i * len(policies) // B]` (the envs split into equal blocks, one crawl each)."""
+
+    policies: tuple
+
+    def actions(self, obs, step):
+        """obs: (B, OBS_SIZE), step: () or (B,) -> (B, 4) actions (NumPy or JAX)."""
+        xp = K.xp_of(obs, step)
+        which = (xp.arange(obs.shape[0]) * len(self.policies)) // obs.shape[0]
+        acts = xp.stack([p.actions(obs, step) for p in self.policies])  # (P, B, 4)
+        return xp.take_along_axis(acts, which[None, :, None], axis=0)[0]

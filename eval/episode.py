@@ -47,9 +47,8 @@ def start_noise(cfg: EpisodeConfig, seed: int) -> tuple[np.ndarray, float]:
     return draw_start_noise(cfg, np.random.default_rng(seed))
 
 
-def start_pose(scene: Scene, cfg: stairs.StairsConfig, height: float, xy, yaw: float) -> None:
+def start_pose(m: mujoco.MjModel, d: mujoco.MjData, cfg: stairs.StairsConfig, height: float, xy, yaw: float) -> None:
     """Standing keyframe moved by xy (2,) [m] and turned by yaw [rad], in front of a stair of `height` [m]."""
-    m, d = scene.model, scene.data
     stairs.reset_standing(m, d, height, cfg)
     d.qpos[0:2] += xy
     rot = np.zeros(4)
@@ -58,79 +57,173 @@ def start_pose(scene: Scene, cfg: stairs.StairsConfig, height: float, xy, yaw: f
     mujoco.mj_forward(m, d)
 
 
-def observe(scene: Scene, goal: np.ndarray) -> tuple[np.ndarray, gait.Measurement]:
-    meas = cpu_step.measure(scene.ids, scene.model, scene.data)
-    return task.observation(goal, meas.com, meas.feet, meas.foot_fz), meas
-
-
 class StepOutcome(NamedTuple):
-    """What one macro-step of `CpuTask` gives back."""
+    """What one macro-step of `CpuTask` (or, batched over its rows, `CpuTasks`) gives back."""
 
     obs: np.ndarray  # (OBS_SIZE,) float64
     verdict: task.Verdict
     result: gait.StepResult
 
 
+class CpuTasks:
+    """A batch of `n` episodes of the stair task in CPU MuJoCo, one `MjData` each (env 0 uses
+    `scene.data`), stepped together by the batched twin (`cpu_step.stable_step_batch`) and judged by
+    `task.judge_step`: the same definition as the Brax env's. Each env resets on its own."""
+
+    def __init__(self, scene: Scene, cfg: EpisodeConfig, n: int = 1):
+        self.scene, self.cfg, self.n = scene, cfg, n
+        self.datas = [scene.data] + [mujoco.MjData(scene.model) for _ in range(n - 1)]
+        self.reader = cpu_step.Reader(scene.ids, n)
+        self.height, self.goal, self.steps = np.zeros(n), np.zeros((n, 3)), np.zeros(n, dtype=np.int64)
+        self.passed, self.best_x, self.com = np.zeros(n, dtype=bool), np.zeros(n), np.zeros((n, 3))
+
+    def reset(self, i: int, height: float, xy=(0.0, 0.0), yaw: float = 0.0) -> np.ndarray:
+        """Starts env i's episode before a stair of `height` [m]; returns its first observation."""
+        sc = self.scene
+        start_pose(sc.model, self.datas[i], self.cfg.stairs, height, np.asarray(xy, dtype=np.float64), yaw)
+        self.height[i], self.steps[i], self.passed[i] = float(height), 0, False
+        self.goal[i] = stairs.goal_position(np.float64(height), self.cfg.stairs)
+        obs, meas = self._observe(np.array([i]))
+        self.com[i] = meas.com[0]
+        self.best_x[i] = meas.com[0, 0]
+        return obs[0]
+
+    def _observe(self, rows: np.ndarray):
+        self.reader.read(self.datas, rows)
+        meas = self.reader.measurement(rows)
+        return task.observation(self.goal[rows], meas.com, meas.feet, meas.foot_fz), meas
+
+    def step(self, actions, rows=None, on_tick=None) -> StepOutcome:
+        """One macro-step of envs `rows` (default: all) for actions (len(rows), 4) in [-1, 1]; returns
+        their observations, verdicts and step results, batched over `rows`. `on_tick(i, data)` after
+        every control tick of every env i still stepping."""
+        sc, cfg = self.scene, self.cfg
+        rows = np.arange(self.n) if rows is None else np.asarray(rows)
+        leg, dx, dy, h = task.action_to_step(np.asarray(actions, dtype=np.float64), cfg.step)
+        datas = [self.datas[i] for i in rows]
+        tick = None if on_tick is None else (lambda j, d: on_tick(rows[j], d))
+        res = cpu_step.stable_step_batch(sc.model, datas, leg, dx, dy, h, cfg.step, sc.ids,
+                                         cpu_step.Reader(sc.ids, len(rows)), tick)
+        self.steps[rows] += 1
+        obs, meas = self._observe(rows)
+        obs, finite = task.finite_observation(obs, np.stack([d.qpos for d in datas]), np.stack([d.qvel for d in datas]))
+        v = task.judge_step(self.com[rows], meas.com, meas.feet, self.goal[rows], res.outcome == gait.FELL, finite,
+                            self.passed[rows], self.best_x[rows], self.steps[rows], cfg.stairs.last_riser_x, cfg.task)
+        self.passed[rows], self.best_x[rows], self.com[rows] = v.passed, v.best_x, meas.com
+        return StepOutcome(obs=obs, verdict=v, result=res)
+
+
 class CpuTask:
-    """The stair task in CPU MuJoCo: the CPU stable step judged by `task.judge_step`, the same
-    definition as the Brax env's. Used by `run_episode` and the Gymnasium env."""
+    """One episode at a time of the stair task in CPU MuJoCo (`CpuTasks` of one env, unbatched
+    arrays). Used by the Gymnasium env and for rendering."""
 
     def __init__(self, scene: Scene, cfg: EpisodeConfig):
         self.scene, self.cfg = scene, cfg
-        self.height, self.goal, self.steps, self.passed, self.best_x = 0.0, np.zeros(3), 0, False, 0.0
-        self.meas = None
+        self._tasks = CpuTasks(scene, cfg, 1)
+
+    @property
+    def steps(self) -> int:
+        return int(self._tasks.steps[0])
+
+    @property
+    def height(self) -> float:
+        return float(self._tasks.height[0])
+
+    @property
+    def com(self) -> np.ndarray:
+        """(3,) CoM [m] as last measured."""
+        return self._tasks.com[0].copy()
 
     def reset(self, height: float, xy=(0.0, 0.0), yaw: float = 0.0) -> np.ndarray:
         """Starts an episode before a stair of `height` [m]; returns the first observation."""
-        start_pose(self.scene, self.cfg.stairs, height, np.asarray(xy, dtype=np.float64), yaw)
-        self.height, self.steps, self.passed = float(height), 0, False
-        self.goal = np.asarray(stairs.goal_position(np.float64(height), self.cfg.stairs))
-        obs, self.meas = observe(self.scene, self.goal)
-        self.best_x = float(self.meas.com[0])
-        return obs
+        return self._tasks.reset(0, height, xy, yaw)
 
     def step(self, action, on_tick=None) -> StepOutcome:
         """One macro-step for action (4,) in [-1, 1]; `on_tick(data)` after every control tick."""
-        sc, cfg = self.scene, self.cfg
-        leg, dx, dy, h = task.action_to_step(np.asarray(action, dtype=np.float64), cfg.step)
-        com_before = self.meas.com
-        res = cpu_step.stable_step(sc.model, sc.data, int(leg), dx, dy, h, cfg.step, sc.ids, on_tick)
-        self.steps += 1
-        obs, self.meas = observe(sc, self.goal)
-        obs, finite = task.finite_observation(obs, sc.data.qpos, sc.data.qvel)
-        v = task.judge_step(com_before, self.meas.com, self.meas.feet, self.goal, res.outcome == gait.FELL, finite,
-                            self.passed, self.best_x, self.steps, cfg.stairs.last_riser_x, cfg.task)
-        self.passed, self.best_x = bool(v.passed), float(v.best_x)
-        return StepOutcome(obs=obs, verdict=v, result=res)
+        tick = None if on_tick is None else (lambda i, d: on_tick(d))
+        out = self._tasks.step(np.asarray(action, dtype=np.float64)[None], on_tick=tick)
+        return StepOutcome(obs=out.obs[0], verdict=task.Verdict(*(_first(x) for x in out.verdict)),
+                           result=gait.StepResult(*(np.asarray(x)[0].item() for x in out.result)))
+
+
+def _first(x):
+    """Row 0 of a batched verdict field (StepReward: row 0 of each term)."""
+    if isinstance(x, task.StepReward):
+        return task.StepReward(*(np.asarray(t)[0] for t in x))
+    return np.asarray(x)[0]
+
+
+class _Episode:
+    """Book-keeping of one episode in a batch slot."""
+
+    def __init__(self, seed: int, com_x: float):
+        self.seed, self.ret, self.outcomes, self.physics_steps = seed, 0.0, [0, 0, 0, 0], 0
+        self.terms = {name: 0.0 for name in task.StepReward._fields}
+        self.success = self.fell = False
+        self.com_x = com_x
+
+    def add(self, j: int, out: StepOutcome) -> bool:
+        """Adds row j of a batched step; returns whether the episode ended."""
+        v = out.verdict
+        self.physics_steps += int(out.result.physics_steps[j])
+        self.outcomes[int(out.result.outcome[j])] += 1
+        for name, x in zip(task.StepReward._fields, v.terms):
+            self.terms[name] += float(x[j])
+        self.ret += float(v.reward[j])
+        self.fell, self.success, self.com_x = bool(v.fell[j]), bool(v.success[j]), float(v.com[j, 0])
+        return self.fell or self.success
+
+    def record(self, cfg: EpisodeConfig, steps: int) -> dict:
+        return {"seed": self.seed, "height": cfg.height, "success": self.success, "fell": self.fell, "steps": steps,
+                "physics_steps": self.physics_steps, "final_x": self.com_x, "return": self.ret,
+                "reward_terms": dict(self.terms), "outcomes": dict(zip(gait.OUTCOME_NAMES, self.outcomes))}
+
+
+def run_episodes(policy, scene: Scene, cfg: EpisodeConfig, seeds, batch: int = 16, on_tick=None,
+                 progress=None) -> list[dict]:
+    """One episode per seed (in order of `seeds`), `batch` at a time on the batched twin: a finished
+    episode's slot takes the next seed. Returns their records (as `run_episode`). The policy acts on
+    each env's observation alone, so a record does not depend on the batch it ran in.
+    `on_tick(i, data)` after every control tick of slot i; `progress(n)` after n more episodes ended."""
+    seeds = list(seeds)
+    n = max(1, min(batch, len(seeds)))
+    env = CpuTasks(scene, cfg, n)
+    records: dict[int, dict] = {}
+    slots: list[tuple[int, _Episode] | None] = [None] * n
+    obs = np.zeros((n, task.OBS_SIZE))
+    queue = iter(enumerate(seeds))
+
+    def refill(i):
+        nxt = next(queue, None)
+        slots[i] = None
+        if nxt is not None:
+            k, seed = nxt
+            xy, yaw = start_noise(cfg, seed)
+            obs[i] = env.reset(i, cfg.height, xy, yaw)
+            slots[i] = (k, _Episode(seed, float(env.com[i, 0])))
+
+    for i in range(n):
+        refill(i)
+    while any(s is not None for s in slots):
+        rows = np.array([i for i, s in enumerate(slots) if s is not None])
+        actions = np.stack([policy.act(obs[i], int(env.steps[i])) for i in rows])
+        out = env.step(actions, rows, on_tick)
+        for j, i in enumerate(rows):
+            k, ep = slots[i]
+            obs[i] = out.obs[j]
+            if ep.add(j, out) or env.steps[i] >= cfg.task.max_steps:
+                records[k] = ep.record(cfg, int(env.steps[i]))
+                if progress is not None:
+                    progress(1)
+                refill(i)
+    return [records[k] for k in range(len(seeds))]
 
 
 def run_episode(policy, scene: Scene, cfg: EpisodeConfig, seed: int, on_tick=None) -> dict:
     """One episode; returns its record (success, fall, macro-steps, return, reward terms, outcomes).
     `on_tick(data)` is called after every control tick of every stable step (rendering)."""
-    env = CpuTask(scene, cfg)
-    xy, yaw = start_noise(cfg, seed)
-    obs = env.reset(cfg.height, xy, yaw)
-    ret, outcomes = 0.0, [0, 0, 0, 0]
-    terms = {name: 0.0 for name in task.StepReward._fields}
-    success = fell = False
-    physics_steps = 0
-    com_x = float(env.meas.com[0])
-    while env.steps < cfg.task.max_steps:
-        out = env.step(policy.act(obs, env.steps), on_tick)
-        obs, v = out.obs, out.verdict
-        physics_steps += out.result.physics_steps
-        outcomes[out.result.outcome] += 1
-        for name, x in zip(task.StepReward._fields, v.terms):
-            terms[name] += float(x)
-        ret += float(v.reward)
-        fell, success, com_x = bool(v.fell), bool(v.success), float(v.com[0])
-        if fell or success:
-            break
-    return {
-        "seed": seed, "height": cfg.height, "success": success, "fell": fell, "steps": env.steps,
-        "physics_steps": physics_steps, "final_x": com_x, "return": ret,
-        "reward_terms": terms, "outcomes": dict(zip(gait.OUTCOME_NAMES, outcomes)),
-    }
+    tick = None if on_tick is None else (lambda i, d: on_tick(d))
+    return run_episodes(policy, scene, cfg, [seed], batch=1, on_tick=tick)[0]
 
 
 def summarize(records: list[dict]) -> dict:

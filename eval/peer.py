@@ -24,18 +24,15 @@ from pathlib import Path
 import numpy as np
 
 from jaxstep.cli import ArgumentParser, fail, require_positive
+from train.curves import first_reaching
 
 EVAL_HEIGHTS = (0.07, 0.10, 0.13)
 
 
 def time_to_rate(episodes: list[dict], rate: float = 0.9, window: int = 50):
     """Training wall time [s] at which the rolling success rate (window episodes) first reached `rate`."""
-    wins = np.array([e["success"] for e in episodes], dtype=float)
-    if len(wins) < window:
-        return None
-    rolling = np.convolve(wins, np.ones(window) / window, mode="valid")
-    hit = np.nonzero(rolling >= rate)[0]
-    return float(episodes[hit[0] + window - 1]["wall_s"]) if hit.size else None
+    mark = first_reaching(episodes, rate, window)
+    return mark["wall_s"] if mark else None
 
 
 def _evaluate(kind: str, path: str, height: float, episodes: int, seed: int) -> dict:

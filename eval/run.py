@@ -15,7 +15,7 @@ import math
 import sys
 from pathlib import Path
 
-from eval import baseline, episode
+from eval import baseline, episode, parallel
 from jaxstep.cli import ArgumentParser, fail, require_positive
 from models import stairs
 
@@ -32,7 +32,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=100, help="number of episodes")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode")
     p.add_argument("--json", dest="json_out", default=None, help="write the results to this JSON file")
+    add_worker_flags(p)
     return p
+
+
+def add_worker_flags(p: argparse.ArgumentParser) -> None:
+    """--workers and --progress, shared by the evaluation tools."""
+    p.add_argument("--workers", type=int, default=parallel.default_workers(),
+                   help="processes running episodes (default: all cores); the records do not depend on it")
+    p.add_argument("--progress", type=_bool, default=True, metavar="BOOL",
+                   help="progress bar on stderr for evaluations of 20 episodes or more (default: true)")
+
+
+def _bool(text: str) -> bool:
+    if text.lower() in ("1", "true", "yes", "on"):
+        return True
+    if text.lower() in ("0", "false", "no", "off"):
+        return False
+    raise argparse.ArgumentTypeError(f"expected true/false, got {text!r}")
 
 
 SCRIPTED = {"baseline": baseline.BaselinePolicy, "edge-aware": baseline.EdgeAwareCrawl}
@@ -50,9 +67,10 @@ def load_policy(spec: str):
     return np_policy.Policy.load(path)
 
 
-def evaluate(policy, cfg: episode.EpisodeConfig, episodes: int, seed: int, scene=None) -> dict:
-    scene = scene or episode.Scene(cfg.stairs)
-    records = [episode.run_episode(policy, scene, cfg, seed + i) for i in range(episodes)]
+def evaluate(policy, cfg: episode.EpisodeConfig, episodes: int, seed: int, workers: int = 1,
+             progress: bool = False) -> dict:
+    """Episodes seed .. seed + episodes - 1 on `workers` processes: summary and records."""
+    records = parallel.run_seeds(policy, cfg, range(seed, seed + episodes), workers, progress and episodes >= 20)
     return {**episode.summarize(records), "records": records}
 
 
@@ -60,6 +78,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         require_positive("--episodes", args.episodes)
+        require_positive("--workers", args.workers)
         if not math.isfinite(args.height):
             raise ValueError(f"--height must be a number, got {args.height}")
         scfg = stairs.StairsConfig(n_steps=args.stairs, tread=args.tread)
@@ -69,7 +88,7 @@ def main(argv=None) -> int:
     except (ValueError, OSError) as e:
         return fail(e)
     cfg = episode.EpisodeConfig(height=args.height, stairs=scfg)
-    result = evaluate(policy, cfg, args.episodes, args.seed)
+    result = evaluate(policy, cfg, args.episodes, args.seed, args.workers, args.progress)
     summary = {"policy": args.policy, "height": args.height, "stairs": args.stairs, "tread": args.tread,
                **{k: result[k] for k in ("episodes", "success_rate", "falls", "mean_steps")}}
     print(json.dumps(summary))

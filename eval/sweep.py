@@ -4,7 +4,7 @@
     python -m eval.sweep --policy baseline --heights 0.05:0.15:0.02 --episodes 10 --backend cpu
 
 `--backend mjx` runs every (height, episode) pair as one vmapped batch (GPU if present, else CPU);
-`--backend cpu` runs the CPU MuJoCo twin episode by episode. Episode i of every height uses seed
+`--backend cpu` runs the batched CPU MuJoCo twin on --workers processes. Episode i of every height uses seed
 (seed + i), with the same start perturbation on both backends. The scripted policies named by
 --compare (default: the baseline crawl) are swept beside it. Writes OUT/sweep.csv and OUT/sweep.png (success rate and falls
 against height, the policy's training height range shaded).
@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from eval import baseline, episode
-from eval.run import SCRIPTED, load_policy
+from eval import baseline, episode, parallel
+from eval.run import SCRIPTED, add_worker_flags, load_policy
 from jaxstep.cli import ArgumentParser, fail, require_positive
 from models import stairs
 
@@ -48,13 +48,12 @@ def _row(name, height, records):
             "falls": s["falls"], "mean_steps": s["mean_steps"]}
 
 
-def sweep_cpu(policy, heights, episodes: int, seed: int, layout: stairs.StairsConfig) -> list[dict]:
-    scene = episode.Scene(layout)
-    rows = []
-    for h in heights:
-        cfg = episode.EpisodeConfig(height=float(h), stairs=layout)
-        rows.append(_row(policy.name, h, [episode.run_episode(policy, scene, cfg, seed + i) for i in range(episodes)]))
-    return rows
+def sweep_cpu(policy, heights, episodes: int, seed: int, layout: stairs.StairsConfig, workers: int = 1,
+              progress: bool = False) -> list[dict]:
+    jobs = [(policy, episode.EpisodeConfig(height=float(h), stairs=layout), range(seed, seed + episodes))
+            for h in heights]
+    results = parallel.run_jobs(jobs, workers, progress, desc=f"sweep {policy.name}")
+    return [_row(policy.name, h, records) for h, records in zip(heights, results)]
 
 
 def _jax_policy(policy):
@@ -63,10 +62,7 @@ def _jax_policy(policy):
 
     from jaxstep import task
 
-    if isinstance(policy, baseline.BaselinePolicy):
-        table = jnp.stack([jnp.asarray(policy.act(None, k), jnp.float32) for k in range(len(policy.order))])
-        return lambda obs, step: jnp.broadcast_to(table[step % len(policy.order)], (obs.shape[0], task.ACTION_SIZE))
-    if isinstance(policy, baseline.EdgeAwareCrawl):
+    if isinstance(policy, (baseline.BaselinePolicy, baseline.EdgeAwareCrawl)):
         return policy.actions
     ws = [jnp.asarray(w, jnp.float32) for w in policy.weights]
     bs = [jnp.asarray(b, jnp.float32) for b in policy.biases]
@@ -82,7 +78,9 @@ def _jax_policy(policy):
     return act
 
 
-def sweep_mjx(policy, heights, episodes: int, seed: int, layout: stairs.StairsConfig) -> list[dict]:
+def sweep_mjx(policy, heights, episodes: int, seed: int, layout: stairs.StairsConfig, workers: int = 1,
+              progress: bool = False) -> list[dict]:
+    """All (height, episode) pairs as one vmapped MJX batch (`workers` and `progress` are for the CPU backend)."""
     import jax
     import jax.numpy as jnp
 
@@ -150,10 +148,12 @@ def main(argv=None) -> int:
     p.add_argument("--backend", choices=("mjx", "cpu"), default="mjx")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="sweep", help="output directory")
+    add_worker_flags(p)
     args = p.parse_args(argv)
     try:
         heights = parse_heights(args.heights)
         require_positive("--episodes", args.episodes)
+        require_positive("--workers", args.workers)
         policy = load_policy(args.policy)
         names = [n for n in args.compare.split(",") if n and n != args.policy]
         unknown = [n for n in names if n not in SCRIPTED]
@@ -164,7 +164,7 @@ def main(argv=None) -> int:
     policies = [policy] + [SCRIPTED[n]() for n in names]
     run = sweep_mjx if args.backend == "mjx" else sweep_cpu
     layout = stairs.StairsConfig()
-    rows = [r for pol in policies for r in run(pol, heights, args.episodes, args.seed, layout)]
+    rows = [r for pol in policies for r in run(pol, heights, args.episodes, args.seed, layout, args.workers, args.progress)]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "sweep.csv", "w", newline="") as f:

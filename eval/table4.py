@@ -14,22 +14,20 @@ import json
 import sys
 from pathlib import Path
 
-from eval import baseline, episode
-from eval.run import evaluate, load_policy
+from eval import baseline, episode, parallel
+from eval.run import add_worker_flags, load_policy
 from jaxstep.cli import ArgumentParser, fail, require_positive
 
 PAPER = {0.07: 0.98, 0.10: 0.93, 0.13: 0.65}  # Table 4: CoppeliaSim, SAC trained on a fixed 10 cm stair
 
 
-def table(policies, episodes: int, seed: int) -> list[dict]:
-    rows = []
-    for pol in policies:
-        for height in PAPER:
-            cfg = episode.EpisodeConfig(height=height)
-            res = evaluate(pol, cfg, episodes, seed)
-            rows.append({"policy": pol.name, "height": height,
-                         **{k: res[k] for k in ("episodes", "success_rate", "falls", "mean_steps")}})
-    return rows
+def table(policies, episodes: int, seed: int, workers: int = 1, progress: bool = False) -> list[dict]:
+    """Rows (policy, height, summary) of every policy at every height, all on one pool of workers."""
+    jobs = [(pol, episode.EpisodeConfig(height=height), range(seed, seed + episodes))
+            for pol in policies for height in PAPER]
+    results = parallel.run_jobs(jobs, workers, progress, desc="table 4")
+    return [{"policy": pol.name, "height": cfg.height, **episode.summarize(records)}
+            for (pol, cfg, _), records in zip(jobs, results)]
 
 
 def format_rows(rows: list[dict]) -> str:
@@ -47,13 +45,15 @@ def main(argv=None) -> int:
     p.add_argument("--episodes", type=int, default=100, help="episodes per height (paper: 100)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", dest="json_out", default=None)
+    add_worker_flags(p)
     args = p.parse_args(argv)
     try:
         require_positive("--episodes", args.episodes)
+        require_positive("--workers", args.workers)
         policies = ([load_policy(args.policy)] if args.policy else []) + [baseline.BaselinePolicy()]
     except (ValueError, OSError) as e:
         return fail(e)
-    rows = table(policies, args.episodes, args.seed)
+    rows = table(policies, args.episodes, args.seed, args.workers, args.progress)
     print(format_rows(rows))
     if args.json_out:
         Path(args.json_out).write_text(json.dumps(rows, indent=1))

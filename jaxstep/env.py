@@ -51,8 +51,7 @@ class EnvConfig:
                              f"got [{self.height_min}, {self.height_max}]")
 
 
-METRIC_NAMES = tuple(f"reward/{n}" for n in task.StepReward._fields) + (
-    "success", "fell", "blowup", "height", "com_x", "physics_steps")
+METRIC_NAMES = task.METRIC_NAMES
 
 
 class StairClimbEnv(brax_base.Env):

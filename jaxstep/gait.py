@@ -14,6 +14,9 @@ A stable step for leg `leg` with (dx, dy, h) runs in control ticks of `substeps`
          the first tick whose vertical foot force exceeds `force_threshold` is the touchdown.
   HOLD   n_hold ticks at the touchdown point to take the load, then the step is done.
 Every phase has a static bound, so a vmapped batch always finishes.
+
+Shapes: every function also takes leading batch dimensions (feet (..., 4, 3), leg (...), flags (...)),
+so the CPU twin steps a batch of robots through the same code in NumPy that MJX vmaps in JAX.
 """
 
 from __future__ import annotations
@@ -106,28 +109,35 @@ class TickState(NamedTuple):
 
 # --- support polygon -----------------------------------------------------------------------------
 
+def pick_leg(x, leg):
+    """x: (..., 4, K) per-leg rows; leg: (...) int -> (..., K) the row of leg `leg`."""
+    xp = xp_of(x, leg)
+    return xp.take_along_axis(x, xp.asarray(leg)[..., None, None], axis=-2)[..., 0, :]
+
+
 def support_triangle(feet, leg):
-    """feet: (4, 3) [m]; leg: () swing leg -> (3, 2) xy of the three stance feet [m]."""
+    """feet: (..., 4, 3) [m]; leg: (...) swing leg -> (..., 3, 2) xy of the three stance feet [m]."""
     xp = xp_of(feet, leg)
-    return feet[xp.asarray(STANCE_LEGS)[leg], :2]
+    stance = xp.asarray(STANCE_LEGS)[xp.asarray(leg)]  # (..., 3)
+    return xp.take_along_axis(feet[..., :2], stance[..., None], axis=-2)
 
 
 def polygon_centre(tri):
-    """tri: (3, 2) [m] -> (2,) centroid of the support triangle (the paper's CoP) [m]."""
-    return tri.mean(axis=0)
+    """tri: (..., 3, 2) [m] -> (..., 2) centroid of the support triangle (the paper's CoP) [m]."""
+    return tri.mean(axis=-2)
 
 
 def stability_margin(tri, p):
-    """Signed distance [m] of point p (2,) to the nearest edge of triangle tri (3, 2); > 0 inside."""
+    """Signed distance [m] (...) of point p (..., 2) to the nearest edge of triangle tri (..., 3, 2); > 0 inside."""
     xp = xp_of(tri, p)
-    a, b = tri, xp.roll(tri, -1, axis=0)
+    a, b = tri, xp.roll(tri, -1, axis=-2)
     e = b - a
-    w = p - a
-    cross = e[:, 0] * w[:, 1] - e[:, 1] * w[:, 0]
-    orient = xp.sign((tri[1, 0] - tri[0, 0]) * (tri[2, 1] - tri[0, 1])
-                     - (tri[1, 1] - tri[0, 1]) * (tri[2, 0] - tri[0, 0]))
-    dist = orient * cross / xp.maximum(xp.linalg.norm(e, axis=1), 1e-9)
-    return dist.min()
+    w = p[..., None, :] - a
+    cross = e[..., 0] * w[..., 1] - e[..., 1] * w[..., 0]
+    orient = xp.sign((tri[..., 1, 0] - tri[..., 0, 0]) * (tri[..., 2, 1] - tri[..., 0, 1])
+                     - (tri[..., 1, 1] - tri[..., 0, 1]) * (tri[..., 2, 0] - tri[..., 0, 0]))
+    dist = orient[..., None] * cross / xp.maximum(xp.linalg.norm(e, axis=-1), 1e-9)
+    return dist.min(axis=-1)
 
 
 # --- trajectories --------------------------------------------------------------------------------
@@ -140,40 +150,44 @@ def smoothstep(s):
 
 
 def swing_point(start, end, apex, s, extend):
-    """Swing-foot target [m] (3,): parabola from start (3,) to end (3,) with apex height `apex` over
-    the start at phase s in [0, 1]; for s > 1, `extend` [m] lowers it vertically below `end`."""
+    """Swing-foot target [m] (..., 3): parabola from start (..., 3) to end (..., 3) with apex height
+    `apex` (...) over the start at phase s (...) in [0, 1]; for s > 1, `extend` [m] (...) lowers it
+    vertically below `end`."""
     xp = xp_of(start, end, s)
     sc = xp.clip(s, 0.0, 1.0)
-    p = start + sc * (end - start)
+    p = start + sc[..., None] * (end - start)
     lift = 4.0 * apex * sc * (1.0 - sc)
-    return p + xp.stack([0.0 * sc, 0.0 * sc, lift - extend])
+    zero = 0.0 * (sc + lift)
+    return p + xp.stack([zero, zero, lift - extend + zero], axis=-1)
 
 
 def yaw_of(quat):
-    """quat: (4,) (w, x, y, z) -> () heading [rad]."""
+    """quat: (..., 4) (w, x, y, z) -> (...) heading [rad]."""
     xp = xp_of(quat)
-    w, x, y, z = quat[0], quat[1], quat[2], quat[3]
+    w, x, y, z = quat[..., 0], quat[..., 1], quat[..., 2], quat[..., 3]
     return xp.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def tilt_of(quat):
-    """quat: (4,) -> () angle between the trunk z axis and world z [rad]."""
+    """quat: (..., 4) -> (...) angle between the trunk z axis and world z [rad]."""
     xp = xp_of(quat)
-    zz = 1.0 - 2.0 * (quat[1] ** 2 + quat[2] ** 2)
+    zz = 1.0 - 2.0 * (quat[..., 1] ** 2 + quat[..., 2] ** 2)
     return xp.arccos(xp.clip(zz, -1.0, 1.0))
 
 
 def vertical_foot_force(touch, foot_geoms, con_geom, con_normal_z, con_active):
-    """Vertical part of each foot's contact force [N] (4,).
+    """Vertical part of each foot's contact force [N] (..., 4).
 
-    touch: (4,) touch-sensor normal forces [N]; foot_geoms: (4,) geom ids; con_geom: (C, 2) contact
-    geom ids; con_normal_z: (C,) z of each contact normal; con_active: (C,) bool. A foot pressed
-    against a riser (horizontal normal) gives ~0, one on a tread gives its full normal force.
+    touch: (..., 4) touch-sensor normal forces [N]; foot_geoms: (4,) geom ids; con_geom: (..., C, 2)
+    contact geom ids; con_normal_z: (..., C) z of each contact normal; con_active: (..., C) bool (a
+    batch pads its rows with inactive contacts). A foot pressed against a riser (horizontal normal)
+    gives ~0, one on a tread gives its full normal force.
     """
     xp = xp_of(touch, con_normal_z)
-    mine = (con_geom[None, :, 0] == foot_geoms[:, None]) | (con_geom[None, :, 1] == foot_geoms[:, None])
-    nz = xp.where(mine & con_active[None, :], xp.abs(con_normal_z)[None, :], 0.0).max(axis=1)
-    return touch * nz
+    feet = foot_geoms[:, None]
+    mine = (con_geom[..., None, :, 0] == feet) | (con_geom[..., None, :, 1] == feet)  # (..., 4, C)
+    nz = xp.where(mine & con_active[..., None, :], xp.abs(con_normal_z)[..., None, :], 0.0)
+    return touch * (nz.max(axis=-1) if con_normal_z.shape[-1] else 0.0 * touch)
 
 
 # --- the step, tick by tick ----------------------------------------------------------------------
@@ -191,20 +205,20 @@ def clip_action(leg, dx, dy, h, cfg: StableStepConfig):
 
 
 def nlerp(q0, q1, a):
-    """Normalised linear interpolation of unit quaternions q0, q1 (4,) at a in [0, 1]."""
+    """Normalised linear interpolation of unit quaternions q0, q1 (..., 4) at a (...) in [0, 1]."""
     xp = xp_of(q0, q1)
-    q1 = xp.where((q0 * q1).sum() < 0.0, -q1, q1)
-    q = q0 + a * (q1 - q0)
-    return q / xp.linalg.norm(q)
+    q1 = xp.where((q0 * q1).sum(axis=-1, keepdims=True) < 0.0, -q1, q1)
+    q = q0 + a[..., None] * (q1 - q0)
+    return q / xp.linalg.norm(q, axis=-1, keepdims=True)
 
 
 def commanded_feet(meas: Measurement):
-    """(4, 3) world foot positions that the joint targets in force command from the current trunk pose.
+    """(..., 4, 3) world foot positions that the joint targets in force command from the current trunk pose.
 
     Holding these (rather than the measured feet) keeps each loaded servo's preload: re-commanding
     the measured, sagged joint angles would unload every leg at once and rock the robot."""
     xp = xp_of(meas.ctrl)
-    feet_trunk = K.leg_fk(xp.reshape(meas.ctrl, (4, 3)))
+    feet_trunk = K.leg_fk(xp.reshape(meas.ctrl, meas.ctrl.shape[:-1] + (4, 3)))
     return K.trunk_to_world(feet_trunk, meas.trunk_pos, K.quat_to_mat(meas.trunk_quat))
 
 
@@ -213,50 +227,53 @@ def plan_step(meas: Measurement, leg, dx, dy, h, cfg: StableStepConfig) -> StepP
     xp = xp_of(meas.feet, dx)
     feet_cmd = commanded_feet(meas)
     tri = support_triangle(meas.feet, leg)
-    shift = cfg.com_gain * (polygon_centre(tri) - meas.com[:2])
-    norm = xp.linalg.norm(shift)
+    shift = cfg.com_gain * (polygon_centre(tri) - meas.com[..., :2])
+    norm = xp.linalg.norm(shift, axis=-1, keepdims=True)
     shift = shift * xp.minimum(1.0, cfg.max_shift / xp.maximum(norm, 1e-9))
-    z1 = feet_cmd[:, 2].mean() + K.STAND_HEIGHT
-    trunk1 = xp.stack([meas.trunk_pos[0] + shift[0], meas.trunk_pos[1] + shift[1], z1])
+    z1 = feet_cmd[..., 2].mean(axis=-1) + K.STAND_HEIGHT
+    trunk1 = xp.stack([meas.trunk_pos[..., 0] + shift[..., 0], meas.trunk_pos[..., 1] + shift[..., 1], z1], axis=-1)
     yaw0 = yaw_of(meas.trunk_quat)
     half_yaw1 = 0.5 * (yaw0 - xp.clip(yaw0, -cfg.max_yaw_correction, cfg.max_yaw_correction))
-    quat1 = xp.stack([xp.cos(half_yaw1), 0.0 * half_yaw1, 0.0 * half_yaw1, xp.sin(half_yaw1)])
-    swing_end = feet_cmd[leg] + xp.stack([dx, dy, 0.0 * dx])
+    quat1 = xp.stack([xp.cos(half_yaw1), 0.0 * half_yaw1, 0.0 * half_yaw1, xp.sin(half_yaw1)], axis=-1)
+    swing_end = pick_leg(feet_cmd, leg) + xp.stack([dx, dy, 0.0 * dx], axis=-1)
     return StepPlan(leg=leg, feet0=feet_cmd, trunk0=meas.trunk_pos, trunk1=trunk1, quat0=meas.trunk_quat,
                     quat1=quat1, swing_end=swing_end, apex=h)
 
 
 def init_tick_state(plan: StepPlan, cfg: StableStepConfig) -> TickState:
-    """Flags at the start of a step."""
+    """Flags at the start of a step (each of the batch shape of `plan.leg`)."""
     xp = xp_of(plan.feet0)
-    return TickState(tick=xp.asarray(0), touched=xp.asarray(False), touch_tick=xp.asarray(cfg.max_ticks),
-                     hold_pos=plan.feet0[plan.leg], fell=xp.asarray(False),
-                     min_margin=xp.asarray(np.inf, dtype=plan.feet0.dtype), touch_force=0.0 * plan.apex,
-                     ik_clipped=xp.asarray(0), done=xp.asarray(False))
+    zero = xp.zeros_like(xp.asarray(plan.leg))
+    false = zero != zero
+    return TickState(tick=zero, touched=false, touch_tick=zero + cfg.max_ticks,
+                     hold_pos=pick_leg(plan.feet0, plan.leg), fell=false,
+                     min_margin=xp.full(zero.shape, np.inf, dtype=plan.feet0.dtype), touch_force=0.0 * plan.apex,
+                     ik_clipped=zero, done=false)
 
 
 def swing_target(plan: StepPlan, tick, cfg: StableStepConfig):
-    """Swing-foot target [m] (3,) on the trajectory at control tick `tick` (before touchdown)."""
+    """Swing-foot target [m] (..., 3) on the trajectory at control tick `tick` (...) (before touchdown)."""
     xp = xp_of(plan.feet0)
     k = tick - cfg.swing_start
     s = (k + 1) / cfg.n_swing
     ext = cfg.extend_depth * xp.clip((k + 1 - cfg.n_swing) / cfg.n_extend, 0.0, 1.0)
-    return swing_point(plan.feet0[plan.leg], plan.swing_end, plan.apex, s, ext)
+    return swing_point(pick_leg(plan.feet0, plan.leg), plan.swing_end, plan.apex, s, ext)
 
 
 def tick_targets(plan: StepPlan, st: TickState, cfg: StableStepConfig):
-    """Joint targets (12,) [rad] for tick st.tick, the swing foot's target (3,) and whether IK clipped."""
+    """Joint targets (..., 12) [rad] for tick st.tick, the swing foot's target (..., 3) and whether IK
+    clipped (...)."""
     xp = xp_of(plan.feet0)
     a = smoothstep((st.tick + 1) / cfg.n_shift)
-    trunk = plan.trunk0 + a * (plan.trunk1 - plan.trunk0)
+    trunk = plan.trunk0 + a[..., None] * (plan.trunk1 - plan.trunk0)
     mat = K.quat_to_mat(nlerp(plan.quat0, plan.quat1, a))
     swinging = st.tick >= cfg.swing_start
-    target = xp.where(st.touched, st.hold_pos, swing_target(plan, st.tick, cfg))
-    foot = xp.where(swinging, target, plan.feet0[plan.leg])
-    is_leg = (xp.arange(4) == plan.leg)[:, None]
-    feet = xp.where(is_leg, foot[None, :], plan.feet0)
+    target = xp.where(st.touched[..., None], st.hold_pos, swing_target(plan, st.tick, cfg))
+    foot = xp.where(swinging[..., None], target, pick_leg(plan.feet0, plan.leg))
+    is_leg = (xp.arange(4) == xp.asarray(plan.leg)[..., None])[..., None]
+    feet = xp.where(is_leg, foot[..., None, :], plan.feet0)
     q, clipped = K.body_ik(feet, trunk, mat)
-    return q, foot, clipped.any()
+    return q, foot, clipped.any(axis=-1)
 
 
 def tick_update(plan: StepPlan, st: TickState, meas: Measurement, foot_cmd, clipped,
@@ -265,19 +282,19 @@ def tick_update(plan: StepPlan, st: TickState, meas: Measurement, foot_cmd, clip
     xp = xp_of(plan.feet0)
     swinging = st.tick >= cfg.swing_start
     past_apex = st.tick - cfg.swing_start + 1 >= cfg.n_swing // 2
-    fz = meas.foot_fz[plan.leg]
+    fz = pick_leg(meas.foot_fz[..., None], plan.leg)[..., 0]
     new_touch = swinging & past_apex & (~st.touched) & (fz > cfg.force_threshold)
     touched = st.touched | new_touch
     tilt = tilt_of(meas.trunk_quat)
-    low = meas.trunk_pos[2] - meas.feet[:, 2].min() < cfg.fall_height
+    low = meas.trunk_pos[..., 2] - meas.feet[..., 2].min(axis=-1) < cfg.fall_height
     fell = st.fell | (tilt > cfg.fall_tilt) | low | meas.trunk_contact
-    margin = stability_margin(support_triangle(meas.feet, plan.leg), meas.com[:2])
+    margin = stability_margin(support_triangle(meas.feet, plan.leg), meas.com[..., :2])
     min_margin = xp.where(swinging & ~st.touched, xp.minimum(st.min_margin, margin), st.min_margin)
     touch_tick = xp.where(new_touch, st.tick, st.touch_tick)
     done = fell | (touched & (st.tick >= touch_tick + cfg.n_hold)) | (st.tick + 1 >= cfg.max_ticks)
     return TickState(
         tick=st.tick + 1, touched=touched, touch_tick=touch_tick,
-        hold_pos=xp.where(new_touch, foot_cmd, st.hold_pos), fell=fell, min_margin=min_margin,
+        hold_pos=xp.where(new_touch[..., None], foot_cmd, st.hold_pos), fell=fell, min_margin=min_margin,
         touch_force=xp.where(new_touch, fz, st.touch_force),
         ik_clipped=st.ik_clipped + xp.where(clipped, 1, 0), done=done,
     )

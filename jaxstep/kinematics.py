@@ -116,13 +116,15 @@ def quat_to_mat(quat):
 
 
 def trunk_to_world(p, trunk_pos, trunk_mat):
-    """p: (..., 3) points in the trunk frame [m]; trunk_pos: (3,) [m]; trunk_mat: (3, 3) -> (..., 3) world [m]."""
-    return p @ trunk_mat.T + trunk_pos
+    """p: (..., N, 3) points in the trunk frame [m]; trunk_pos: (..., 3) [m]; trunk_mat: (..., 3, 3)
+    -> (..., N, 3) world [m]. Leading dimensions are batch dimensions (one trunk pose each)."""
+    xp = xp_of(p, trunk_pos, trunk_mat)
+    return p @ xp.swapaxes(trunk_mat, -1, -2) + trunk_pos[..., None, :]
 
 
 def world_to_trunk(p, trunk_pos, trunk_mat):
-    """p: (..., 3) world points [m]; trunk_pos: (3,) [m]; trunk_mat: (3, 3) -> (..., 3) trunk frame [m]."""
-    return (p - trunk_pos) @ trunk_mat
+    """p: (..., N, 3) world points [m]; trunk_pos: (..., 3) [m]; trunk_mat: (..., 3, 3) -> (..., N, 3) trunk frame [m]."""
+    return (p - trunk_pos[..., None, :]) @ trunk_mat
 
 
 def yaw_mat(yaw):
@@ -138,9 +140,9 @@ def yaw_mat(yaw):
 def body_ik(feet_world, trunk_pos, trunk_mat):
     """Joint angles that put the four feet at given world points for a desired trunk pose.
 
-    feet_world: (4, 3) foot targets [m]; trunk_pos: (3,) [m]; trunk_mat: (3, 3) desired trunk pose.
-    Returns (q, clipped): q (12,) joint angles [rad] in actuator order, clipped (4,) bool per leg.
+    feet_world: (..., 4, 3) foot targets [m]; trunk_pos: (..., 3) [m]; trunk_mat: (..., 3, 3) desired trunk
+    pose. Returns (q, clipped): q (..., 12) joint angles [rad] in actuator order, clipped (..., 4) bool per leg.
     """
     xp = xp_of(feet_world, trunk_pos, trunk_mat)
     q, clipped = leg_ik(world_to_trunk(feet_world, trunk_pos, trunk_mat))
-    return xp.reshape(q, (12,)), clipped
+    return xp.reshape(q, q.shape[:-2] + (12,)), clipped

@@ -81,49 +81,50 @@ class StepReward(NamedTuple):
 
 
 def action_to_step(action, cfg: gait.StableStepConfig):
-    """action: (4,) in [-1, 1] (clipped; NaN and inf treated as -1) -> (leg (), dx, dy, h [m])."""
+    """action: (..., 4) in [-1, 1] (clipped; NaN and inf treated as -1) -> (leg, dx, dy, h [m]), each (...)."""
     xp = xp_of(action)
     a = xp.clip(xp.where(xp.isfinite(action), action, -1.0), -1.0, 1.0)
     u = 0.5 * (a + 1.0)
-    leg = xp.clip(xp.floor(u[0] * 4.0), 0, 3).astype(xp.int32)
+    leg = xp.clip(xp.floor(u[..., 0] * 4.0), 0, 3).astype(xp.int32)
 
     def scale(v, rng):
         return rng[0] + v * (rng[1] - rng[0])
 
-    return leg, scale(u[1], cfg.dx_range), scale(u[2], cfg.dy_range), scale(u[3], cfg.h_range)
+    return leg, scale(u[..., 1], cfg.dx_range), scale(u[..., 2], cfg.dy_range), scale(u[..., 3], cfg.h_range)
 
 
 def finite_observation(obs, qpos, qvel):
-    """(obs, finite): obs zeroed unless obs, qpos and qvel are all finite (a physics blow-up)."""
+    """(obs, finite): obs (..., OBS_SIZE) zeroed unless obs, qpos and qvel (..., n) are all finite (a
+    physics blow-up); finite (...)."""
     xp = xp_of(obs, qpos, qvel)
-    finite = xp.all(xp.isfinite(obs)) & xp.all(xp.isfinite(qpos)) & xp.all(xp.isfinite(qvel))
-    return xp.where(finite, obs, xp.zeros_like(obs)), finite
+    finite = xp.all(xp.isfinite(obs), axis=-1) & xp.all(xp.isfinite(qpos), axis=-1) & xp.all(xp.isfinite(qvel), axis=-1)
+    return xp.where(finite[..., None], obs, xp.zeros_like(obs)), finite
 
 
 def observation(goal, com, feet, foot_fz):
-    """goal (3,), com (3,), feet (4, 3) [m], foot_fz (4,) [N] -> (OBS_SIZE,) observation."""
+    """goal (..., 3), com (..., 3), feet (..., 4, 3) [m], foot_fz (..., 4) [N] -> (..., OBS_SIZE) observation."""
     xp = xp_of(com, feet, foot_fz)
-    scale = xp.maximum(xp.abs(foot_fz).max(), 1e-6)
-    return xp.concatenate([goal, com, xp.reshape(feet, (12,)), foot_fz / scale])
+    scale = xp.maximum(xp.abs(foot_fz).max(axis=-1, keepdims=True), 1e-6)
+    return xp.concatenate([goal, com, xp.reshape(feet, feet.shape[:-2] + (12,)), foot_fz / scale], axis=-1)
 
 
 def feet_on_top(feet, last_riser_x, top_z):
-    """() bool: every foot (4, 3) [m] is past the last riser and resting on the top platform."""
+    """(...) bool: every foot (..., 4, 3) [m] is past the last riser and resting on the top platform (top_z (...))."""
     xp = xp_of(feet)
-    past = feet[:, 0] > last_riser_x + K.FOOT_RADIUS
-    high = feet[:, 2] > top_z + 0.5 * K.FOOT_RADIUS
-    return xp.all(past & high)
+    past = feet[..., 0] > last_riser_x + K.FOOT_RADIUS
+    high = feet[..., 2] > xp.asarray(top_z)[..., None] + 0.5 * K.FOOT_RADIUS
+    return xp.all(past & high, axis=-1)
 
 
 def step_reward(ref_x, com_after, goal, fell, passed_now, steps, cfg: TaskConfig) -> StepReward:
-    """Reward terms of one macro-step. ref_x: () the x [m] progress counts from (`progress_reference`);
-    com_after (3,), goal (3,) [m]; `passed_now`: the feet passed the stair in this step;
-    steps: macro-steps taken in the episode so far, this one included."""
+    """Reward terms of one macro-step, each (...). ref_x: (...) the x [m] progress counts from
+    (`progress_reference`); com_after (..., 3), goal (..., 3) [m]; `passed_now` (...): the feet passed
+    the stair in this step; steps (...): macro-steps taken in the episode so far, this one included."""
     xp = xp_of(com_after)
-    zero = 0.0 * com_after[0]
-    lateral = xp.where(xp.abs(com_after[1] - goal[1]) > cfg.y_tolerance, cfg.r_y, zero)
-    stood_still = com_after[0] - ref_x < cfg.min_progress
-    forward = cfg.r_x_scale * xp.exp(cfg.r_x_rate * (com_after[0] / goal[0] - 1.0))
+    zero = 0.0 * com_after[..., 0]
+    lateral = xp.where(xp.abs(com_after[..., 1] - goal[..., 1]) > cfg.y_tolerance, cfg.r_y, zero)
+    stood_still = com_after[..., 0] - ref_x < cfg.min_progress
+    forward = cfg.r_x_scale * xp.exp(cfg.r_x_rate * (com_after[..., 0] / goal[..., 0] - 1.0))
     if cfg.forward_needs_progress:
         forward = xp.where(stood_still, zero, forward)
     no_move = xp.where(stood_still, cfg.r_nm, zero)
@@ -133,8 +134,13 @@ def step_reward(ref_x, com_after, goal, fell, passed_now, steps, cfg: TaskConfig
 
 
 def reached_goal(com, goal, on_top, cfg: TaskConfig):
-    """() bool: the CoM reached the target x with all four feet on the top platform."""
-    return (com[0] >= goal[0] - cfg.success_tolerance) & on_top
+    """(...) bool: the CoM (..., 3) reached the target x with all four feet on the top platform."""
+    return (com[..., 0] >= goal[..., 0] - cfg.success_tolerance) & on_top
+
+
+# Per-step metrics of every training env (the Brax env's `metrics`, the CPU workers' likewise).
+METRIC_NAMES = tuple(f"reward/{n}" for n in StepReward._fields) + (
+    "success", "fell", "blowup", "height", "com_x", "physics_steps")
 
 
 class Verdict(NamedTuple):
@@ -151,27 +157,28 @@ class Verdict(NamedTuple):
 
 
 def progress_reference(com_before, best_x, cfg: TaskConfig):
-    """() the x [m] a step's forward progress counts from: the episode's furthest x, or the last one."""
-    return best_x if cfg.progress_from == "best" else com_before[0]
+    """(...) the x [m] a step's forward progress counts from: the episode's furthest x, or the last one."""
+    return best_x if cfg.progress_from == "best" else com_before[..., 0]
 
 
 def judge_step(com_before, com_after, feet, goal, step_fell, finite, passed_before, best_x, steps,
                last_riser_x, cfg: TaskConfig) -> Verdict:
-    """Rewards and termination of one macro-step. com_before/after (3,), feet (4, 3), goal (3,) [m];
-    step_fell: the stable step's outcome was FELL; finite: the new state is all finite;
-    passed_before: the feet had passed the stair already; best_x: furthest CoM x so far [m] (the
-    start x at an episode's start); steps: macro-steps so far, this one included."""
+    """Rewards and termination of one macro-step. com_before/after (..., 3), feet (..., 4, 3), goal
+    (..., 3) [m]; step_fell (...): the stable step's outcome was FELL; finite (...): the new state is all
+    finite; passed_before (...): the feet had passed the stair already; best_x (...): furthest CoM x so
+    far [m] (the start x at an episode's start); steps (...): macro-steps so far, this one included.
+    Leading dimensions are batch dimensions."""
     xp = xp_of(com_after, feet)
     blowup = xp.logical_not(xp.asarray(finite))
-    com = xp.where(blowup, com_before, com_after)
+    com = xp.where(blowup[..., None], com_before, com_after)
     fell = xp.logical_or(step_fell, blowup)
-    on_top = xp.logical_and(feet_on_top(feet, last_riser_x, goal[2]), xp.logical_not(blowup))
+    on_top = xp.logical_and(feet_on_top(feet, last_riser_x, goal[..., 2]), xp.logical_not(blowup))
     passed_now = xp.logical_and(on_top, xp.logical_not(passed_before))
     terms = step_reward(progress_reference(com_before, best_x, cfg), com, goal, fell, passed_now, steps, cfg)
     success = xp.logical_and(reached_goal(com, goal, on_top, cfg), xp.logical_not(fell))
     reward = xp.where(blowup, cfg.r_fall, terms.total())
     return Verdict(terms=terms, reward=reward, com=com, fell=fell, blowup=blowup, success=success,
-                   passed=xp.logical_or(passed_before, on_top), best_x=xp.maximum(best_x, com[0]))
+                   passed=xp.logical_or(passed_before, on_top), best_x=xp.maximum(best_x, com[..., 0]))
 
 
 def step_to_action(leg, dx, dy, h, cfg: gait.StableStepConfig):

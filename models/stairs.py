@@ -73,9 +73,9 @@ def stair_mocap_pos(height, tread, cfg: StairsConfig):
 
 
 def goal_position(height, cfg: StairsConfig):
-    """height: () step height [m] -> (3,) goal in the world frame [m] (on top of the platform)."""
+    """height: (...) step height [m] -> (..., 3) goal in the world frame [m] (on top of the platform)."""
     xp = xp_of(height)
-    return xp.stack([xp.asarray(cfg.target_x) + 0 * height, 0 * height, cfg.n_steps * height])
+    return xp.stack([xp.asarray(cfg.target_x) + 0 * height, 0 * height, cfg.n_steps * height], axis=-1)
 
 
 def build_spec(cfg: StairsConfig = StairsConfig()) -> mujoco.MjSpec:

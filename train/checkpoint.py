@@ -22,7 +22,7 @@ def manager(out: str | Path, keep: int) -> ocp.CheckpointManager:
 
 
 def _tree(rs: RunState, with_buffer: bool) -> dict:
-    tree = {"training": rs.training, "env": rs.env, "key": rs.key}
+    tree = {"training": rs.training, "env": rs.env, "key": rs.key, "demo": rs.demo}  # demos are always kept
     if with_buffer:
         tree["buffer"] = rs.buffer
     return tree
@@ -54,18 +54,24 @@ def save(mngr: ocp.CheckpointManager, step: int, rs: RunState, meta: dict, with_
     mngr.wait_until_finished()
 
 
-def restore(mngr: ocp.CheckpointManager, template: RunState) -> tuple[RunState, dict, int]:
-    """The latest checkpoint restored into the structure of `template`; (state, meta, step)."""
+def latest_meta(mngr: ocp.CheckpointManager) -> dict:
+    """The metadata (config, counters, episodes) of the latest complete checkpoint."""
     step = mngr.latest_step()
     if step is None:
         raise FileNotFoundError(f"no complete checkpoint in {mngr.directory}")
-    meta = mngr.restore(step, args=ocp.args.Composite(meta=ocp.args.JsonRestore()))["meta"]
+    return mngr.restore(step, args=ocp.args.Composite(meta=ocp.args.JsonRestore()))["meta"]
+
+
+def restore(mngr: ocp.CheckpointManager, template: RunState) -> tuple[RunState, dict, int]:
+    """The latest checkpoint restored into the structure of `template`; (state, meta, step)."""
+    step = mngr.latest_step()
+    meta = latest_meta(mngr)
     template_tree = _tree(template, meta["with_buffer"])
     abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, _pack(template_tree))
     packed = mngr.restore(step, args=ocp.args.Composite(state=ocp.args.StandardRestore(abstract)))["state"]
     tree = _unpack(packed, template_tree)
     rs = RunState(training=tree["training"], env=tree["env"], buffer=tree.get("buffer", template.buffer),
-                  key=tree["key"])
+                  demo=tree["demo"], key=tree["key"])
     return rs, meta, step
 
 

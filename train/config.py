@@ -15,6 +15,8 @@ class TrainConfig:
     """Brax SAC on the MJX stair task. Every field is a `--flag` of `python -m train.sac`."""
 
     num_envs: int = dataclasses.field(default=64, metadata={"help": "parallel environments"})
+    backend: str = dataclasses.field(default="auto", metadata={"help": "where the envs step: 'mjx' (MJX, on the JAX device), 'cpu' (the CPU MuJoCo twin in --workers processes; in-flight episodes restart on --resume) or 'auto' (mjx on a GPU, else cpu)"})
+    workers: int = dataclasses.field(default=0, metadata={"help": "worker processes of --backend cpu; 0: one per core, at most --num-envs"})
     num_timesteps: int = dataclasses.field(default=200_000, metadata={"help": "environment (macro-)steps to train for"})
     height_min: float = dataclasses.field(default=0.05, metadata={"help": "lowest stair height [m]"})
     height_max: float = dataclasses.field(default=0.15, metadata={"help": "highest stair height [m]"})
@@ -36,7 +38,13 @@ class TrainConfig:
     keep_checkpoints: int = dataclasses.field(default=3, metadata={"help": "checkpoints kept on disk"})
     save_buffer: bool = dataclasses.field(default=True, metadata={"help": "include the replay buffer in checkpoints when it is under --max-buffer-mb"})
     max_buffer_mb: float = dataclasses.field(default=512.0, metadata={"help": "largest replay buffer saved with a checkpoint [MB]"})
-    demo_steps: int = dataclasses.field(default=0, metadata={"help": "batched env steps of the scripted edge-aware crawl (eval.baseline.EdgeAwareCrawl) put into the replay buffer before a fresh run (a resume restores its buffer instead); 0: none (the paper's setup)"})
+    init_alpha: float = dataclasses.field(default=1.0, metadata={"help": "initial entropy temperature alpha (Brax SAC: 1.0; FastSAC 0.001, SimbaV2 0.01); tuned automatically from there"})
+    critic_layer_norm: bool = dataclasses.field(default=False, metadata={"help": "LayerNorm in the critic's hidden layers (Brax's q_network_layer_norm; RLPD, FastSAC)"})
+    demo_steps: int = dataclasses.field(default=0, metadata={"help": "batched env steps of scripted demonstrations (--demo-policies, split over the envs) recorded before a fresh run (a resume restores them); 0: none (the paper's setup)"})
+    demo_policies: str = dataclasses.field(default="baseline,edge-aware", metadata={"help": "comma list of the scripted crawls that demonstrate (eval.run names: baseline, edge-aware); the envs are split evenly between them"})
+    demo_ratio: float = dataclasses.field(default=0.0, metadata={"help": "share of every gradient batch drawn from a separate demo buffer that is never overwritten (RLPD: 0.5); 0: the demonstrations go into the FIFO replay buffer instead"})
+    r_fall: float = dataclasses.field(default=-0.3, metadata={"help": "eq. 2's reward for a fall (paper: -0.3)"})
+    checkpoint_minutes: float = dataclasses.field(default=5.0, metadata={"help": "wall time between checkpoints [min], besides --checkpoint-every; 0: off"})
     max_minutes: float = dataclasses.field(default=0.0, metadata={"help": "stop (with a checkpoint) after this wall time; 0: no limit"})
     progress: bool = dataclasses.field(default=True, metadata={"help": "show a progress bar"})
 
@@ -47,9 +55,33 @@ class TrainConfig:
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {getattr(self, name)}")
-        for name in ("height_min", "height_max", "learning_rate", "discounting", "tau", "max_minutes", "max_buffer_mb"):
+        for name in ("height_min", "height_max", "learning_rate", "discounting", "tau", "max_minutes", "max_buffer_mb",
+                     "init_alpha", "demo_ratio", "r_fall", "checkpoint_minutes"):
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"--{name.replace('_', '-')} must be a finite number")
+        if self.backend not in BACKENDS:
+            raise ValueError(f"--backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
+        if not 0 <= self.workers <= self.num_envs:
+            raise ValueError(f"--workers must be in [0, --num-envs], got {self.workers}")
+        if self.init_alpha <= 0:
+            raise ValueError(f"--init-alpha must be > 0, got {self.init_alpha}")
+        if self.max_minutes < 0 or self.checkpoint_minutes < 0:
+            raise ValueError("--max-minutes and --checkpoint-minutes must be >= 0")
+        if self.r_fall > 0:
+            raise ValueError(f"--r-fall is a penalty and must be <= 0, got {self.r_fall}")
+        if not 0.0 <= self.demo_ratio < 1.0:
+            raise ValueError(f"--demo-ratio must be in [0, 1), got {self.demo_ratio}")
+        if self.demo_ratio > 0:
+            if self.demo_steps == 0:
+                raise ValueError("--demo-ratio > 0 needs --demo-steps > 0 (the demo buffer would be empty)")
+            if not 1 <= self.demo_batch <= self.batch_size - 1:
+                raise ValueError(f"--demo-ratio {self.demo_ratio} of --batch-size {self.batch_size} leaves no demo or "
+                                 "no online transition in a batch")
+        names = [n for n in self.demo_policies.split(",") if n]
+        if not names or any(n not in DEMO_POLICIES for n in names):
+            raise ValueError(f"--demo-policies takes a comma list of {', '.join(DEMO_POLICIES)}, got {self.demo_policies!r}")
+        if self.demo_steps and len(names) > self.num_envs:
+            raise ValueError(f"--demo-policies names {len(names)} crawls for only {self.num_envs} envs")
         if self.height_min < 0 or self.height_max < 0:
             raise ValueError(f"stair heights must be >= 0 m, got [{self.height_min}, {self.height_max}]")
         if self.height_min > self.height_max:
@@ -58,13 +90,23 @@ class TrainConfig:
             raise ValueError(f"--height-max must be <= 0.25 m, got {self.height_max}")
         if not 0.0 < self.discounting <= 1.0:
             raise ValueError(f"--discounting must be in (0, 1], got {self.discounting}")
-        if self.demo_steps < 0 or self.demo_steps * self.num_envs > self.replay_size:
+        if self.demo_steps < 0 or (self.demo_ratio == 0 and self.demo_steps * self.num_envs > self.replay_size):
             raise ValueError(f"--demo-steps x --num-envs must be in [0, --replay-size], got "
                              f"{self.demo_steps} x {self.num_envs}")
         if self.min_replay < 0 or self.min_replay > self.replay_size:
             raise ValueError(f"--min-replay must be in [0, --replay-size], got {self.min_replay}")
         if self.resume and not (Path(self.out) / "checkpoints").is_dir():
             raise ValueError(f"--resume: no checkpoints in {self.out}")
+
+
+    @property
+    def demo_batch(self) -> int:
+        """Demo transitions in every gradient batch (`demo_ratio` of `batch_size`, rounded)."""
+        return int(round(self.demo_ratio * self.batch_size))
+
+
+BACKENDS = ("auto", "mjx", "cpu")
+DEMO_POLICIES = ("baseline", "edge-aware")  # scripted crawls that can demonstrate (eval.baseline)
 
 
 def _bool(text: str) -> bool:

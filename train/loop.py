@@ -12,10 +12,12 @@ No SAC maths is written here.
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 import optax
 from brax.training import acting, gradients, replay_buffers, types
 from brax.training.acme import running_statistics, specs
@@ -26,17 +28,20 @@ from flax import linen
 
 from jaxstep import compat
 from jaxstep.env import EnvConfig, StairClimbEnv, wrap_for_training
+from jaxstep import task
+from jaxstep.task import TaskConfig
 from train.config import TrainConfig
 
 compat.install()
 
 
 class RunState(NamedTuple):
-    """Everything a resume needs: networks, optimisers, alpha, counters, envs, replay buffer, key."""
+    """Everything a resume needs: networks, optimisers, alpha, counters, envs, replay buffers, key."""
 
     training: TrainingState
     env: Any  # brax State of the batched, wrapped environments
-    buffer: Any  # replay_buffers.ReplayBufferState
+    buffer: Any  # replay_buffers.ReplayBufferState: online transitions (FIFO)
+    demo: Any  # replay_buffers.ReplayBufferState of the demonstrations (never overwritten), or None
     key: jax.Array
 
 
@@ -49,41 +54,64 @@ class SacParts:
     networks: sac_networks.SACNetworks
     make_policy: Any
     replay: replay_buffers.UniformSamplingQueue
+    demo_replay: replay_buffers.UniformSamplingQueue | None  # only with cfg.demo_ratio > 0
     sgd_step: Any
     alpha_opt: Any
     policy_opt: Any
     q_opt: Any
 
 
+def env_config(cfg: TrainConfig) -> EnvConfig:
+    """The training task of `cfg` (stair heights, eq. 2's fall reward)."""
+    return EnvConfig(height_min=cfg.height_min, height_max=cfg.height_max,
+                     task=dataclasses.replace(TaskConfig(), r_fall=cfg.r_fall))
+
+
 def make_env(cfg: TrainConfig) -> StairClimbEnv:
-    return StairClimbEnv(EnvConfig(height_min=cfg.height_min, height_max=cfg.height_max))
+    return StairClimbEnv(env_config(cfg))
 
 
 def make_networks(cfg: TrainConfig, obs_size: int, action_size: int) -> sac_networks.SACNetworks:
-    """Actor and critic: `cfg.layers` hidden layers of `cfg.hidden`, ReLU (paper section 3.5)."""
+    """Actor and critic: `cfg.layers` hidden layers of `cfg.hidden`, ReLU (paper section 3.5); LayerNorm
+    in the critic with `cfg.critic_layer_norm`."""
     return sac_networks.make_sac_networks(
         observation_size=obs_size, action_size=action_size,
         preprocess_observations_fn=running_statistics.normalize,
-        hidden_layer_sizes=(cfg.hidden,) * cfg.layers, activation=linen.relu)
+        hidden_layer_sizes=(cfg.hidden,) * cfg.layers, activation=linen.relu,
+        q_network_layer_norm=cfg.critic_layer_norm)
 
 
-def build(cfg: TrainConfig, base_env: StairClimbEnv | None = None) -> SacParts:
-    base_env = base_env or make_env(cfg)
-    env = wrap_for_training(base_env)
-    nets = make_networks(cfg, env.observation_size, env.action_size)
+def demo_policy(cfg: TrainConfig):
+    """The scripted crawls of `cfg.demo_policies`, side by side over the envs (`eval.baseline.SplitDemo`)."""
+    from eval import baseline
+
+    crawls = {"baseline": baseline.BaselinePolicy, "edge-aware": baseline.EdgeAwareCrawl}
+    return baseline.SplitDemo(tuple(crawls[n]() for n in cfg.demo_policies.split(",") if n))
+
+
+def build(cfg: TrainConfig, base_env: StairClimbEnv | None = None, with_env: bool = True) -> SacParts:
+    """The SAC parts of `cfg`; `with_env=False` leaves out the MJX env (`parts.env` is None) for a run
+    whose envs step elsewhere (`--backend cpu`)."""
+    env = wrap_for_training(base_env or make_env(cfg)) if with_env else None
+    nets = make_networks(cfg, task.OBS_SIZE, task.ACTION_SIZE)
     alpha_opt = optax.adam(learning_rate=3e-4)  # as sac.train
     policy_opt = optax.adam(learning_rate=cfg.learning_rate)
     q_opt = optax.adam(learning_rate=cfg.learning_rate)
-    dummy_obs = jnp.zeros((env.observation_size,))
-    dummy = types.Transition(observation=dummy_obs, action=jnp.zeros((env.action_size,)), reward=0.0,
+    dummy_obs = jnp.zeros((task.OBS_SIZE,))
+    dummy = types.Transition(observation=dummy_obs, action=jnp.zeros((task.ACTION_SIZE,)), reward=0.0,
                              discount=0.0, next_observation=dummy_obs,
                              extras={"state_extras": {"truncation": 0.0}, "policy_extras": {}})
     replay = replay_buffers.UniformSamplingQueue(
         max_replay_size=cfg.replay_size, dummy_data_sample=dummy,
-        sample_batch_size=cfg.batch_size * cfg.grad_updates_per_step)
+        sample_batch_size=(cfg.batch_size - cfg.demo_batch) * cfg.grad_updates_per_step)
+    demo_replay = None
+    if cfg.demo_ratio > 0:
+        demo_replay = replay_buffers.UniformSamplingQueue(
+            max_replay_size=cfg.demo_steps * cfg.num_envs, dummy_data_sample=dummy,
+            sample_batch_size=cfg.demo_batch * cfg.grad_updates_per_step)
     alpha_loss, critic_loss, actor_loss = sac_losses.make_losses(
         sac_network=nets, reward_scaling=cfg.reward_scaling, discounting=cfg.discounting,
-        action_size=env.action_size)
+        action_size=task.ACTION_SIZE)
     alpha_update = gradients.gradient_update_fn(alpha_loss, alpha_opt, pmap_axis_name=None)
     critic_update = gradients.gradient_update_fn(critic_loss, q_opt, pmap_axis_name=None)
     actor_update = gradients.gradient_update_fn(actor_loss, policy_opt, pmap_axis_name=None)
@@ -110,14 +138,16 @@ def build(cfg: TrainConfig, base_env: StairClimbEnv | None = None) -> SacParts:
         return (ts, key), metrics
 
     return SacParts(cfg=cfg, env=env, networks=nets, make_policy=sac_networks.make_inference_fn(nets),
-                    replay=replay, sgd_step=sgd_step, alpha_opt=alpha_opt, policy_opt=policy_opt, q_opt=q_opt)
+                    replay=replay, demo_replay=demo_replay, sgd_step=sgd_step, alpha_opt=alpha_opt,
+                    policy_opt=policy_opt, q_opt=q_opt)
 
 
-def init_state(parts: SacParts, seed: int) -> RunState:
-    """Fresh networks (as sac.train's `_init_training_state`, unreplicated), envs and buffer."""
+def init_state(parts: SacParts, seed: int, env_state=None) -> RunState:
+    """Fresh networks (as sac.train's `_init_training_state`, unreplicated), envs and buffer.
+    `env_state`: the envs' first state where they step outside JAX (the CPU backend: observations)."""
     key = jax.random.PRNGKey(seed)
-    key, k_policy, k_q, k_env, k_buffer = jax.random.split(key, 5)
-    log_alpha = jnp.asarray(0.0, dtype=jnp.float32)
+    key, k_policy, k_q, k_env, k_buffer, k_demo = jax.random.split(key, 6)
+    log_alpha = jnp.asarray(math.log(parts.cfg.init_alpha), dtype=jnp.float32)
     policy_params = parts.networks.policy_network.init(k_policy)
     q_params = parts.networks.q_network.init(k_q)
     ts = TrainingState(
@@ -126,16 +156,28 @@ def init_state(parts: SacParts, seed: int) -> RunState:
         target_q_params=jax.tree.map(jnp.copy, q_params),  # own buffers: the chunk donates its input
         gradient_steps=types.UInt64(hi=0, lo=0), env_steps=types.UInt64(hi=0, lo=0),
         alpha_optimizer_state=parts.alpha_opt.init(log_alpha), alpha_params=log_alpha,
-        normalizer_params=running_statistics.init_state(specs.Array((parts.env.observation_size,), jnp.dtype("float32"))))
-    env_state = jax.jit(parts.env.reset)(jax.random.split(k_env, parts.cfg.num_envs))
-    return RunState(training=ts, env=env_state, buffer=parts.replay.init(k_buffer), key=key)
+        normalizer_params=running_statistics.init_state(specs.Array((task.OBS_SIZE,), jnp.dtype("float32"))))
+    if env_state is None:
+        env_state = jax.jit(parts.env.reset)(jax.random.split(k_env, parts.cfg.num_envs))
+    demo = parts.demo_replay.init(k_demo) if parts.demo_replay is not None else None
+    return RunState(training=ts, env=env_state, buffer=parts.replay.init(k_buffer), demo=demo, key=key)
+
+
+def store_demonstrations(parts: SacParts, rs: RunState, transitions) -> RunState:
+    """Demonstration transitions into the normaliser and into the demo buffer (or, without one, the
+    online replay buffer)."""
+    ts = rs.training.replace(normalizer_params=running_statistics.update(rs.training.normalizer_params,
+                                                                         transitions.observation))
+    if parts.demo_replay is not None:
+        return rs._replace(training=ts, demo=parts.demo_replay.insert(rs.demo, transitions))
+    return rs._replace(training=ts, buffer=parts.replay.insert(rs.buffer, transitions))
 
 
 def make_prefill(parts: SacParts, demo, steps: int):
     """jit(run_state) -> run_state with `steps` batched env steps of the scripted policy `demo`
-    (`demo.actions(obs, episode_step)`) in the replay buffer and the normaliser, through Brax's
+    (`demo.actions(obs, episode_step)`) stored by `store_demonstrations`, through Brax's
     `acting.actor_step`; the envs are then reset, so no training episode starts mid-demonstration."""
-    env, replay = parts.env, parts.replay
+    env = parts.env
 
     def one_step(rs: RunState, _):
         key, k_act = jax.random.split(rs.key)
@@ -145,9 +187,7 @@ def make_prefill(parts: SacParts, demo, steps: int):
             return demo.actions(obs, steps_in_episode), {}
 
         env_state, transitions = acting.actor_step(env, rs.env, policy, k_act, extra_fields=("truncation",))
-        ts = rs.training.replace(normalizer_params=running_statistics.update(rs.training.normalizer_params,
-                                                                             transitions.observation))
-        return RunState(training=ts, env=env_state, buffer=replay.insert(rs.buffer, transitions), key=key), None
+        return store_demonstrations(parts, rs._replace(env=env_state, key=key), transitions), None
 
     def prefill(rs: RunState):
         rs, _ = jax.lax.scan(one_step, rs, None, length=steps)
@@ -157,39 +197,69 @@ def make_prefill(parts: SacParts, demo, steps: int):
     return jax.jit(prefill)
 
 
+def draw_batches(parts: SacParts, buffer, demo):
+    """(buffer, demo, batches): `grad_updates_per_step` batches of `batch_size` transitions, leading
+    axis the update; with a demo buffer, each batch holds `cfg.demo_batch` demonstrations."""
+    cfg = parts.cfg
+
+    def per_update(batch):
+        return jax.tree.map(lambda x: jnp.reshape(x, (cfg.grad_updates_per_step, -1) + x.shape[1:]), batch)
+
+    buffer, batch = parts.replay.sample(buffer)
+    batch = per_update(batch)
+    if parts.demo_replay is not None:
+        demo, demo_batch = parts.demo_replay.sample(demo)
+        batch = jax.tree.map(lambda a, b: jnp.concatenate([a, b], axis=1), batch, per_update(demo_batch))
+    return buffer, demo, batch
+
+
+def update(parts: SacParts, ts: TrainingState, buffer, demo, key):
+    """`grad_updates_per_step` SGD steps on batches drawn from the buffers (`draw_batches`).
+    Returns (training_state, buffer, demo, mean SGD metrics)."""
+    buffer, demo, batch = draw_batches(parts, buffer, demo)
+    (ts, _), m = jax.lax.scan(parts.sgd_step, (ts, key), batch)
+    return ts, buffer, demo, jax.tree.map(jnp.mean, m)
+
+
+def observe_and_learn(parts: SacParts, rs: RunState, transitions, key):
+    """One batched env step's transitions into the normaliser and the replay buffer, then
+    `grad_updates_per_step` SGD steps once the buffer holds `min_replay` transitions (the order of
+    Brax's `sac.train`). Returns (run_state, sgd_metrics, learned)."""
+    cfg, replay = parts.cfg, parts.replay
+    ts = rs.training.replace(
+        normalizer_params=running_statistics.update(rs.training.normalizer_params, transitions.observation),
+        env_steps=rs.training.env_steps + cfg.num_envs)
+    buffer = replay.insert(rs.buffer, transitions)
+    ready = replay.size(buffer) >= cfg.min_replay
+
+    def learn(args):
+        return update(parts, *args, key)
+
+    def wait(args):
+        ts, buffer, demo = args
+        zero = jnp.zeros(())
+        return ts, buffer, demo, {"critic_loss": zero, "actor_loss": zero, "alpha_loss": zero,
+                                  "alpha": jnp.exp(ts.alpha_params)}
+
+    ts, buffer, demo, sgd_metrics = jax.lax.cond(ready, learn, wait, (ts, buffer, rs.demo))
+    return rs._replace(training=ts, buffer=buffer, demo=demo), sgd_metrics, ready
+
+
 def make_chunk(parts: SacParts):
     """jit(run_state) -> (run_state, logs): `steps_per_chunk` batched env steps, each followed by
-    `grad_updates_per_step` SGD steps once the buffer holds `min_replay` transitions."""
-    cfg, env, replay = parts.cfg, parts.env, parts.replay
+    `observe_and_learn`."""
+    cfg, env = parts.cfg, parts.env
 
     def one_step(rs: RunState, _):
         key, k_act, k_sgd = jax.random.split(rs.key, 3)
         ts = rs.training
         policy = parts.make_policy((ts.normalizer_params, ts.policy_params))
         env_state, transitions = acting.actor_step(env, rs.env, policy, k_act, extra_fields=("truncation",))
-        ts = ts.replace(normalizer_params=running_statistics.update(ts.normalizer_params, transitions.observation),
-                        env_steps=ts.env_steps + cfg.num_envs)
-        buffer = replay.insert(rs.buffer, transitions)
-        ready = replay.size(buffer) >= cfg.min_replay
-
-        def learn(args):
-            ts, buffer = args
-            buffer, batch = replay.sample(buffer)
-            batch = jax.tree.map(lambda x: jnp.reshape(x, (cfg.grad_updates_per_step, -1) + x.shape[1:]), batch)
-            (ts, _), m = jax.lax.scan(parts.sgd_step, (ts, k_sgd), batch)
-            return ts, buffer, jax.tree.map(jnp.mean, m)
-
-        def wait(args):
-            ts, buffer = args
-            zero = jnp.zeros(())
-            return ts, buffer, {"critic_loss": zero, "actor_loss": zero, "alpha_loss": zero,
-                                "alpha": jnp.exp(ts.alpha_params)}
-
-        ts, buffer, sgd_metrics = jax.lax.cond(ready, learn, wait, (ts, buffer))
+        rs, sgd_metrics, ready = observe_and_learn(parts, rs._replace(env=env_state, key=key), transitions, k_sgd)
         logs = {"finished": env_state.info["finished"], "sgd": sgd_metrics, "learned": ready,
                 "reward": jnp.mean(transitions.reward),
                 "env": jax.tree.map(jnp.mean, env_state.metrics)}
-        return RunState(training=ts, env=env_state, buffer=buffer, key=key), logs
+        return rs, logs
 
     def chunk(rs: RunState):
         return jax.lax.scan(one_step, rs, None, length=cfg.steps_per_chunk)
@@ -204,3 +274,60 @@ def as_int(u: types.UInt64) -> int:
 
 def env_steps(rs: RunState) -> int:
     return as_int(rs.training.env_steps)
+
+
+# --- the CPU backend: envs step in worker processes (train.cpu_envs), the learner stays jitted ----------
+
+def cpu_transitions(obs, actions, out) -> types.Transition:
+    """Brax transitions of one batched step of `train.cpu_envs.CpuEnvPool` (as `acting.actor_step`)."""
+    f32 = jnp.float32
+    return types.Transition(observation=jnp.asarray(obs, f32), action=jnp.asarray(actions, f32),
+                            reward=jnp.asarray(out.reward, f32), discount=jnp.asarray(1.0 - out.done, f32),
+                            next_observation=jnp.asarray(out.obs, f32),
+                            extras={"state_extras": {"truncation": jnp.asarray(out.truncation, f32)},
+                                    "policy_extras": {}})
+
+
+def make_cpu_prefill(parts: SacParts, pool, demo, steps: int):
+    """As `make_prefill`, with the envs of `pool` (a `CpuEnvPool`); `demo.actions` runs in NumPy."""
+    store = jax.jit(lambda rs, tr: store_demonstrations(parts, rs, tr), donate_argnums=0)
+
+    def prefill(rs: RunState) -> RunState:
+        obs = np.asarray(rs.env)
+        for _ in range(steps):
+            actions = np.asarray(demo.actions(obs, pool.ep_steps), dtype=np.float32)
+            out = pool.step(actions)
+            rs = store(rs, cpu_transitions(obs, actions, out))
+            obs = out.obs
+        return rs._replace(env=jnp.asarray(pool.reset(), jnp.float32))
+
+    return prefill
+
+
+def make_cpu_chunk(parts: SacParts, pool):
+    """run_state -> (run_state, logs) as `make_chunk`, with the envs of `pool` stepping on the host
+    between a jitted policy step and a jitted `observe_and_learn`; `run_state.env` holds the envs'
+    current observations."""
+    cfg = parts.cfg
+
+    @jax.jit
+    def act(ts, obs, key):
+        return parts.make_policy((ts.normalizer_params, ts.policy_params))(obs, key)[0]
+
+    learn = jax.jit(lambda rs, tr, key: observe_and_learn(parts, rs, tr, key), donate_argnums=0)
+
+    def chunk(rs: RunState):
+        logs = []
+        for _ in range(cfg.steps_per_chunk):
+            key, k_act, k_sgd = jax.random.split(rs.key, 3)
+            obs = rs.env
+            actions = np.asarray(act(rs.training, obs, k_act))
+            out = pool.step(actions)
+            transitions = cpu_transitions(obs, actions, out)
+            rs = rs._replace(key=key, env=jnp.asarray(out.obs, jnp.float32))  # its own buffer: rs is donated
+            rs, sgd_metrics, ready = learn(rs, transitions, k_sgd)
+            logs.append({"finished": out.finished, "sgd": sgd_metrics, "learned": ready,
+                         "reward": np.mean(out.reward), "env": {k: np.mean(v) for k, v in out.metrics.items()}})
+        return rs, jax.tree.map(lambda *x: np.stack([np.asarray(v) for v in x]), *logs)
+
+    return chunk

@@ -12,7 +12,9 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -22,6 +24,7 @@ import numpy as np  # noqa: E402
 
 from jaxstep.cli import fail  # noqa: E402
 from train.config import TrainConfig, parse_args  # noqa: E402
+from train.curves import learning_marks  # noqa: E402
 from train.plots import plot_curves  # noqa: E402
 
 
@@ -67,6 +70,42 @@ class Logger:
             self.bar.close()
 
 
+class StopSignal:
+    """While alive, SIGINT (Ctrl-C) and SIGTERM end training after the chunk in flight, with a checkpoint,
+    the exported policy and the curves (`received` names the signal). A second signal stops at once."""
+
+    def __init__(self):
+        self.received: str | None = None
+        self._old = {}
+        if threading.current_thread() is threading.main_thread():
+            self._old = {sig: signal.signal(sig, self._handle) for sig in (signal.SIGINT, signal.SIGTERM)}
+
+    def _handle(self, signum, frame):
+        if self.received is not None:
+            self.restore()
+            raise KeyboardInterrupt
+        self.received = signal.Signals(signum).name
+        print(f"{self.received}: stopping after the chunk in flight, with a checkpoint", file=sys.stderr, flush=True)
+
+    def restore(self) -> None:
+        for sig, handler in self._old.items():
+            signal.signal(sig, handler)
+        self._old = {}
+
+
+SHAPE_FIELDS = ("num_envs", "hidden", "layers", "replay_size", "batch_size", "grad_updates_per_step",
+                "critic_layer_norm", "demo_ratio")  # what fixes the layout of the saved state
+
+
+def check_resumable(cfg: TrainConfig, saved: dict) -> None:
+    """Raises ValueError if `cfg` would build a state of another layout than the checkpoint's config."""
+    names = SHAPE_FIELDS + (("demo_steps",) if cfg.demo_ratio > 0 else ())
+    for name in names:
+        if name in saved and saved[name] != getattr(cfg, name):
+            raise ValueError(f"--resume: --{name.replace('_', '-')} is {getattr(cfg, name)} but the checkpoint has "
+                             f"{saved[name]}")
+
+
 def train(cfg: TrainConfig) -> dict:
     """Runs (or resumes) training; returns a summary dict."""
     # imported here, after the command line is checked: a bad flag fails fast, without JAX/MJX start-up
@@ -74,50 +113,90 @@ def train(cfg: TrainConfig) -> dict:
 
     from train import checkpoint as ckpt
     from train import loop
-    from train.export import export_policy
 
+    t0 = time.time()  # wall times count from here: set-up, demonstrations and compilation included
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
-    parts = loop.build(cfg)
+    backend = resolve_backend(cfg.backend, jax.default_backend())
+    parts = loop.build(cfg, with_env=backend == "mjx")
     mngr = ckpt.manager(out, cfg.keep_checkpoints)
-    rs = loop.init_state(parts, cfg.seed)
+    pool = start_cpu_envs(cfg, loop.env_config(cfg)) if backend == "cpu" else None
+    try:
+        return _train(cfg, backend, parts, mngr, pool, out, t0)
+    finally:
+        if pool is not None:
+            pool.close()
+
+
+def resolve_backend(backend: str, jax_backend: str) -> str:
+    """'auto' -> 'mjx' where JAX has an accelerator, else 'cpu' (the twin, measured faster on a CPU)."""
+    if backend != "auto":
+        return backend
+    return "cpu" if jax_backend == "cpu" else "mjx"
+
+
+def start_cpu_envs(cfg: TrainConfig, env_cfg):
+    """The CPU-twin envs of `--backend cpu`: the training task of `env_cfg` in worker processes."""
+    from eval import episode, parallel
+    from train.cpu_envs import CpuEnvPool
+
+    workers = cfg.workers or min(cfg.num_envs, parallel.default_workers())
+    ep = episode.EpisodeConfig(stairs=env_cfg.stairs, step=env_cfg.step, task=env_cfg.task,
+                               start_xy_noise=env_cfg.start_xy_noise, start_yaw_noise=env_cfg.start_yaw_noise)
+    return CpuEnvPool(cfg.num_envs, workers, cfg.seed, cfg.height_min, cfg.height_max, ep)
+
+
+def _train(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path, t0: float) -> dict:
+    import jax
+    import jax.numpy as jnp
+
+    from train import checkpoint as ckpt
+    from train import loop
+    from train.export import export_policy
+
+    rs = loop.init_state(parts, cfg.seed, None if pool is None else jnp.asarray(pool.reset(), jnp.float32))
     episodes: list[dict] = []
     wall0 = 0.0  # training wall time of the runs before this one (resume) [s]
     demo_transitions = 0  # scripted transitions put into the replay buffer before training
     if cfg.resume:
+        saved = ckpt.latest_meta(mngr)
+        check_resumable(cfg, saved.get("config", {}))
+        if saved.get("backend", backend) != backend:
+            raise ValueError(f"--resume: the checkpoint was trained with --backend {saved['backend']}, not {backend}")
         rs, meta, _ = ckpt.restore(mngr, rs)
         episodes = meta.get("episodes", [])
         wall0 = float(meta.get("wall_s", 0.0))
         demo_transitions = int(meta.get("demo_transitions", 0))
         if cfg.demo_steps:
             print("--demo-steps: ignored on --resume (the restored run keeps its own buffer)", file=sys.stderr)
-        saved = meta.get("config", {})
-        for name in ("num_envs", "hidden", "layers", "replay_size", "batch_size", "grad_updates_per_step"):
-            if name in saved and saved[name] != getattr(cfg, name):
-                raise ValueError(f"--resume: {name} is {getattr(cfg, name)} but the checkpoint has {saved[name]}")
+        if pool is not None:  # the CPU envs' simulator states are not saved: their episodes start afresh
+            rs = rs._replace(env=jnp.asarray(pool.reset(), jnp.float32))
     elif cfg.demo_steps:
-        from eval.baseline import EdgeAwareCrawl
-
-        rs = loop.make_prefill(parts, EdgeAwareCrawl(), cfg.demo_steps)(rs)
+        demo = loop.demo_policy(cfg)
+        prefill = (loop.make_prefill(parts, demo, cfg.demo_steps) if pool is None
+                   else loop.make_cpu_prefill(parts, pool, demo, cfg.demo_steps))
+        rs = prefill(rs)
         demo_transitions = cfg.demo_steps * cfg.num_envs
-    (out / "config.json").write_text(json.dumps(dataclasses.asdict(cfg), indent=1))
-    chunk = loop.make_chunk(parts)
+    (out / "config.json").write_text(json.dumps({**dataclasses.asdict(cfg), "resolved_backend": backend}, indent=1))
+    chunk = loop.make_chunk(parts) if pool is None else loop.make_cpu_chunk(parts, pool)
     step = loop.env_steps(rs)
     logger = Logger(cfg, out, step)
-    t0, last_ckpt, wall_limit = time.time(), step, cfg.max_minutes * 60.0
+    last_ckpt, last_ckpt_time, wall_limit = step, time.time(), cfg.max_minutes * 60.0
     with_buffer = cfg.save_buffer and ckpt.buffer_megabytes(rs) <= cfg.max_buffer_mb
 
     def save(complete=False):
-        """Checkpoint, and export the policy and episode records so far (usable while training runs)."""
-        meta = {"config": dataclasses.asdict(cfg), "env_steps": step, "episodes": episodes,
+        """Checkpoint, and export the policy, episode records and curves so far (usable while training runs)."""
+        meta = {"config": dataclasses.asdict(cfg), "backend": backend, "env_steps": step, "episodes": episodes,
                 "wall_s": wall0 + time.time() - t0, "demo_transitions": demo_transitions}
         ckpt.save(mngr, step, rs, meta, with_buffer)
         ckpt.dump_json(out / "episodes.json", episodes)
         export_policy(out / "policy.npz", rs.training.normalizer_params, rs.training.policy_params, cfg, cfg.seed,
                       extra={"env_steps": step, "complete": complete})
+        plot_curves(episodes, out)
 
-    stopped_early = False
-    while step < cfg.num_timesteps:
+    marks = learning_marks(episodes)  # landmarks reached before a resume are not announced again
+    stopped_early, stop = False, StopSignal()
+    while step < cfg.num_timesteps and not stop.received:
         t = time.time()
         rs, logs = chunk(rs)
         new_step = loop.env_steps(rs)  # syncs
@@ -127,31 +206,40 @@ def train(cfg: TrainConfig) -> dict:
         recent_r = [e["return"] for e in episodes[-100:]]
         sgd = jax.tree.map(lambda x: float(np.mean(np.asarray(x))), logs["sgd"])
         scalars = {"train/env_steps_per_s": (new_step - step) / dt, "train/episodes": len(episodes),
+                   "train/worker_restarts": pool.restarts if pool is not None else 0,
                    **{f"sgd/{k}": v for k, v in sgd.items()},
                    **{f"env/{k}": float(np.mean(np.asarray(v))) for k, v in logs["env"].items()}}
         if recent_s:
             scalars.update({"episode/success_rate_50": float(np.mean(recent_s)),
                             "episode/return_100": float(np.mean(recent_r))})
+        for name, mark in learning_marks(episodes).items():
+            if mark is not None and marks.get(name) is None:
+                marks[name] = mark
+                print(json.dumps({"reached": name, **mark}), file=sys.stderr, flush=True)
         postfix = {"sps": f"{(new_step - step) / dt:.0f}", "eps": len(episodes),
                    "succ": f"{np.mean(recent_s):.2f}" if recent_s else "-",
                    "ret": f"{np.mean(recent_r):.1f}" if recent_r else "-"}
         logger.log(new_step, new_step - step, scalars, postfix)
         step = new_step
-        if step - last_ckpt >= cfg.checkpoint_every:
+        if (step - last_ckpt >= cfg.checkpoint_every
+                or (cfg.checkpoint_minutes and time.time() - last_ckpt_time >= 60.0 * cfg.checkpoint_minutes)):
             save()
-            last_ckpt = step
+            last_ckpt, last_ckpt_time = step, time.time()
         if wall_limit and time.time() - t0 >= wall_limit and step < cfg.num_timesteps:
             stopped_early = True
             break
+    stopped_early = stopped_early or (stop.received is not None and step < cfg.num_timesteps)
     save(complete=not stopped_early)
+    stop.restore()
     logger.close()
-    plot_curves(episodes, out)
     recent = episodes[-200:]
-    summary = {"env_steps": step, "episodes": len(episodes), "wall_s": time.time() - t0,
+    summary = {"env_steps": step, "episodes": len(episodes), "wall_s": wall0 + time.time() - t0, "backend": backend,
+               "worker_restarts": pool.restarts if pool is not None else 0,
                "gradient_steps": loop.as_int(rs.training.gradient_steps), "demo_transitions": demo_transitions,
-               "stopped_early": stopped_early,
+               "stopped_early": stopped_early, "stopped_by": stop.received,
                "success_rate_last_200": float(np.mean([e["success"] for e in recent])) if recent else None,
-               "return_last_200": float(np.mean([e["return"] for e in recent])) if recent else None}
+               "return_last_200": float(np.mean([e["return"] for e in recent])) if recent else None,
+               **learning_marks(episodes)}
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     print(json.dumps(summary), flush=True)
     return summary

@@ -1,0 +1,208 @@
+"""Training environments on the CPU twin: `--num-envs` stair tasks stepped in worker processes.
+
+Each worker process holds its share of the envs as one `eval.episode.CpuTasks` batch (C MuJoCo and the
+batched NumPy gait maths; no JAX) and, per batched env step, takes the actions, runs one stable step of
+every env, and auto-resets finished envs with a fresh stair height and start pose. What it returns
+mirrors the Brax env under `jaxstep.env.wrap_for_training`: next observations (a reset env's first
+observation), rewards, `done` (fall, success or the episode limit), Brax's `truncation` flag, the
+per-step metrics of `jaxstep.task.METRIC_NAMES` and each finished episode's summary. The task is the one
+the MJX env uses (`jaxstep.task`), so only where the physics runs differs.
+
+A worker that dies is replaced by a fresh one: its envs' episodes end as falls (reward r_fall, done),
+they start again, and `restarts` counts the event. A physics blow-up inside a worker ends that
+episode as a fall, as in MJX (`task.judge_step`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import multiprocessing
+from typing import NamedTuple
+
+import numpy as np
+
+from jaxstep import task
+
+FINISHED_FIELDS = ("done", "success", "fell", "blowup", "return", "length", "height")
+
+
+class BatchStep(NamedTuple):
+    """One batched env step of all envs, as NumPy arrays with a leading env axis."""
+
+    obs: np.ndarray  # (N, OBS_SIZE) next observation (the first one of a new episode where done)
+    reward: np.ndarray  # (N,)
+    done: np.ndarray  # (N,) 1.0 where the episode ended (fall, success or the step limit)
+    truncation: np.ndarray  # (N,) 1.0 where it ended at the step limit only (Brax's EpisodeWrapper)
+    ep_steps: np.ndarray  # (N,) macro-steps of each env's current episode (0 after a reset)
+    metrics: dict  # METRIC_NAMES -> (N,)
+    finished: dict  # FINISHED_FIELDS -> (N,), zero where no episode ended
+
+
+@dataclasses.dataclass(frozen=True)
+class WorkerSpec:
+    """What one worker runs: its envs and the task they share."""
+
+    n: int
+    seed: int
+    height_min: float
+    height_max: float
+    episode: object  # eval.episode.EpisodeConfig (height unused: drawn per episode)
+
+
+class _Envs:
+    """The envs of one worker (runs inside the worker process)."""
+
+    def __init__(self, spec: WorkerSpec):
+        from eval import episode
+
+        self.spec, self.episode = spec, episode
+        self.rng = np.random.default_rng(spec.seed)
+        self.tasks = episode.CpuTasks(episode.Scene(spec.episode.stairs), spec.episode, spec.n)
+        self.ret = np.zeros(spec.n)
+        self.obs = np.zeros((spec.n, task.OBS_SIZE))
+
+    def reset(self, i: int) -> None:
+        height = self.rng.uniform(self.spec.height_min, self.spec.height_max)
+        xy, yaw = self.episode.draw_start_noise(self.spec.episode, self.rng)
+        self.obs[i] = self.tasks.reset(i, height, xy, yaw)
+        self.ret[i] = 0.0
+
+    def reset_all(self) -> np.ndarray:
+        for i in range(self.spec.n):
+            self.reset(i)
+        return self.obs.copy()
+
+    def step(self, actions: np.ndarray) -> BatchStep:
+        cfg = self.spec.episode
+        heights = self.tasks.height.copy()
+        out = self.tasks.step(actions)
+        v = out.verdict
+        self.ret += v.reward
+        limit = self.tasks.steps >= cfg.task.max_steps
+        ended = v.fell | v.success
+        done = ended | limit
+        metrics = {f"reward/{n}": np.asarray(x, dtype=np.float64) for n, x in zip(task.StepReward._fields, v.terms)}
+        metrics.update(success=v.success.astype(float), fell=v.fell.astype(float), blowup=v.blowup.astype(float),
+                       height=heights, com_x=v.com[:, 0].copy(),
+                       physics_steps=np.asarray(out.result.physics_steps, dtype=float))
+        finished = {"done": done.astype(float), "success": (v.success & done).astype(float),
+                    "fell": (v.fell & done).astype(float), "blowup": (v.blowup & done).astype(float),
+                    "return": np.where(done, self.ret, 0.0), "length": np.where(done, self.tasks.steps, 0).astype(float),
+                    "height": np.where(done, heights, 0.0)}
+        self.obs[:] = out.obs
+        for i in np.flatnonzero(done):
+            self.reset(i)
+        return BatchStep(obs=self.obs.copy(), reward=np.asarray(v.reward, dtype=float), done=done.astype(float),
+                         truncation=(limit & ~ended).astype(float), ep_steps=self.tasks.steps.copy(),
+                         metrics=metrics, finished=finished)
+
+
+def _worker(conn, spec: WorkerSpec) -> None:
+    envs = _Envs(spec)
+    while True:
+        cmd, arg = conn.recv()
+        if cmd == "reset":
+            conn.send(envs.reset_all())
+        elif cmd == "step":
+            conn.send(envs.step(arg))
+        else:
+            conn.close()
+            return
+
+
+class CpuEnvPool:
+    """`num_envs` CPU-twin envs split over `workers` processes (spawned, so the caller may hold JAX)."""
+
+    def __init__(self, num_envs: int, workers: int, seed: int, height_min: float, height_max: float, episode_cfg):
+        if not 1 <= workers <= num_envs:
+            raise ValueError(f"--workers must be in [1, --num-envs], got {workers}")
+        bounds = np.linspace(0, num_envs, workers + 1).round().astype(int)
+        self.slices = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
+        self.num_envs, self.seed, self.restarts = num_envs, seed, 0
+        self.episode_cfg = episode_cfg
+        self._specs = [WorkerSpec(n=s.stop - s.start, seed=0, height_min=height_min, height_max=height_max,
+                                  episode=episode_cfg) for s in self.slices]
+        self._ctx = multiprocessing.get_context("spawn")
+        self._procs, self._conns = [None] * workers, [None] * workers
+        self._starts = [0] * workers
+        self.ep_steps = np.zeros(num_envs, dtype=np.int64)
+        for w in range(workers):
+            self._start(w)
+
+    def _start(self, w: int) -> None:
+        """(Re)starts worker w with a seed of its own for each start."""
+        seed = int(np.random.SeedSequence([self.seed, w, self._starts[w]]).generate_state(1)[0])
+        spec = dataclasses.replace(self._specs[w], seed=seed)
+        self._starts[w] += 1
+        parent, child = self._ctx.Pipe()
+        proc = self._ctx.Process(target=_worker, args=(child, spec), daemon=True)
+        proc.start()
+        child.close()
+        self._procs[w], self._conns[w] = proc, parent
+
+    def reset(self) -> np.ndarray:
+        """Fresh episodes in every env; (N, OBS_SIZE) first observations."""
+        for c in self._conns:
+            c.send(("reset", None))
+        self.ep_steps[:] = 0
+        return np.concatenate([self._recv(w, None) for w in range(len(self._conns))])
+
+    def _recv(self, w: int, sent_actions):
+        try:
+            return self._conns[w].recv()
+        except (EOFError, ConnectionError, OSError):
+            return self._replace(w, sent_actions)
+
+    def _replace(self, w: int, sent_actions):
+        """Worker w died: a fresh one takes its envs; their episodes end as falls."""
+        self.restarts += 1
+        self._procs[w].join(timeout=5)
+        self._start(w)
+        self._conns[w].send(("reset", None))
+        obs = self._conns[w].recv()
+        if sent_actions is None:
+            return obs
+        n = obs.shape[0]
+        sl = self.slices[w]
+        r_fall = np.full(n, self.episode_cfg.task.r_fall)
+        zeros, ones = np.zeros(n), np.ones(n)
+        metrics = {name: zeros.copy() for name in task.METRIC_NAMES}
+        metrics.update({"reward/fall": r_fall, "fell": ones})
+        finished = {"done": ones, "success": zeros, "fell": ones, "blowup": zeros,
+                    "return": r_fall, "length": (self.ep_steps[sl] + 1).astype(float), "height": zeros}
+        return BatchStep(obs=obs, reward=r_fall, done=ones, truncation=zeros, ep_steps=np.zeros(n, dtype=np.int64),
+                         metrics=metrics, finished=finished)
+
+    def step(self, actions: np.ndarray) -> BatchStep:
+        """One stable step of every env for actions (N, 4); finished envs restart."""
+        actions = np.asarray(actions, dtype=np.float64)
+        for w, sl in enumerate(self.slices):
+            try:
+                self._conns[w].send(("step", actions[sl]))
+            except (BrokenPipeError, ConnectionError, OSError):
+                pass  # the receive below finds the worker dead and replaces it
+        parts = [self._recv(w, actions[sl]) for w, sl in enumerate(self.slices)]
+        out = BatchStep(obs=np.concatenate([p.obs for p in parts]),
+                        reward=np.concatenate([p.reward for p in parts]),
+                        done=np.concatenate([p.done for p in parts]),
+                        truncation=np.concatenate([p.truncation for p in parts]),
+                        ep_steps=np.concatenate([p.ep_steps for p in parts]),
+                        metrics={k: np.concatenate([p.metrics[k] for p in parts]) for k in parts[0].metrics},
+                        finished={k: np.concatenate([p.finished[k] for p in parts]) for k in FINISHED_FIELDS})
+        self.ep_steps = out.ep_steps.copy()
+        return out
+
+    def kill_worker(self, w: int) -> None:
+        """Kills worker w as a crash would (for tests of the recovery)."""
+        self._procs[w].kill()
+        self._procs[w].join(timeout=5)
+
+    def close(self) -> None:
+        for c, p in zip(self._conns, self._procs):
+            try:
+                c.send(("close", None))
+            except (BrokenPipeError, ConnectionError, OSError):
+                pass
+            p.join(timeout=5)
+            if p.is_alive():
+                p.kill()
