@@ -2,13 +2,16 @@
 
     python -m eval.bench --batch 1,16,64,256 --json bench.json          # this machine's default device
     python -m eval.bench --batch 64,1024,4096,16384 --macro-steps 4    # on a GPU
+    python -m eval.bench --skip-mjx --cpu-batch 1,16,64                 # the CPU twin only
 
 For each batch size: raw physics steps/s of `mjx.step` (vmapped, `fori_loop` of --raw-steps) of the
 standing robot and of a robot whose joints swing (the solver works harder when things move), and
 stable-step macro-steps/s with the physics steps inside them (the steps each env really used, not the
 masked ones of finished envs), their ratio to the raw rate (the efficiency the while_loop keeps), and
-the spread of per-env step lengths. Also the jit compile time of the macro-step, and CPU MuJoCo
-single-thread rates of the twin. Envs get random stair heights (5-15 cm) and crawl steps with random
+the spread of per-env step lengths. Also the jit compile time of the macro-step, and, on one thread,
+the batched CPU MuJoCo twin (`eval.cpu_step.stable_step_batch`) beside raw C `mj_step` of a robot
+standing and walking in place (efficiency = physics steps inside the twin's macro-steps per second /
+raw steps/s of the standing robot; and of the moving one). Envs get random stair heights (5-15 cm) and crawl steps with random
 dx and h, as in training.
 """
 
@@ -87,21 +90,37 @@ def bench_macro(mx, ids, cfg, data, n_macro, rng):
             "max_len": int(lengths.max()), "min_len": int(lengths.min())}
 
 
-def bench_cpu_twin(m, ids, layout, cfg, n_macro):
+def bench_raw_cpu(m, layout, moving: bool, n_steps: int = 4000) -> float:
+    """C `mj_step` steps/s of one robot, one thread: standing, or (`moving`) with its joint targets
+    swinging as in `bench_raw`, set every 5 steps as the twin's control ticks do."""
     d = mujoco.MjData(m)
     stairs.reset_standing(m, d, 0.10, layout)
+    ctrl0, dt = d.ctrl.copy(), float(m.opt.timestep)
+    phase = np.random.default_rng(0).uniform(0, 2 * np.pi, ctrl0.shape)
     t = time.perf_counter()
-    for _ in range(2000):
-        mujoco.mj_step(m, d)
-    raw = 2000 / (time.perf_counter() - t)
-    stairs.reset_standing(m, d, 0.10, layout)
-    pol = baseline.BaselinePolicy()
+    for i in range(n_steps // 5):
+        if moving:
+            d.ctrl[:] = ctrl0 + 0.15 * np.sin(2 * np.pi * 2.0 * 5 * i * dt + phase)
+        mujoco.mj_step(m, d, 5)
+    return n_steps // 5 * 5 / (time.perf_counter() - t)
+
+
+def bench_cpu_twin(m, ids, layout, cfg, n_macro, batch: int, rng):
+    """The batched CPU twin on one thread: `batch` robots on random stairs taking crawl steps with
+    random dx and h (as `bench_macro`); macro-steps/s and the physics steps inside them per second."""
+    datas = [mujoco.MjData(m) for _ in range(batch)]
+    for d in datas:
+        stairs.reset_standing(m, d, float(rng.uniform(0.05, 0.15)), layout)
+    reader = cpu_step.Reader(ids, batch)
     used = 0
     t = time.perf_counter()
     for k in range(n_macro):
-        used += cpu_step.stable_step(m, d, pol.order[k % 4], pol.dx, pol.dy, pol.h, cfg, ids).physics_steps
+        res = cpu_step.stable_step_batch(m, datas, np.full(batch, baseline.CRAWL_ORDER[k % 4]),
+                                         rng.uniform(0.06, 0.14, batch), np.zeros(batch), rng.uniform(0.10, 0.18, batch),
+                                         cfg, ids, reader)
+        used += int(np.sum(res.physics_steps))
     wall = time.perf_counter() - t
-    return {"raw_steps_per_s": raw, "macro_steps_per_s": n_macro / wall, "physics_steps_in_macro_per_s": used / wall}
+    return {"batch": batch, "macro_steps_per_s": n_macro * batch / wall, "physics_steps_in_macro_per_s": used / wall}
 
 
 def main(argv=None) -> int:
@@ -110,7 +129,9 @@ def main(argv=None) -> int:
     p.add_argument("--batch", default="1,16,64,256", help="comma-separated batch sizes")
     p.add_argument("--raw-steps", type=int, default=200, help="physics steps per raw measurement")
     p.add_argument("--macro-steps", type=int, default=3, help="timed macro-steps per batch size")
-    p.add_argument("--cpu-twin", type=int, default=8, help="macro-steps of the CPU twin (0 to skip)")
+    p.add_argument("--cpu-twin", type=int, default=4, help="macro-steps per robot of the CPU twin (0 to skip)")
+    p.add_argument("--cpu-batch", default="1,16,64", help="comma-separated batch sizes of the CPU twin")
+    p.add_argument("--skip-mjx", action="store_true", help="only the CPU twin (no MJX measurements)")
     p.add_argument("--unroll", action="store_true", help="unroll the macro-step's substep loop")
     p.add_argument("--skip-raw", action="store_true", help="skip the raw mjx.step measurements")
     p.add_argument("--json", dest="json_out", default=None, help="write results here")
@@ -124,7 +145,7 @@ def main(argv=None) -> int:
     out = {"date": time.strftime("%Y-%m-%d"), "unroll_substeps": args.unroll, "device": str(jax.devices()[0].device_kind),
            "backend": jax.default_backend(), "jax": jax.__version__, "mujoco": mujoco.__version__,
            "python": platform.python_version(), "rows": []}
-    for b in batches:
+    for b in [] if args.skip_mjx else batches:
         data = _batch_data(m, ids, layout, b, rng)
         raw = float("nan") if args.skip_raw else bench_raw(mx, data, args.raw_steps)
         raw_moving = float("nan") if args.skip_raw else bench_raw(mx, data, args.raw_steps, moving=True)
@@ -135,8 +156,15 @@ def main(argv=None) -> int:
         out["rows"].append(row)
         print(json.dumps(row), flush=True)
     if args.cpu_twin:
-        out["cpu_twin"] = bench_cpu_twin(m, ids, layout, cfg, args.cpu_twin)
-        print(json.dumps({"cpu_twin": out["cpu_twin"]}), flush=True)
+        raw, raw_moving = bench_raw_cpu(m, layout, False), bench_raw_cpu(m, layout, True)
+        out["cpu_twin"] = {"raw_steps_per_s": raw, "raw_moving_steps_per_s": raw_moving, "rows": []}
+        print(json.dumps({k: v for k, v in out["cpu_twin"].items() if k != "rows"}), flush=True)
+        for b in (int(x) for x in args.cpu_batch.split(",")):
+            row = bench_cpu_twin(m, ids, layout, cfg, args.cpu_twin, b, rng)
+            row["efficiency"] = row["physics_steps_in_macro_per_s"] / raw
+            row["efficiency_vs_moving"] = row["physics_steps_in_macro_per_s"] / raw_moving
+            out["cpu_twin"]["rows"].append(row)
+            print(json.dumps({"cpu_twin": row}), flush=True)
     if args.json_out:
         with open(args.json_out, "w") as f:
             json.dump(out, f, indent=1)

@@ -107,10 +107,20 @@ class CpuTasks:
         self.steps[rows] += 1
         obs, meas = self._observe(rows)
         obs, finite = task.finite_observation(obs, np.stack([d.qpos for d in datas]), np.stack([d.qvel for d in datas]))
+        finite &= ~np.array([_blew_up(d) for d in datas])
         v = task.judge_step(self.com[rows], meas.com, meas.feet, self.goal[rows], res.outcome == gait.FELL, finite,
                             self.passed[rows], self.best_x[rows], self.steps[rows], cfg.stairs.last_riser_x, cfg.task)
         self.passed[rows], self.best_x[rows], self.com[rows] = v.passed, v.best_x, meas.com
         return StepOutcome(obs=obs, verdict=v, result=res)
+
+
+_BAD_STATE = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
+
+
+def _blew_up(d: mujoco.MjData) -> bool:
+    """C MuJoCo met a non-finite state since the episode's reset (it then resets the data itself and
+    warns, so the state it leaves is finite: the warning counters tell)."""
+    return any(d.warning[w].number > 0 for w in _BAD_STATE)
 
 
 class CpuTask:

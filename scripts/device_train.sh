@@ -8,11 +8,11 @@
 #       follows the same job for up to FOLLOW_S seconds more
 #
 # Examples (the machine stays warm for 30 s after a call: issue the `follow` call straight away):
-#   bash scripts/device_train.sh start gpu 555 python3 -m train.sac --out runs/gpu --num-envs 1024 --max-minutes 17
-#   bash scripts/device_train.sh start peer 555 python3 -m eval.peer --concurrent --minutes 17 --out runs/peer ...
+#   bash scripts/device_train.sh start gpu 555 python3 -m train.sac --out runs/gpu --num-envs 4096 --max-minutes 14
+#   bash scripts/device_train.sh start peer 555 python3 -m eval.peer --concurrent --minutes 14 --out runs/peer ...
 #
-# On return, copies into $OUT the job's log and what exists of: runs/RUN/{peer.json, policy.npz,
-# episodes.json, success_rate.png, return.png, summary.json} and runs/RUN/jaxstep/{...} (a peer run).
+# On return, copies into $OUT the job's log, the exported policy (runs/RUN/policy.npz or
+# runs/RUN/jaxstep/policy.npz) and RUN.tgz: every small file of runs/RUN (json, png, logs; no checkpoints).
 set -u
 cmd=$1 run=$2 follow_s=$3
 shift 3
@@ -33,9 +33,9 @@ while kill -0 "$(cat "runs/$run.pid")" 2>/dev/null && [ $(( $(date +%s) - t0 )) 
 done
 tail -n 30 "runs/$run.log"
 cp "runs/$run.log" "$OUT/"
-for d in "$dir" "$dir/jaxstep"; do
-  for f in peer.json policy.npz episodes.json success_rate.png return.png summary.json device.txt; do
-    [ -f "$d/$f" ] && [ ! -f "$OUT/$f" ] && cp "$d/$f" "$OUT/"
-  done
+for p in "$dir/policy.npz" "$dir/jaxstep/policy.npz"; do
+  [ -f "$p" ] && [ ! -f "$OUT/policy.npz" ] && cp "$p" "$OUT/"
 done
+(cd runs && find "$run" -path '*/checkpoints' -prune -o -path '*/tb' -prune -o -type f \
+   \( -name '*.json' -o -name '*.png' -o -name '*.log' -o -name '*.txt' \) -print | tar czf "$OUT/$run.tgz" -T -)
 if kill -0 "$(cat "runs/$run.pid")" 2>/dev/null; then echo "STILL RUNNING"; else echo "FINISHED"; fi

@@ -122,12 +122,9 @@ def build_parser() -> argparse.ArgumentParser:
                 description="Train SAC (Brax) over the MJX stable step to climb randomised stairs.")
     for f in dataclasses.fields(TrainConfig):
         flag = "--" + f.name.replace("_", "-")
-        if f.type in ("bool", bool):
-            if f.default is False:
-                p.add_argument(flag, action="store_true", help=f.metadata["help"])
-            else:
-                p.add_argument(flag, type=_bool, default=f.default, metavar="BOOL",
-                               help=f"{f.metadata['help']} (default: {f.default})")
+        if f.type in ("bool", bool):  # `--flag` alone means true; `--flag false` also works
+            p.add_argument(flag, type=_bool, nargs="?", const=True, default=f.default, metavar="BOOL",
+                           help=f"{f.metadata['help']} (default: {f.default})")
         else:
             kind = {"int": int, "float": float, "str": str}[f.type if isinstance(f.type, str) else f.type.__name__]
             p.add_argument(flag, type=kind, default=f.default, help=f"{f.metadata['help']} (default: {f.default})")

@@ -41,6 +41,13 @@ def _timed(fn, state, reps: int):
     return times[len(times) // 2], compile_s, state
 
 
+def _config(flags: str, num_envs: int, steps_per_chunk: int):
+    from train.config import parse_args
+
+    return parse_args([*shlex.split(flags), "--num-envs", str(num_envs), "--steps-per-chunk", str(steps_per_chunk),
+                       "--backend", "mjx", "--out", "/tmp/jaxstep-profile", "--progress", "false"])
+
+
 def _chunk(parts):
     """The training chunk as state -> state (it donates its input)."""
     from train import loop
@@ -50,11 +57,18 @@ def _chunk(parts):
 
 
 def _with_demo_buffer(parts, rs):
-    """`rs` with a demo buffer for `parts` (if its recipe has one) holding online transitions as stand-ins:
+    """A fresh state of `parts` with the online buffer of `rs` and a demo buffer for `parts` (if its recipe has one) holding online transitions as stand-ins:
     the learner's cost does not depend on what the transitions are."""
+    import jax
+
+    from train import loop
+
+    rs = loop.init_state(parts, 0, env_state=rs.env)._replace(buffer=rs.buffer)  # this recipe's networks
     if parts.demo_replay is None:
-        return rs._replace(demo=None)
+        return rs
     _, batch = parts.replay.sample(rs.buffer)
+    room = parts.cfg.demo_steps * parts.cfg.num_envs
+    batch = jax.tree.map(lambda x: x[:room], batch)
     return rs._replace(demo=parts.demo_replay.insert(parts.demo_replay.init(rs.key), batch))
 
 
@@ -95,7 +109,7 @@ def profile(env_counts, recipes: dict[str, str], reps: int, steps_per_chunk: int
             if full and n == max(env_counts):  # one measured training chunk as a check of the sum
                 cfg = dataclasses.replace(_config(flags, n, steps_per_chunk), min_replay=0)
                 parts = loop.build(cfg)
-                sec, comp, _ = _timed(_chunk(parts), _with_demo_buffer(parts, states[n]), reps)
+                sec, comp, states[n] = _timed(_chunk(parts), _with_demo_buffer(parts, states[n]), reps)
                 row.update(measured_step_s=sec / steps_per_chunk, measured_env_steps_per_s=n * steps_per_chunk / sec,
                            measured_compile_s=comp)
             rows.append(row)

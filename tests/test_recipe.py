@@ -1,0 +1,154 @@
+"""The training recipe's options: initial alpha, critic LayerNorm, the demo buffer and its batch share,
+learning-curve landmarks, and a stopped run keeping its work."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from tests.test_train import ROOT, TINY, run_cli
+from train.config import TrainConfig, parse_args
+from train.curves import learning_marks
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--init-alpha", "0"], "init-alpha"),
+    (["--init-alpha", "nan"], "init-alpha"),
+    (["--demo-ratio", "1.0", "--demo-steps", "2"], "demo-ratio"),
+    (["--demo-ratio", "-0.1"], "demo-ratio"),
+    (["--demo-ratio", "0.5"], "needs --demo-steps"),
+    (["--demo-ratio", "0.001", "--demo-steps", "2", "--batch-size", "8"], "leaves no demo"),
+    (["--demo-policies", "walk"], "demo-policies"),
+    (["--critic-layer-norm", "maybe"], "critic-layer-norm"),
+    (["--r-fall", "1"], "r-fall"),
+    (["--backend", "gpu"], "backend"),
+    (["--workers", "-1"], "workers"),
+    (["--workers", "9", "--num-envs", "4"], "workers"),
+    (["--checkpoint-minutes", "-1"], "checkpoint-minutes"),
+])
+def test_bad_recipe_flags_exit_2_with_one_line(args, words, tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        parse_args([*args, "--out", str(tmp_path / "run")])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
+
+
+@pytest.fixture(scope="module")
+def demo_parts():
+    from train import loop
+
+    cfg = TrainConfig(num_envs=2, hidden=16, layers=2, batch_size=8, grad_updates_per_step=3, replay_size=32,
+                      demo_steps=5, demo_ratio=0.25, init_alpha=0.01, critic_layer_norm=True)
+    return cfg, loop.build(cfg, with_env=False)
+
+
+def _transitions(n, reward):
+    from brax.training import types
+
+    obs = jnp.full((n, 22), reward, jnp.float32)
+    return types.Transition(observation=obs, action=jnp.zeros((n, 4)), reward=jnp.full((n,), reward, jnp.float32),
+                            discount=jnp.ones((n,)), next_observation=obs,
+                            extras={"state_extras": {"truncation": jnp.zeros((n,))}, "policy_extras": {}})
+
+
+def test_initial_alpha_and_critic_layer_norm_are_in_the_first_training_state(demo_parts):
+    from train import loop
+
+    cfg, parts = demo_parts
+    rs = loop.init_state(parts, seed=0, env_state=jnp.zeros((cfg.num_envs, 22)))
+    assert float(jnp.exp(rs.training.alpha_params)) == pytest.approx(0.01, rel=1e-6)
+    names = {k for layer in rs.training.q_params["params"].values() for k in layer}
+    assert any("LayerNorm" in n for n in names), names
+    plain = loop.build(TrainConfig(num_envs=2, hidden=16, layers=2), with_env=False)
+    ts = loop.init_state(plain, seed=0, env_state=jnp.zeros((2, 22))).training
+    assert float(jnp.exp(ts.alpha_params)) == 1.0  # Brax's default stays reachable
+    assert not any("LayerNorm" in k for layer in ts.q_params["params"].values() for k in layer)
+
+
+def test_every_batch_holds_the_demo_share_and_the_demo_buffer_survives_a_wrap(demo_parts):
+    from train import loop
+
+    cfg, parts = demo_parts
+    rs = loop.init_state(parts, seed=0, env_state=jnp.zeros((cfg.num_envs, 22)))
+    rs = loop.store_demonstrations(parts, rs, _transitions(cfg.demo_steps * cfg.num_envs, 1.0))
+    demo_before = np.asarray(rs.demo.data).copy()
+    for _ in range(3):  # 3 x 20 online transitions: the 32-transition FIFO wraps
+        rs = rs._replace(buffer=parts.replay.insert(rs.buffer, _transitions(20, 0.0)))
+    np.testing.assert_array_equal(np.asarray(rs.demo.data), demo_before)
+    _, _, batch = jax.jit(lambda b, d: loop.draw_batches(parts, b, d))(rs.buffer, rs.demo)
+    rewards = np.asarray(batch.reward)
+    assert rewards.shape == (cfg.grad_updates_per_step, cfg.batch_size)
+    assert cfg.demo_batch == 2
+    np.testing.assert_array_equal((rewards == 1.0).sum(axis=1), cfg.demo_batch)  # r of every batch, exactly
+
+
+def test_learning_marks_find_first_success_and_rolling_rates():
+    eps = [{"success": False, "env_step": 10 * i, "wall_s": float(i)} for i in range(60)]
+    eps += [{"success": True, "env_step": 10 * i, "wall_s": float(i)} for i in range(60, 160)]
+    marks = learning_marks(eps)
+    assert marks["first_success"] == {"episode": 61, "env_steps": 600, "wall_s": 60.0}
+    assert marks["success_50"]["episode"] == 60 + 25  # 25 wins in the last 50
+    assert marks["success_90"]["episode"] == 60 + 45
+    assert learning_marks(eps[:60]) == {"first_success": None, "success_50": None, "success_90": None}
+
+
+def test_summary_has_the_learning_curve_fields_and_demos_resume(tmp_path):
+    run = tmp_path / "run"
+    args = [*TINY, "--backend", "cpu", "--workers", "1", "--demo-steps", "2", "--demo-ratio", "0.25",
+            "--out", str(run)]
+    first = run_cli([*args, "--num-timesteps", "8"])
+    assert first.returncode == 0, first.stderr[-2000:]
+    summary = json.loads((run / "summary.json").read_text())
+    for name in ("first_success", "success_50", "success_90", "wall_s", "env_steps", "backend"):
+        assert name in summary
+    assert summary["demo_transitions"] == 8
+
+    from train import checkpoint as ckpt
+    from train import loop
+
+    cfg = parse_args([*args, "--num-timesteps", "8"])
+    parts = loop.build(cfg, with_env=False)
+    template = loop.init_state(parts, 0, env_state=jnp.zeros((cfg.num_envs, 22)))
+    saved, _, _ = ckpt.restore(ckpt.manager(run, 3), template)
+    assert int(parts.demo_replay.size(saved.demo)) == 8
+    second = run_cli([*args, "--num-timesteps", "16", "--resume"])
+    assert second.returncode == 0, second.stderr[-2000:]
+    resumed, _, _ = ckpt.restore(ckpt.manager(run, 3), template)
+    np.testing.assert_array_equal(np.asarray(resumed.demo.data), np.asarray(saved.demo.data))
+    assert json.loads((run / "summary.json").read_text())["env_steps"] == 16
+
+
+def test_sigterm_mid_run_leaves_a_checkpoint_policy_and_curves_that_resume(tmp_path):
+    run = tmp_path / "run"
+    args = [*TINY, "--backend", "cpu", "--workers", "1", "--checkpoint-every", "100000", "--out", str(run)]
+    env = {**os.environ, "JAX_PLATFORMS": "cpu"}
+    proc = subprocess.Popen([sys.executable, "-m", "train.sac", *args, "--num-timesteps", "100000"], cwd=ROOT,
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.time() + 300
+        while not (run / "tb").exists() and time.time() < deadline and proc.poll() is None:
+            time.sleep(0.5)  # the logger starts once the set-up is done
+        time.sleep(3.0)
+        proc.send_signal(signal.SIGTERM)
+        out, err = proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err[-2000:]
+    summary = json.loads(out.strip().splitlines()[-1])
+    assert summary["stopped_by"] == "SIGTERM" and summary["stopped_early"]
+    assert 0 < summary["env_steps"] < 100000
+    for name in ("policy.npz", "success_rate.png", "return.png", "episodes.json"):
+        assert (run / name).stat().st_size > 0
+    assert (run / "checkpoints" / str(summary["env_steps"])).is_dir()
+    again = run_cli([*args, "--num-timesteps", str(summary["env_steps"] + 8), "--resume"])
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert json.loads(again.stdout.strip().splitlines()[-1])["env_steps"] == summary["env_steps"] + 8
