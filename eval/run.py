@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 from eval import baseline, episode, parallel
-from jaxstep.cli import ArgumentParser, fail, require_positive
+from jaxstep.cli import ArgumentParser, fail, parse_bool, require_positive
 from models import stairs
 
 
@@ -40,16 +40,9 @@ def add_worker_flags(p: argparse.ArgumentParser) -> None:
     """--workers and --progress, shared by the evaluation tools."""
     p.add_argument("--workers", type=int, default=parallel.default_workers(),
                    help="processes running episodes (default: all cores); the records do not depend on it")
-    p.add_argument("--progress", type=_bool, default=True, metavar="BOOL",
+    p.add_argument("--progress", type=parse_bool, default=True, metavar="BOOL",
                    help="progress bar on stderr for evaluations of 20 episodes or more (default: true)")
 
-
-def _bool(text: str) -> bool:
-    if text.lower() in ("1", "true", "yes", "on"):
-        return True
-    if text.lower() in ("0", "false", "no", "off"):
-        return False
-    raise argparse.ArgumentTypeError(f"expected true/false, got {text!r}")
 
 
 SCRIPTED = {"baseline": baseline.BaselinePolicy, "edge-aware": baseline.EdgeAwareCrawl}

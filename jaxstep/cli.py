@@ -20,6 +20,15 @@ def require_positive(flag: str, value) -> None:
         raise ValueError(f"{flag} must be > 0, got {value}")
 
 
+def parse_bool(text: str) -> bool:
+    """argparse type of a BOOL flag: 1/true/yes/on or 0/false/no/off."""
+    if text.lower() in ("1", "true", "yes", "on"):
+        return True
+    if text.lower() in ("0", "false", "no", "off"):
+        return False
+    raise argparse.ArgumentTypeError(f"expected true/false, got {text!r}")
+
+
 def fail(error: Exception) -> int:
     """Prints `error: ...` on one line and returns the exit status 2."""
     print(f"error: {error}", file=sys.stderr)

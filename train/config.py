@@ -7,7 +7,7 @@ import dataclasses
 import math
 from pathlib import Path
 
-from jaxstep.cli import ArgumentParser, fail
+from jaxstep.cli import ArgumentParser, fail, parse_bool
 
 
 @dataclasses.dataclass(frozen=True)
@@ -109,13 +109,6 @@ BACKENDS = ("auto", "mjx", "cpu")
 DEMO_POLICIES = ("baseline", "edge-aware")  # scripted crawls that can demonstrate (eval.baseline)
 
 
-def _bool(text: str) -> bool:
-    if text.lower() in ("1", "true", "yes", "on"):
-        return True
-    if text.lower() in ("0", "false", "no", "off"):
-        return False
-    raise argparse.ArgumentTypeError(f"expected true/false, got {text!r}")
-
 
 def build_parser() -> argparse.ArgumentParser:
     p = ArgumentParser(prog="python -m train.sac",
@@ -123,7 +116,7 @@ def build_parser() -> argparse.ArgumentParser:
     for f in dataclasses.fields(TrainConfig):
         flag = "--" + f.name.replace("_", "-")
         if f.type in ("bool", bool):  # `--flag` alone means true; `--flag false` also works
-            p.add_argument(flag, type=_bool, nargs="?", const=True, default=f.default, metavar="BOOL",
+            p.add_argument(flag, type=parse_bool, nargs="?", const=True, default=f.default, metavar="BOOL",
                            help=f"{f.metadata['help']} (default: {f.default})")
         else:
             kind = {"int": int, "float": float, "str": str}[f.type if isinstance(f.type, str) else f.type.__name__]

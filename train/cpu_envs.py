@@ -175,13 +175,22 @@ class CpuEnvPool:
 
     def step(self, actions: np.ndarray) -> BatchStep:
         """One stable step of every env for actions (N, 4); finished envs restart."""
-        actions = np.asarray(actions, dtype=np.float64)
+        self.send(actions)
+        return self.recv()
+
+    def send(self, actions: np.ndarray) -> None:
+        """Starts one stable step of every env for actions (N, 4); `recv` returns its results (the caller
+        may compute meanwhile)."""
+        self._sent = np.asarray(actions, dtype=np.float64)
         for w, sl in enumerate(self.slices):
             try:
-                self._conns[w].send(("step", actions[sl]))
+                self._conns[w].send(("step", self._sent[sl]))
             except (BrokenPipeError, ConnectionError, OSError):
-                pass  # the receive below finds the worker dead and replaces it
-        parts = [self._recv(w, actions[sl]) for w, sl in enumerate(self.slices)]
+                pass  # the receive finds the worker dead and replaces it
+
+    def recv(self) -> BatchStep:
+        """The results of the step `send` started."""
+        parts = [self._recv(w, self._sent[sl]) for w, sl in enumerate(self.slices)]
         out = BatchStep(obs=np.concatenate([p.obs for p in parts]),
                         reward=np.concatenate([p.reward for p in parts]),
                         done=np.concatenate([p.done for p in parts]),
