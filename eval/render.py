@@ -18,7 +18,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 
 from eval import episode  # noqa: E402
-from eval.run import load_policy
+from eval.run import POLICY_HELP, load_policy  # noqa: E402
 from jaxstep.cli import ArgumentParser, fail, require_positive  # noqa: E402
 from models import stairs  # noqa: E402
 
@@ -50,7 +50,7 @@ def render_episode(policy, cfg: episode.EpisodeConfig, seed: int, every: int = 2
 
 def main(argv=None) -> int:
     p = ArgumentParser(prog="python -m eval.render", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--policy", default="baseline", help="'baseline' or an exported policy (.npz)")
+    p.add_argument("--policy", default="sac", help=POLICY_HELP)
     p.add_argument("--height", type=float, default=0.10, help="stair height [m]")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--every", type=int, default=25, help="render one frame every N control ticks (20 ms each)")

@@ -1,5 +1,6 @@
 """Evaluate a policy on the stair task in CPU MuJoCo (no JAX needed for the baseline or an exported policy).
 
+    python -m eval.run --height 0.13 --episodes 100                     # the shipped SAC policy
     python -m eval.run --policy baseline --height 0.10 --episodes 100 --seed 0 --json out.json
     python -m eval.run --policy baseline --height 0.07 --stairs 3 --tread 0.3 --episodes 20
 
@@ -23,9 +24,7 @@ from models import stairs
 def build_parser() -> argparse.ArgumentParser:
     p = ArgumentParser(prog="python -m eval.run", description=__doc__,
                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--policy", default="baseline",
-                   help="'baseline' (the scripted crawl), 'edge-aware' (the crawl with edge-aware foot placement) "
-                        "or the path of an exported policy (.npz)")
+    p.add_argument("--policy", default="sac", help=POLICY_HELP)
     p.add_argument("--height", type=float, default=0.10, help="step height [m]")
     p.add_argument("--stairs", type=int, default=1, help="number of steps of the flight")
     p.add_argument("--tread", type=float, default=0.3, help="tread of the flight [m]")
@@ -46,15 +45,28 @@ def add_worker_flags(p: argparse.ArgumentParser) -> None:
 
 
 SCRIPTED = {"baseline": baseline.BaselinePolicy, "edge-aware": baseline.EdgeAwareCrawl}
+SHIPPED = Path(__file__).resolve().parents[1] / "models" / "sac_policy.npz"  # the trained policy that ships
+POLICY_HELP = ("'sac' (the shipped trained policy, models/sac_policy.npz; the default), 'baseline' (the fixed "
+               "scripted crawl), 'edge-aware' (the crawl with edge-aware foot placement) or the path of an "
+               "exported policy (.npz)")
+
+
+def scripted_policies(names: str, exclude: str = "") -> list:
+    """The scripted crawls of a comma list ('baseline', 'edge-aware'), less `exclude`; ValueError on others."""
+    wanted = [n for n in names.split(",") if n and n != exclude]
+    unknown = [n for n in wanted if n not in SCRIPTED]
+    if unknown:
+        raise ValueError(f"--compare takes {', '.join(SCRIPTED)}; got {', '.join(unknown)}")
+    return [SCRIPTED[n]() for n in wanted]
 
 
 def load_policy(spec: str):
-    """'baseline', 'edge-aware' or the path of an exported policy file."""
+    """'sac' (the shipped policy), 'baseline', 'edge-aware' or the path of an exported policy file."""
     if spec in SCRIPTED:
         return SCRIPTED[spec]()
-    path = Path(spec)
+    path = SHIPPED if spec == "sac" else Path(spec)
     if not path.is_file():
-        raise ValueError(f"policy file not found: {spec}")
+        raise ValueError(f"policy file not found: {path}")
     from eval import policy as np_policy  # NumPy-only loader of exported policies
 
     return np_policy.Policy.load(path)

@@ -1,12 +1,13 @@
 """Height-generalisation sweep: success and falls against stair height.
 
+    python -m eval.sweep --heights 0.03:0.20:0.01 --episodes 20 --backend cpu    # the shipped policy and both crawls
     python -m eval.sweep --policy runs/sac/policy.npz --heights 0.03:0.20:0.01 --episodes 20 --backend mjx
     python -m eval.sweep --policy baseline --heights 0.05:0.15:0.02 --episodes 10 --backend cpu
 
 `--backend mjx` runs every (height, episode) pair as one vmapped batch (GPU if present, else CPU);
 `--backend cpu` runs the batched CPU MuJoCo twin on --workers processes. Episode i of every height uses seed
 (seed + i), with the same start perturbation on both backends. The scripted policies named by
---compare (default: the baseline crawl) are swept beside it. Writes OUT/sweep.csv and OUT/sweep.png (success rate and falls
+--compare (default: both crawls) are swept beside it. Writes OUT/sweep.csv and OUT/sweep.png (success rate and falls
 against height, the policy's training height range shaded).
 """
 
@@ -20,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from eval import baseline, episode, parallel
-from eval.run import SCRIPTED, add_worker_flags, load_policy
+from eval.run import POLICY_HELP, add_worker_flags, load_policy, scripted_policies
 from jaxstep.cli import ArgumentParser, fail, require_positive
 from models import stairs
 
@@ -140,8 +141,8 @@ def plot(rows: list[dict], path: Path, train_range=(0.05, 0.15)) -> None:
 
 def main(argv=None) -> int:
     p = ArgumentParser(prog="python -m eval.sweep", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--policy", default="baseline", help="'baseline', 'edge-aware' or an exported policy (.npz)")
-    p.add_argument("--compare", default="baseline",
+    p.add_argument("--policy", default="sac", help=POLICY_HELP)
+    p.add_argument("--compare", default="baseline,edge-aware",
                    help="comma list of scripted policies swept beside it ('baseline', 'edge-aware'; '' for none)")
     p.add_argument("--heights", default="0.03:0.20:0.01", help="lo:hi:step or a comma list [m]")
     p.add_argument("--episodes", type=int, default=20, help="episodes per height")
@@ -154,14 +155,10 @@ def main(argv=None) -> int:
         heights = parse_heights(args.heights)
         require_positive("--episodes", args.episodes)
         require_positive("--workers", args.workers)
-        policy = load_policy(args.policy)
-        names = [n for n in args.compare.split(",") if n and n != args.policy]
-        unknown = [n for n in names if n not in SCRIPTED]
-        if unknown:
-            raise ValueError(f"--compare takes {', '.join(SCRIPTED)}; got {', '.join(unknown)}")
+        policies = [load_policy(args.policy)] + scripted_policies(args.compare, exclude=args.policy)
     except (ValueError, OSError) as e:
         return fail(e)
-    policies = [policy] + [SCRIPTED[n]() for n in names]
+    policy = policies[0]
     run = sweep_mjx if args.backend == "mjx" else sweep_cpu
     layout = stairs.StairsConfig()
     rows = [r for pol in policies for r in run(pol, heights, args.episodes, args.seed, layout, args.workers, args.progress)]

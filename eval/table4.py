@@ -1,10 +1,11 @@
 """The paper's Table 4 protocol: 100 episodes each at 7, 10 and 13 cm, beside the paper's figures.
 
+    python -m eval.table4                                     # the shipped SAC policy and both crawls
     python -m eval.table4 --policy runs/sac/policy.npz --json table4.json
-    python -m eval.table4 --episodes 20          # the scripted baseline only, quicker
+    python -m eval.table4 --policy baseline --compare '' --episodes 20
 
-Rows {policy, height, episodes, success_rate, falls, mean_steps} for the given policy (if any) and
-the scripted baseline, in CPU MuJoCo.
+Rows {policy, height, episodes, success_rate, falls, mean_steps} for the given policy and the scripted
+crawls of --compare, in CPU MuJoCo, on --workers processes.
 """
 
 from __future__ import annotations
@@ -14,8 +15,8 @@ import json
 import sys
 from pathlib import Path
 
-from eval import baseline, episode, parallel
-from eval.run import add_worker_flags, load_policy
+from eval import episode, parallel
+from eval.run import POLICY_HELP, add_worker_flags, load_policy, scripted_policies
 from jaxstep.cli import ArgumentParser, fail, require_positive
 
 PAPER = {0.07: 0.98, 0.10: 0.93, 0.13: 0.65}  # Table 4: CoppeliaSim, SAC trained on a fixed 10 cm stair
@@ -31,17 +32,19 @@ def table(policies, episodes: int, seed: int, workers: int = 1, progress: bool =
 
 
 def format_rows(rows: list[dict]) -> str:
-    lines = [f"{'policy':>9} {'height':>7} {'success':>8} {'paper':>6} {'falls':>6} {'mean steps':>10}"]
+    lines = [f"{'policy':>10} {'height':>7} {'success':>8} {'paper':>6} {'falls':>6} {'mean steps':>10}"]
     for r in rows:
         steps = f"{r['mean_steps']:.1f}" if r["mean_steps"] is not None else "-"
-        lines.append(f"{r['policy']:>9} {100 * r['height']:5.0f}cm {100 * r['success_rate']:7.0f}% "
+        lines.append(f"{r['policy']:>10} {100 * r['height']:5.0f}cm {100 * r['success_rate']:7.0f}% "
                      f"{100 * PAPER[r['height']]:5.0f}% {r['falls']:>6} {steps:>10}")
     return "\n".join(lines)
 
 
 def main(argv=None) -> int:
     p = ArgumentParser(prog="python -m eval.table4", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--policy", default=None, help="an exported policy (.npz); the baseline is always evaluated")
+    p.add_argument("--policy", default="sac", help=POLICY_HELP)
+    p.add_argument("--compare", default="baseline,edge-aware",
+                   help="comma list of scripted crawls evaluated beside it ('baseline', 'edge-aware'; '' for none)")
     p.add_argument("--episodes", type=int, default=100, help="episodes per height (paper: 100)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", dest="json_out", default=None)
@@ -50,7 +53,7 @@ def main(argv=None) -> int:
     try:
         require_positive("--episodes", args.episodes)
         require_positive("--workers", args.workers)
-        policies = ([load_policy(args.policy)] if args.policy else []) + [baseline.BaselinePolicy()]
+        policies = [load_policy(args.policy)] + scripted_policies(args.compare, exclude=args.policy)
     except (ValueError, OSError) as e:
         return fail(e)
     rows = table(policies, args.episodes, args.seed, args.workers, args.progress)

@@ -8,7 +8,8 @@
 #   3. `eval.peer --concurrent`: train.sac with that recipe on the GPU beside SB3 SAC on the CPU cores, for
 #      MINUTES of wall time each, then both evaluated in CPU MuJoCo; detached (scripts/device_train.sh), so
 #      the next calls follow it: `bash scripts/device_train.sh follow peer 570`.
-# Usage: bash scripts/gpu_confirm.sh [MINUTES]    (env: NUM_ENVS, DEMO_STEPS, EVAL_EPISODES, FOLLOW_UNTIL_S)
+# Usage: bash scripts/gpu_confirm.sh [MINUTES]    (env: NUM_ENVS, DEMO_STEPS, R_FALL, EVAL_EPISODES, FOLLOW_UNTIL_S;
+#        PEER=0 runs train.sac alone instead of the peer benchmark, into runs/gpu)
 set -u
 minutes=${1:-12}
 n=${NUM_ENVS:-4096}
@@ -23,7 +24,12 @@ timeout 240 python3 -m train.profile --num-envs 1024,$n --reps 3 --json "$OUT/pr
 updates=$(python3 scripts/pick_updates.py "$OUT/profile.json" new "$n" 0.25)
 updates=$(( updates > 64 ? 64 : updates ))
 echo "gradient updates per batched step: $updates"
-bash scripts/device_train.sh start peer $(( ${FOLLOW_UNTIL_S:-575} - SECONDS )) python3 -m eval.peer --concurrent \
-  --minutes "$minutes" --out runs/peer --eval-episodes "${EVAL_EPISODES:-100}" --sb3-threads 4 \
-  --jaxstep-args "--num-envs $n --batch-size 8192 --grad-updates-per-step $updates $recipe --min-replay 32768 \
---steps-per-chunk 4 --checkpoint-every 1000000000 --checkpoint-minutes 3"
+train="--num-envs $n --batch-size 8192 --grad-updates-per-step $updates $recipe --min-replay 32768 --steps-per-chunk 4 \
+--checkpoint-every 1000000000 --checkpoint-minutes 3"
+if [ "${PEER:-1}" = 1 ]; then
+  bash scripts/device_train.sh start peer $(( ${FOLLOW_UNTIL_S:-575} - SECONDS )) python3 -m eval.peer --concurrent \
+    --minutes "$minutes" --out runs/peer --eval-episodes "${EVAL_EPISODES:-100}" --sb3-threads 4 --jaxstep-args "$train"
+else  # train.sac alone, in this call (a short run when little device time is left)
+  bash scripts/device_train.sh start gpu $(( ${FOLLOW_UNTIL_S:-575} - SECONDS )) python3 -m train.sac --out runs/gpu \
+    --max-minutes "$minutes" --num-timesteps 1000000000000 --progress false $train
+fi
