@@ -9,7 +9,7 @@
 #      MINUTES of wall time each, then both evaluated in CPU MuJoCo; detached (scripts/device_train.sh), so
 #      the next calls follow it: `bash scripts/device_train.sh follow peer 570`.
 # Usage: bash scripts/gpu_confirm.sh [MINUTES]    (env: NUM_ENVS, DEMO_STEPS, R_FALL, EVAL_EPISODES, FOLLOW_UNTIL_S;
-#        PEER=0 runs train.sac alone instead of the peer benchmark, into runs/gpu)
+#        PEER=0 runs train.sac alone instead of the peer benchmark, into runs/gpu; PROFILE_ONLY=1 stops after 1.)
 set -u
 minutes=${1:-12}
 n=${NUM_ENVS:-4096}
@@ -21,6 +21,7 @@ nvidia-smi -L
 timeout 240 python3 -m train.profile --num-envs 1024,$n --reps 3 --json "$OUT/profile.json" \
   --recipe "old=--grad-updates-per-step 256 --batch-size 512 --critic-layer-norm false --init-alpha 1 --demo-steps 0" \
   --recipe "new=--grad-updates-per-step 16 --batch-size 8192 $recipe"
+[ "${PROFILE_ONLY:-0}" = 1 ] && exit 0
 updates=$(python3 scripts/pick_updates.py "$OUT/profile.json" new "$n" 0.25)
 updates=$(( updates > 64 ? 64 : updates ))
 echo "gradient updates per batched step: $updates"
