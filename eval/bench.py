@@ -90,19 +90,23 @@ def bench_macro(mx, ids, cfg, data, n_macro, rng):
             "max_len": int(lengths.max()), "min_len": int(lengths.min())}
 
 
-def bench_raw_cpu(m, layout, moving: bool, n_steps: int = 4000) -> float:
-    """C `mj_step` steps/s of one robot, one thread: standing, or (`moving`) with its joint targets
-    swinging as in `bench_raw`, set every 5 steps as the twin's control ticks do."""
+def bench_raw_cpu(m, layout, moving: bool, n_steps: int = 20000, repeats: int = 3) -> float:
+    """C `mj_step` steps/s of one robot, one thread (best of `repeats`): standing, or (`moving`) with its
+    joint targets swinging as in `bench_raw`, set every 5 steps as the twin's control ticks do."""
     d = mujoco.MjData(m)
-    stairs.reset_standing(m, d, 0.10, layout)
-    ctrl0, dt = d.ctrl.copy(), float(m.opt.timestep)
-    phase = np.random.default_rng(0).uniform(0, 2 * np.pi, ctrl0.shape)
-    t = time.perf_counter()
-    for i in range(n_steps // 5):
-        if moving:
-            d.ctrl[:] = ctrl0 + 0.15 * np.sin(2 * np.pi * 2.0 * 5 * i * dt + phase)
-        mujoco.mj_step(m, d, 5)
-    return n_steps // 5 * 5 / (time.perf_counter() - t)
+    ctrl0, dt = None, float(m.opt.timestep)
+    phase = np.random.default_rng(0).uniform(0, 2 * np.pi, m.nu)
+    best = 0.0
+    for _ in range(repeats):
+        stairs.reset_standing(m, d, 0.10, layout)
+        ctrl0 = d.ctrl.copy()
+        t = time.perf_counter()
+        for i in range(n_steps // 5):
+            if moving:
+                d.ctrl[:] = ctrl0 + 0.15 * np.sin(2 * np.pi * 2.0 * 5 * i * dt + phase)
+            mujoco.mj_step(m, d, 5)
+        best = max(best, n_steps // 5 * 5 / (time.perf_counter() - t))
+    return best
 
 
 def bench_cpu_twin(m, ids, layout, cfg, n_macro, batch: int, rng):

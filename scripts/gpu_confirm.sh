@@ -18,7 +18,7 @@ recipe="--critic-layer-norm true --init-alpha 0.01 --demo-steps ${DEMO_STEPS:-64
   --target /tmp/site .whl/*.whl || exit 1
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 XLA_FLAGS=--xla_gpu_triton_gemm_any=true
 nvidia-smi -L
-timeout 240 python3 -m train.profile --num-envs 1024,$n --reps 3 --json "$OUT/profile.json" \
+timeout ${PROFILE_S:-240} python3 -m train.profile --num-envs 1024,$n --reps ${REPS:-3} --json "$OUT/profile.json" \
   --recipe "old=--grad-updates-per-step 256 --batch-size 512 --critic-layer-norm false --init-alpha 1 --demo-steps 0" \
   --recipe "new=--grad-updates-per-step 16 --batch-size 8192 $recipe"
 [ "${PROFILE_ONLY:-0}" = 1 ] && exit 0

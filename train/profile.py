@@ -72,7 +72,9 @@ def _with_demo_buffer(parts, rs):
     return rs._replace(demo=parts.demo_replay.insert(parts.demo_replay.init(rs.key), batch))
 
 
-def profile(env_counts, recipes: dict[str, str], reps: int, steps_per_chunk: int, full: bool) -> dict:
+def profile(env_counts, recipes: dict[str, str], reps: int, steps_per_chunk: int, full: bool,
+            save=lambda partial: None) -> dict:
+    """The measurements; `save(partial_result)` is called after each one (a run cut short keeps them)."""
     import dataclasses
 
     import jax
@@ -81,13 +83,17 @@ def profile(env_counts, recipes: dict[str, str], reps: int, steps_per_chunk: int
 
     rows, acting, learning, states = [], {}, {}, {}
     first = next(iter(recipes.values()))
-    for n in env_counts:  # acting alone: a chunk that never learns (min_replay above what it collects)
+
+    def measure_acting(n):  # acting alone: a chunk that never learns (min_replay above what it collects)
         cfg = dataclasses.replace(_config(first, n, steps_per_chunk), demo_ratio=0.0, demo_steps=0)
         parts = loop.build(dataclasses.replace(cfg, min_replay=cfg.replay_size))
         sec, comp, states[n] = _timed(_chunk(parts), loop.init_state(parts, 0), reps)
         acting[n] = {"s_per_batched_step": sec / steps_per_chunk, "compile_s": comp}
         print(json.dumps({"acting": n, **acting[n]}), flush=True)
+        save({"acting": acting, "learning": learning, "rows": rows})
+
     n_fill = min(env_counts)
+    measure_acting(n_fill)  # the smallest first: the learners then train on what it collected
     for name, flags in recipes.items():  # the learner alone, on the transitions the acting run collected
         cfg = _config(flags, n_fill, steps_per_chunk)
         parts = loop.build(cfg)
@@ -101,6 +107,10 @@ def profile(env_counts, recipes: dict[str, str], reps: int, steps_per_chunk: int
         learning[name] = {"s_per_batched_step": sec, "compile_s": comp, "updates": cfg.grad_updates_per_step,
                           "batch_size": cfg.batch_size, "flags": flags}
         print(json.dumps({"learning": name, **learning[name]}), flush=True)
+        save({"acting": acting, "learning": learning, "rows": rows})
+    for n in env_counts:
+        if n not in acting:
+            measure_acting(n)
     for n in env_counts:
         for name, flags in recipes.items():
             a, s = acting[n]["s_per_batched_step"], learning[name]["s_per_batched_step"]
@@ -136,12 +146,15 @@ def main(argv=None) -> int:
         return fail(e)
     import jax
 
-    result = profile(env_counts, recipes, args.reps, args.steps_per_chunk, args.full)
-    result.update(date=time.strftime("%Y-%m-%d"), device=str(jax.devices()[0].device_kind),
-                  backend=jax.default_backend(), jax=jax.__version__, python=platform.python_version())
-    if args.json_out:
-        with open(args.json_out, "w") as f:
-            json.dump(result, f, indent=1)
+    about = {"date": time.strftime("%Y-%m-%d"), "device": str(jax.devices()[0].device_kind),
+             "backend": jax.default_backend(), "jax": jax.__version__, "python": platform.python_version()}
+
+    def save(partial: dict) -> None:
+        if args.json_out:
+            with open(args.json_out, "w") as f:
+                json.dump({**partial, **about}, f, indent=1)
+
+    save(profile(env_counts, recipes, args.reps, args.steps_per_chunk, args.full, save))
     return 0
 
 
