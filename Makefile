@@ -1,5 +1,5 @@
 # Two commands do all set-up on a fresh machine with only Python >= 3.11 and make:
-#   make train   - creates .venv if missing, installs jaxstep, trains SAC with 64 parallel envs
+#   make train   - creates .venv if missing, installs jaxstep, trains SAC (4096 MJX envs on a GPU, 32 CPU-twin envs otherwise)
 #   make test    - same set-up, runs the test suite
 # On a machine with an NVIDIA GPU (nvidia-smi works) the CUDA build of JAX is installed too.
 
@@ -10,7 +10,10 @@ comma := ,
 HAVE_GPU := $(shell nvidia-smi -L >/dev/null 2>&1 && echo 1)
 EXTRAS := test$(if $(HAVE_GPU),$(comma)cuda)
 STAMP := $(VENV)/.installed-$(subst $(comma),-,$(EXTRAS))
-TRAIN_ARGS ?= --num-envs 64
+# GPU: 4096 MJX envs, updates of batch 8192 (see README); CPU: the recipe of the CPU study on the twin
+GPU_TRAIN_ARGS := --num-envs 4096 --batch-size 8192 --grad-updates-per-step 12 --min-replay 32768 --checkpoint-every 1000000
+CPU_TRAIN_ARGS := --backend cpu --num-envs 32 --hidden 256 --layers 2 --batch-size 256 --grad-updates-per-step 8 --min-replay 1024 --steps-per-chunk 4
+TRAIN_ARGS ?= $(if $(HAVE_GPU),$(GPU_TRAIN_ARGS),$(CPU_TRAIN_ARGS))
 PYTEST_ARGS ?=
 
 .PHONY: train test install clean picture

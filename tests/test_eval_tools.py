@@ -66,7 +66,8 @@ def test_sweep_cli_writes_csv_and_plot(tmp_path):
                          cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     lines = (tmp_path / "sweep.csv").read_text().splitlines()
-    assert lines[0] == "policy,height,episodes,success_rate,falls,mean_steps" and len(lines) == 2
+    assert lines[0] == "policy,height,episodes,success_rate,falls,mean_steps"
+    assert [row.split(",")[:3] for row in lines[1:]] == [["baseline", "0.07", "1"], ["edge-aware", "0.07", "1"]]
     assert (tmp_path / "sweep.png").stat().st_size > 0
 
 
@@ -76,12 +77,26 @@ def test_sweep_rejects_bad_heights(text):
         sweep.parse_heights(text)
 
 
-def test_table4_rows(tmp_path):
+def test_table4_rows_default_to_the_shipped_policy_beside_both_crawls(tmp_path):
     out = tmp_path / "t4.json"
-    assert table4.main(["--episodes", "1", "--json", str(out)]) == 0
+    assert table4.main(["--episodes", "1", "--workers", "1", "--json", str(out)]) == 0
     rows = json.loads(out.read_text())
-    assert [(r["policy"], r["height"]) for r in rows] == [("baseline", 0.07), ("baseline", 0.10), ("baseline", 0.13)]
+    assert [(r["policy"], r["height"]) for r in rows] == [
+        (name, h) for name in ("sac", "baseline", "edge-aware") for h in (0.07, 0.10, 0.13)]
     assert all(set(r) == {"policy", "height", "episodes", "success_rate", "falls", "mean_steps"} for r in rows)
+
+
+def test_the_shipped_policy_loads_without_jax_and_records_how_it_was_trained():
+    from eval.run import SHIPPED, load_policy
+
+    assert SHIPPED.is_file()
+    pol = load_policy("sac")
+    cfg = pol.header["train_config"]
+    assert cfg["backend"] in ("cpu", "mjx", "auto") and cfg["height_min"] <= 0.05 and cfg["height_max"] >= 0.15
+    code = ("import sys; sys.modules['jax'] = None\nfrom eval.run import load_policy\n"
+            "import numpy as np\nprint(load_policy('sac').act(np.zeros(22)).shape)")
+    res = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert res.stdout.strip() == "(4,)", res.stderr
 
 
 def test_render_writes_frames(tmp_path):

@@ -23,7 +23,7 @@ from train.curves import learning_marks
     (["--init-alpha", "nan"], "init-alpha"),
     (["--demo-ratio", "1.0", "--demo-steps", "2"], "demo-ratio"),
     (["--demo-ratio", "-0.1"], "demo-ratio"),
-    (["--demo-ratio", "0.5"], "needs --demo-steps"),
+    (["--demo-ratio", "0.5", "--demo-steps", "0"], "needs --demo-steps"),
     (["--demo-ratio", "0.001", "--demo-steps", "2", "--batch-size", "8"], "leaves no demo"),
     (["--demo-policies", "walk"], "demo-policies"),
     (["--critic-layer-norm", "maybe"], "critic-layer-norm"),
@@ -67,7 +67,8 @@ def test_initial_alpha_and_critic_layer_norm_are_in_the_first_training_state(dem
     assert float(jnp.exp(rs.training.alpha_params)) == pytest.approx(0.01, rel=1e-6)
     names = {k for layer in rs.training.q_params["params"].values() for k in layer}
     assert any("LayerNorm" in n for n in names), names
-    plain = loop.build(TrainConfig(num_envs=2, hidden=16, layers=2), with_env=False)
+    plain = loop.build(TrainConfig(num_envs=2, hidden=16, layers=2, init_alpha=1.0, critic_layer_norm=False),
+                       with_env=False)
     ts = loop.init_state(plain, seed=0, env_state=jnp.zeros((2, 22))).training
     assert float(jnp.exp(ts.alpha_params)) == 1.0  # Brax's default stays reachable
     assert not any("LayerNorm" in k for layer in ts.q_params["params"].values() for k in layer)

@@ -116,7 +116,8 @@ def test_short_cpu_training_is_deterministic(tmp_path):
     for name in ("a", "b"):
         out = run_cli([*TINY, "--num-timesteps", "16", "--seed", "3", "--out", str(tmp_path / name)])
         assert out.returncode == 0, out.stderr[-2000:]
-        episodes = json.loads((tmp_path / name / "episodes.json").read_text())
+        episodes = [{k: v for k, v in e.items() if k != "wall_s"}  # wall time is the one thing allowed to differ
+                    for e in json.loads((tmp_path / name / "episodes.json").read_text())]
         with np.load(tmp_path / name / "policy.npz") as z:
             weights = [z[k] for k in sorted(z.files) if k.startswith("w")]
         results.append((episodes, weights))

@@ -16,7 +16,7 @@ from train.config import TrainConfig, parse_args
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["--num-envs", "4", "--hidden", "16", "--layers", "2", "--min-replay", "8", "--batch-size", "8",
         "--grad-updates-per-step", "2", "--steps-per-chunk", "2", "--checkpoint-every", "8",
-        "--replay-size", "512", "--progress", "false"]
+        "--replay-size", "512", "--demo-steps", "0", "--progress", "false"]
 
 
 def run_cli(args, timeout=600):

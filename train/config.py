@@ -12,7 +12,11 @@ from jaxstep.cli import ArgumentParser, fail, parse_bool
 
 @dataclasses.dataclass(frozen=True)
 class TrainConfig:
-    """Brax SAC on the MJX stair task. Every field is a `--flag` of `python -m train.sac`."""
+    """Brax SAC on the stair task. Every field is a `--flag` of `python -m train.sac`.
+
+    The defaults are the recipe of the CPU study (docs/RESULTS.md): alpha0 0.01, a LayerNorm critic, 64
+    batched steps of edge-aware crawl demonstrations in the replay buffer, and eq. 2's fall at -3. The
+    paper's / Brax's setup: `--init-alpha 1 --critic-layer-norm false --demo-steps 0 --r-fall -0.3`."""
 
     num_envs: int = dataclasses.field(default=64, metadata={"help": "parallel environments"})
     backend: str = dataclasses.field(default="auto", metadata={"help": "where the envs step: 'mjx' (MJX, on the JAX device), 'cpu' (the CPU MuJoCo twin in --workers processes; in-flight episodes restart on --resume) or 'auto' (mjx on a GPU, else cpu)"})
@@ -38,12 +42,12 @@ class TrainConfig:
     keep_checkpoints: int = dataclasses.field(default=3, metadata={"help": "checkpoints kept on disk"})
     save_buffer: bool = dataclasses.field(default=True, metadata={"help": "include the replay buffer in checkpoints when it is under --max-buffer-mb"})
     max_buffer_mb: float = dataclasses.field(default=512.0, metadata={"help": "largest replay buffer saved with a checkpoint [MB]"})
-    init_alpha: float = dataclasses.field(default=1.0, metadata={"help": "initial entropy temperature alpha (Brax SAC: 1.0; FastSAC 0.001, SimbaV2 0.01); tuned automatically from there"})
-    critic_layer_norm: bool = dataclasses.field(default=False, metadata={"help": "LayerNorm in the critic's hidden layers (Brax's q_network_layer_norm; RLPD, FastSAC)"})
-    demo_steps: int = dataclasses.field(default=0, metadata={"help": "batched env steps of scripted demonstrations (--demo-policies, split over the envs) recorded before a fresh run (a resume restores them); 0: none (the paper's setup)"})
-    demo_policies: str = dataclasses.field(default="baseline,edge-aware", metadata={"help": "comma list of the scripted crawls that demonstrate (eval.run names: baseline, edge-aware); the envs are split evenly between them"})
-    demo_ratio: float = dataclasses.field(default=0.0, metadata={"help": "share of every gradient batch drawn from a separate demo buffer that is never overwritten (RLPD: 0.5); 0: the demonstrations go into the FIFO replay buffer instead"})
-    r_fall: float = dataclasses.field(default=-0.3, metadata={"help": "eq. 2's reward for a fall (paper: -0.3)"})
+    init_alpha: float = dataclasses.field(default=0.01, metadata={"help": "initial entropy temperature alpha (Brax SAC: 1.0; FastSAC 0.001, SimbaV2 0.01); tuned automatically from there"})
+    critic_layer_norm: bool = dataclasses.field(default=True, metadata={"help": "LayerNorm in the critic's hidden layers (Brax's q_network_layer_norm; RLPD, FastSAC; Brax's default: false)"})
+    demo_steps: int = dataclasses.field(default=64, metadata={"help": "batched env steps of scripted demonstrations (--demo-policies, split over the envs) recorded before a fresh run (a resume restores them); 0: none (the paper's setup)"})
+    demo_policies: str = dataclasses.field(default="edge-aware", metadata={"help": "comma list of the scripted crawls that demonstrate (eval.run names: baseline, edge-aware); the envs are split evenly between them"})
+    demo_ratio: float = dataclasses.field(default=0.0, metadata={"help": "share of every gradient batch drawn from a separate demo buffer that is never overwritten (RLPD: 0.5); 0: the demonstrations go into the FIFO replay buffer, where online data overwrites them"})
+    r_fall: float = dataclasses.field(default=-3.0, metadata={"help": "eq. 2's reward for a fall (paper: -0.3, which makes falling cheaper than 3 steps without progress)"})
     checkpoint_minutes: float = dataclasses.field(default=5.0, metadata={"help": "wall time between checkpoints [min], besides --checkpoint-every; 0: off"})
     max_minutes: float = dataclasses.field(default=0.0, metadata={"help": "stop (with a checkpoint) after this wall time; 0: no limit"})
     progress: bool = dataclasses.field(default=True, metadata={"help": "show a progress bar"})

@@ -196,11 +196,13 @@ def _train(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path, t0: flo
 
     marks = learning_marks(episodes)  # landmarks reached before a resume are not announced again
     stopped_early, stop = False, StopSignal()
+    steady = None  # (env steps, time) after the first chunk, which compiles: the steady rate counts from there
     while step < cfg.num_timesteps and not stop.received:
         t = time.time()
         rs, logs = chunk(rs)
         new_step = loop.env_steps(rs)  # syncs
         dt = time.time() - t
+        steady = steady or (new_step, time.time())
         episodes.extend(_episodes_from_logs(logs, step, cfg.num_envs, wall0 + time.time() - t0))
         recent_s = [e["success"] for e in episodes[-50:]]
         recent_r = [e["return"] for e in episodes[-100:]]
@@ -229,6 +231,7 @@ def _train(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path, t0: flo
             stopped_early = True
             break
     stopped_early = stopped_early or (stop.received is not None and step < cfg.num_timesteps)
+    loop_end = time.time()
     save(complete=not stopped_early)
     stop.restore()
     logger.close()
@@ -237,6 +240,7 @@ def _train(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path, t0: flo
                "worker_restarts": pool.restarts if pool is not None else 0,
                "gradient_steps": loop.as_int(rs.training.gradient_steps), "demo_transitions": demo_transitions,
                "stopped_early": stopped_early, "stopped_by": stop.received,
+               "env_steps_per_s": (step - steady[0]) / max(loop_end - steady[1], 1e-9) if steady else None,
                "success_rate_last_200": float(np.mean([e["success"] for e in recent])) if recent else None,
                "return_last_200": float(np.mean([e["return"] for e in recent])) if recent else None,
                **learning_marks(episodes)}
