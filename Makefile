@@ -11,8 +11,8 @@ HAVE_GPU := $(shell nvidia-smi -L >/dev/null 2>&1 && echo 1)
 EXTRAS := test$(if $(HAVE_GPU),$(comma)cuda)
 STAMP := $(VENV)/.installed-$(subst $(comma),-,$(EXTRAS))
 # GPU: 4096 MJX envs, updates of batch 8192 (see README); CPU: the recipe of the CPU study on the twin
-GPU_TRAIN_ARGS := --num-envs 4096 --batch-size 8192 --grad-updates-per-step 12 --min-replay 32768 --checkpoint-every 1000000
-CPU_TRAIN_ARGS := --backend cpu --num-envs 32 --hidden 256 --layers 2 --batch-size 256 --grad-updates-per-step 8 --min-replay 1024 --steps-per-chunk 4
+GPU_TRAIN_ARGS := --num-envs 4096 --batch-size 8192 --grad-updates-per-step 12 --min-replay 32768 --checkpoint-every 1000000 --num-timesteps 20000000 --max-minutes 30
+CPU_TRAIN_ARGS := --backend cpu --num-envs 32 --hidden 256 --layers 2 --batch-size 256 --grad-updates-per-step 8 --min-replay 1024 --steps-per-chunk 4 --num-timesteps 500000
 TRAIN_ARGS ?= $(if $(HAVE_GPU),$(GPU_TRAIN_ARGS),$(CPU_TRAIN_ARGS))
 PYTEST_ARGS ?=
 

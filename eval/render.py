@@ -48,6 +48,17 @@ def render_episode(policy, cfg: episode.EpisodeConfig, seed: int, every: int = 2
     return frames, record
 
 
+def _size(text: str) -> tuple[int, int]:
+    """'480x270' -> (480, 270); ValueError unless both are in [16, 1280] x [16, 720] (the offscreen buffer)."""
+    try:
+        w, h = (int(x) for x in text.lower().split("x"))
+    except ValueError:
+        raise ValueError(f"--size: expected WIDTHxHEIGHT, got {text!r}") from None
+    if not (16 <= w <= 1280 and 16 <= h <= 720):
+        raise ValueError(f"--size must lie within 16x16 and 1280x720, got {text!r}")
+    return w, h
+
+
 def main(argv=None) -> int:
     p = ArgumentParser(prog="python -m eval.render", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--policy", default="sac", help=POLICY_HELP)
@@ -55,21 +66,29 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--every", type=int, default=25, help="render one frame every N control ticks (20 ms each)")
     p.add_argument("--out", default="climb.gif", help=".gif file, or a directory for PNG frames")
+    p.add_argument("--size", default="480x270", help="frame size WIDTHxHEIGHT [pixels]")
+    p.add_argument("--speed", type=float, default=1.0, help="GIF playback speed (1: real time)")
     args = p.parse_args(argv)
     try:
+        width, height = _size(args.size)
         if not 0.0 <= args.height <= stairs.StairsConfig().max_height:
             raise ValueError(f"--height must be in [0, {stairs.StairsConfig().max_height}] m, got {args.height}")
         require_positive("--every", args.every)
+        if not args.speed > 0:
+            raise ValueError(f"--speed must be > 0, got {args.speed}")
         policy = load_policy(args.policy)
     except (ValueError, OSError) as e:
         return fail(e)
-    frames, record = render_episode(policy, episode.EpisodeConfig(height=args.height), args.seed, args.every)
+    frames, record = render_episode(policy, episode.EpisodeConfig(height=args.height), args.seed, args.every,
+                                    width, height)
     from PIL import Image
 
     out = Path(args.out)
     images = [Image.fromarray(f) for f in frames]
-    if out.suffix.lower() == ".gif":
-        images[0].save(out, save_all=True, append_images=images[1:], duration=20 * args.every, loop=0)
+    if out.suffix.lower() == ".gif":  # 128 colours without dithering: a few MB less than PIL's default
+        images = [im.quantize(colors=128, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE) for im in images]
+        images[0].save(out, save_all=True, append_images=images[1:], duration=20 * args.every / args.speed,
+                       loop=0, optimize=True)
     else:
         out.mkdir(parents=True, exist_ok=True)
         for i, im in enumerate(images):

@@ -112,3 +112,10 @@ def test_render_writes_frames(tmp_path):
     assert res.returncode == 0, res.stderr
     frames = sorted((tmp_path / "frames").glob("frame_*.png"))
     assert len(frames) >= 5
+
+
+@pytest.mark.parametrize("args", [["--size", "10x10"], ["--size", "wide"], ["--speed", "0"]])
+def test_render_refuses_bad_sizes_and_speeds_with_one_line(args):
+    res = subprocess.run([sys.executable, "-m", "eval.render", *args, "--out", "unused.gif"], cwd=ROOT,
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
