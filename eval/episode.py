@@ -24,6 +24,11 @@ class EpisodeConfig:
     start_xy_noise: float = 0.02  # [m] uniform perturbation of the start position
     start_yaw_noise: float = 0.03  # [rad] uniform perturbation of the start heading
 
+    @property
+    def episode_steps(self) -> int:
+        """Macro-steps an episode may take on this course (`task.episode_limit`)."""
+        return task.episode_limit(self.task, self.stairs.target_x)
+
 
 class Scene:
     """A compiled CPU scene for one stairs layout; names resolved once."""
@@ -47,9 +52,11 @@ def start_noise(cfg: EpisodeConfig, seed: int) -> tuple[np.ndarray, float]:
     return draw_start_noise(cfg, np.random.default_rng(seed))
 
 
-def start_pose(m: mujoco.MjModel, d: mujoco.MjData, cfg: stairs.StairsConfig, height: float, xy, yaw: float) -> None:
-    """Standing keyframe moved by xy (2,) [m] and turned by yaw [rad], in front of a stair of `height` [m]."""
-    stairs.reset_standing(m, d, height, cfg)
+def start_pose(m: mujoco.MjModel, d: mujoco.MjData, cfg: stairs.StairsConfig, height: float, xy, yaw: float,
+               tread: float | None = None, steps: int | None = None) -> None:
+    """Standing keyframe moved by xy (2,) [m] and turned by yaw [rad], in front of a flight of `steps`
+    steps of `height` [m] and `tread` [m] (None: the layout's)."""
+    stairs.reset_standing(m, d, height, cfg, tread, steps)
     d.qpos[0:2] += xy
     rot = np.zeros(4)
     mujoco.mju_mulQuat(rot, np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]), d.qpos[3:7].copy())
@@ -75,14 +82,20 @@ class CpuTasks:
         self.datas = [scene.data] + [mujoco.MjData(scene.model) for _ in range(n - 1)]
         self.reader = cpu_step.Reader(scene.ids, n)
         self.height, self.goal, self.steps = np.zeros(n), np.zeros((n, 3)), np.zeros(n, dtype=np.int64)
+        self.tread, self.stairs = np.full(n, cfg.stairs.tread), np.full(n, cfg.stairs.n_steps, dtype=np.int64)
         self.passed, self.best_x, self.com = np.zeros(n, dtype=bool), np.zeros(n), np.zeros((n, 3))
 
-    def reset(self, i: int, height: float, xy=(0.0, 0.0), yaw: float = 0.0) -> np.ndarray:
-        """Starts env i's episode before a stair of `height` [m]; returns its first observation."""
-        sc = self.scene
-        start_pose(sc.model, self.datas[i], self.cfg.stairs, height, np.asarray(xy, dtype=np.float64), yaw)
+    def reset(self, i: int, height: float, xy=(0.0, 0.0), yaw: float = 0.0, tread: float | None = None,
+              steps: int | None = None) -> np.ndarray:
+        """Starts env i's episode before a flight of `steps` steps (None: the layout's) of `height` [m]
+        and `tread` [m] (None: the layout's); returns its first observation."""
+        sc, layout = self.scene, self.cfg.stairs
+        tread = layout.tread if tread is None else float(tread)
+        steps = layout.n_steps if steps is None else int(steps)
+        start_pose(sc.model, self.datas[i], layout, height, np.asarray(xy, dtype=np.float64), yaw, tread, steps)
         self.height[i], self.steps[i], self.passed[i] = float(height), 0, False
-        self.goal[i] = stairs.goal_position(np.float64(height), self.cfg.stairs)
+        self.tread[i], self.stairs[i] = tread, steps
+        self.goal[i] = stairs.goal_position(np.float64(height), layout, np.float64(tread), np.int64(steps))
         obs, meas = self._observe(np.array([i]))
         self.com[i] = meas.com[0]
         self.best_x[i] = meas.com[0, 0]
@@ -109,7 +122,8 @@ class CpuTasks:
         obs, finite = task.finite_observation(obs, np.stack([d.qpos for d in datas]), np.stack([d.qvel for d in datas]))
         finite &= ~np.array([_blew_up(d) for d in datas])
         v = task.judge_step(self.com[rows], meas.com, meas.feet, self.goal[rows], res.outcome == gait.FELL, finite,
-                            self.passed[rows], self.best_x[rows], self.steps[rows], cfg.stairs.last_riser_x, cfg.task)
+                            self.passed[rows], self.best_x[rows], self.steps[rows],
+                            stairs.last_riser_x(self.tread[rows], cfg.stairs, self.stairs[rows]), cfg.task)
         self.passed[rows], self.best_x[rows], self.com[rows] = v.passed, v.best_x, meas.com
         return StepOutcome(obs=obs, verdict=v, result=res)
 
@@ -144,9 +158,17 @@ class CpuTask:
         """(3,) CoM [m] as last measured."""
         return self._tasks.com[0].copy()
 
-    def reset(self, height: float, xy=(0.0, 0.0), yaw: float = 0.0) -> np.ndarray:
-        """Starts an episode before a stair of `height` [m]; returns the first observation."""
-        return self._tasks.reset(0, height, xy, yaw)
+    def reset(self, height: float, xy=(0.0, 0.0), yaw: float = 0.0, tread: float | None = None,
+              steps: int | None = None) -> np.ndarray:
+        """Starts an episode before a flight of `steps` steps (None: the layout's) of `height` [m] and
+        `tread` [m] (None: the layout's); returns the first observation."""
+        return self._tasks.reset(0, height, xy, yaw, tread, steps)
+
+    @property
+    def course(self) -> tuple[float, float, int]:
+        """(height [m], tread [m], steps) of the current episode."""
+        t = self._tasks
+        return float(t.height[0]), float(t.tread[0]), int(t.stairs[0])
 
     def step(self, action, on_tick=None) -> StepOutcome:
         """One macro-step for action (4,) in [-1, 1]; `on_tick(data)` after every control tick."""
@@ -221,7 +243,7 @@ def run_episodes(policy, scene: Scene, cfg: EpisodeConfig, seeds, batch: int = 1
         for j, i in enumerate(rows):
             k, ep = slots[i]
             obs[i] = out.obs[j]
-            if ep.add(j, out) or env.steps[i] >= cfg.task.max_steps:
+            if ep.add(j, out) or env.steps[i] >= cfg.episode_steps:
                 records[k] = ep.record(cfg, int(env.steps[i]))
                 if progress is not None:
                     progress(1)

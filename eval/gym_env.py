@@ -3,10 +3,13 @@
 Same observation, action mapping, rewards and termination as the Brax env (`jaxstep.env`): both step
 through `jaxstep.task` (`action_to_step`, `observation`, `judge_step`), only the physics differ (CPU
 MuJoCo here, MJX there). One env step is one stable step. Each episode draws its stair height
-uniformly from `height_range` unless `reset(options={"height": h})` fixes it.
+uniformly from `height_range` unless `reset(options={"height": h})` fixes it; likewise the tread from
+`tread_range` (default: `tread` always) and the number of steps from `stairs_range` (default: `stairs`
+always), or `options={"tread": t, "stairs": n}`. The target is 1 m past the last riser.
 
     import gymnasium, jaxstep  # importing jaxstep registers the id
     env = gymnasium.make("jaxstep/StairClimb-v0", height_range=(0.05, 0.15), stairs=1, render_mode="rgb_array")
+    env = gymnasium.make("jaxstep/StairClimb-v0", stairs_range=(2, 4), tread_range=(0.25, 0.35))  # flights
 
 `render_mode="rgb_array"` renders the current state offscreen with MuJoCo's renderer (set
 MUJOCO_GL=egl or osmesa before MuJoCo is first imported on a machine without a display).
@@ -20,7 +23,7 @@ from gymnasium import spaces
 
 from eval import episode
 from jaxstep import task
-from models.stairs import StairsConfig
+from models.stairs import Courses, StairsConfig
 
 
 POSITION_BOUND = 10.0  # [m] |world coordinate| bound of the observation space (the scene is a few metres)
@@ -33,15 +36,21 @@ class StairClimbGymEnv(gymnasium.Env):
 
     def __init__(self, height_range: tuple[float, float] = (0.05, 0.15), stairs: int = 1, tread: float = 0.3,
                  start_xy_noise: float = 0.02, start_yaw_noise: float = 0.03, render_mode: str | None = None,
-                 width: int = 480, height: int = 270):
+                 width: int = 480, height: int = 270, stairs_range: tuple[int, int] | None = None,
+                 tread_range: tuple[float, float] | None = None):
+        flights = tuple(int(n) for n in (stairs_range or (stairs, stairs)))
+        treads = tuple(float(t) for t in (tread_range or (tread, tread)))
+        scfg = StairsConfig(n_steps=max(flights[1], 1), tread=treads[0])
         lo, hi = (float(x) for x in height_range)
-        scfg = StairsConfig(n_steps=int(stairs), tread=float(tread))
         if not 0.0 <= lo <= hi <= scfg.max_height:
             raise ValueError(f"need 0 <= height_range[0] <= height_range[1] <= {scfg.max_height} m, got {height_range}")
+        self.courses = Courses(heights=(lo, hi), treads=treads, flights=flights)
+        self.courses.check(scfg)
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        self.height_range, self.render_mode = (lo, hi), render_mode
+        self.height_range, self.render_mode = self.courses.heights, render_mode
         self.cfg = episode.EpisodeConfig(stairs=scfg, start_xy_noise=start_xy_noise, start_yaw_noise=start_yaw_noise)
+        self.max_steps = task.episode_limit(self.cfg.task, self.courses.farthest_target_x(scfg))
         self.scene = episode.Scene(scfg)
         self.task = episode.CpuTask(self.scene, self.cfg)
         bound = np.concatenate([np.full(w, 1.0 if unit == "1" else POSITION_BOUND, dtype=np.float32)
@@ -53,17 +62,18 @@ class StairClimbGymEnv(gymnasium.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         options = options or {}
-        lo, hi = self.height_range
-        h = float(options["height"]) if "height" in options else float(self.np_random.uniform(lo, hi))
-        obs = self.task.reset(h, *episode.draw_start_noise(self.cfg, self.np_random))
-        return obs.astype(np.float32), {"height": h}
+        h, t, n = self.courses.draw(self.np_random)
+        h, t, n = float(options.get("height", h)), float(options.get("tread", t)), int(options.get("stairs", n))
+        obs = self.task.reset(h, *episode.draw_start_noise(self.cfg, self.np_random), tread=t, steps=n)
+        return obs.astype(np.float32), {"height": h, "tread": t, "stairs": n}
 
     def step(self, action):
         out = self.task.step(np.asarray(action, dtype=np.float64))
         v = out.verdict
         terminated = bool(v.fell or v.success)
-        truncated = not terminated and self.task.steps >= self.cfg.task.max_steps
-        info = {"height": self.task.height, "success": bool(v.success), "fell": bool(v.fell),
+        truncated = not terminated and self.task.steps >= self.max_steps
+        height, tread, steps = self.task.course
+        info = {"height": height, "tread": tread, "stairs": steps, "success": bool(v.success), "fell": bool(v.fell),
                 "blowup": bool(v.blowup), "outcome": int(out.result.outcome), "steps": self.task.steps,
                 "physics_steps": int(out.result.physics_steps),
                 "reward_terms": {n: float(x) for n, x in zip(task.StepReward._fields, v.terms)}}

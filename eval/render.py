@@ -52,18 +52,22 @@ def main(argv=None) -> int:
     p = ArgumentParser(prog="python -m eval.render", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--policy", default="sac", help=POLICY_HELP)
     p.add_argument("--height", type=float, default=0.10, help="stair height [m]")
+    p.add_argument("--stairs", type=int, default=1, help=f"number of steps of the flight (1 to {stairs.MAX_FLIGHT})")
+    p.add_argument("--tread", type=float, default=0.3, help="tread of the flight [m]")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--every", type=int, default=25, help="render one frame every N control ticks (20 ms each)")
     p.add_argument("--out", default="climb.gif", help=".gif file, or a directory for PNG frames")
     args = p.parse_args(argv)
     try:
-        if not 0.0 <= args.height <= stairs.StairsConfig().max_height:
-            raise ValueError(f"--height must be in [0, {stairs.StairsConfig().max_height}] m, got {args.height}")
+        layout = stairs.StairsConfig(n_steps=args.stairs, tread=args.tread)
+        if not 0.0 <= args.height <= layout.max_height:
+            raise ValueError(f"--height must be in [0, {layout.max_height}] m, got {args.height}")
         require_positive("--every", args.every)
-        policy = load_policy(args.policy)
+        policy = load_policy(args.policy, layout)
     except (ValueError, OSError) as e:
         return fail(e)
-    frames, record = render_episode(policy, episode.EpisodeConfig(height=args.height), args.seed, args.every)
+    frames, record = render_episode(policy, episode.EpisodeConfig(height=args.height, stairs=layout), args.seed,
+                                    args.every)
     from PIL import Image
 
     out = Path(args.out)

@@ -26,8 +26,9 @@ def build_parser() -> argparse.ArgumentParser:
                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--policy", default="sac", help=POLICY_HELP)
     p.add_argument("--height", type=float, default=0.10, help="step height [m]")
-    p.add_argument("--stairs", type=int, default=1, help="number of steps of the flight")
-    p.add_argument("--tread", type=float, default=0.3, help="tread of the flight [m]")
+    p.add_argument("--stairs", type=int, default=1, help=f"number of steps of the flight (1 to {stairs.MAX_FLIGHT})")
+    p.add_argument("--tread", type=float, default=0.3,
+                   help=f"tread of the flight [m] ({stairs.MIN_TREAD} to {stairs.MAX_TREAD}); the target is 1 m past the last riser")
     p.add_argument("--episodes", type=int, default=100, help="number of episodes")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode")
     p.add_argument("--json", dest="json_out", default=None, help="write the results to this JSON file")
@@ -51,19 +52,28 @@ POLICY_HELP = ("'sac' (the shipped trained policy, models/sac_policy.npz; the de
                "exported policy (.npz)")
 
 
-def scripted_policies(names: str, exclude: str = "") -> list:
-    """The scripted crawls of a comma list ('baseline', 'edge-aware'), less `exclude`; ValueError on others."""
+def scripted(name: str, layout: stairs.StairsConfig | None = None):
+    """The scripted crawl `name`; the edge-aware one is told where the risers of `layout` are."""
+    if name == "edge-aware" and layout is not None:
+        return baseline.EdgeAwareCrawl(stairs_cfg=layout)
+    return SCRIPTED[name]()
+
+
+def scripted_policies(names: str, exclude: str = "", layout: stairs.StairsConfig | None = None) -> list:
+    """The scripted crawls of a comma list ('baseline', 'edge-aware'), less `exclude`, for the stairs of
+    `layout`; ValueError on others."""
     wanted = [n for n in names.split(",") if n and n != exclude]
     unknown = [n for n in wanted if n not in SCRIPTED]
     if unknown:
         raise ValueError(f"--compare takes {', '.join(SCRIPTED)}; got {', '.join(unknown)}")
-    return [SCRIPTED[n]() for n in wanted]
+    return [scripted(n, layout) for n in wanted]
 
 
-def load_policy(spec: str):
-    """'sac' (the shipped policy), 'baseline', 'edge-aware' or the path of an exported policy file."""
+def load_policy(spec: str, layout: stairs.StairsConfig | None = None):
+    """'sac' (the shipped policy), 'baseline', 'edge-aware' (for the stairs of `layout`) or the path of
+    an exported policy file."""
     if spec in SCRIPTED:
-        return SCRIPTED[spec]()
+        return scripted(spec, layout)
     path = SHIPPED if spec == "sac" else Path(spec)
     if not path.is_file():
         raise ValueError(f"policy file not found: {path}")
@@ -89,7 +99,7 @@ def main(argv=None) -> int:
         scfg = stairs.StairsConfig(n_steps=args.stairs, tread=args.tread)
         if not 0.0 <= args.height <= scfg.max_height:
             raise ValueError(f"--height must be in [0, {scfg.max_height}] m, got {args.height}")
-        policy = load_policy(args.policy)
+        policy = load_policy(args.policy, scfg)
     except (ValueError, OSError) as e:
         return fail(e)
     cfg = episode.EpisodeConfig(height=args.height, stairs=scfg)

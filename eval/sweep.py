@@ -1,14 +1,16 @@
-"""Height-generalisation sweep: success and falls against stair height.
+"""Generalisation sweep: success and falls against stair height, or over a grid of (height x steps).
 
     python -m eval.sweep --heights 0.03:0.20:0.01 --episodes 20 --backend cpu    # the shipped policy and both crawls
     python -m eval.sweep --policy runs/sac/policy.npz --heights 0.03:0.20:0.01 --episodes 20 --backend mjx
     python -m eval.sweep --policy baseline --heights 0.05:0.15:0.02 --episodes 10 --backend cpu
+    python -m eval.sweep --heights 0.05:0.15:0.02 --stairs 1,2,3,4 --tread 0.3 --backend cpu   # heat map
 
 `--backend mjx` runs every (height, episode) pair as one vmapped batch (GPU if present, else CPU);
 `--backend cpu` runs the batched CPU MuJoCo twin on --workers processes. Episode i of every height uses seed
 (seed + i), with the same start perturbation on both backends. The scripted policies named by
---compare (default: both crawls) are swept beside it. Writes OUT/sweep.csv and OUT/sweep.png (success rate and falls
-against height, the policy's training height range shaded).
+--compare (default: both crawls) are swept beside it. Writes OUT/sweep.csv and OUT/sweep.png: success rate and falls
+against height with the policy's training height range shaded or, for several --stairs, a heat map of success
+over (height x number of steps) per policy.
 """
 
 from __future__ import annotations
@@ -43,10 +45,22 @@ def parse_heights(text: str) -> np.ndarray:
     return heights
 
 
-def _row(name, height, records):
+def parse_flights(text: str) -> list[int]:
+    """'1,2,4' -> [1, 2, 4] (numbers of steps of the flights swept)."""
+    try:
+        flights = [int(x) for x in text.split(",")]
+    except ValueError:
+        raise ValueError(f"--stairs: expected a comma list of step counts, got {text!r}") from None
+    if not flights or not all(1 <= n <= stairs.MAX_FLIGHT for n in flights):
+        raise ValueError(f"--stairs: each flight has 1 to {stairs.MAX_FLIGHT} steps, got {text!r}")
+    return flights
+
+
+def _row(name, height, layout: stairs.StairsConfig, records):
     s = episode.summarize(records)
-    return {"policy": name, "height": float(height), "episodes": s["episodes"], "success_rate": s["success_rate"],
-            "falls": s["falls"], "mean_steps": s["mean_steps"]}
+    return {"policy": name, "height": float(height), "stairs": layout.n_steps, "tread": layout.tread,
+            "episodes": s["episodes"], "success_rate": s["success_rate"], "falls": s["falls"],
+            "mean_steps": s["mean_steps"]}
 
 
 def sweep_cpu(policy, heights, episodes: int, seed: int, layout: stairs.StairsConfig, workers: int = 1,
@@ -54,7 +68,7 @@ def sweep_cpu(policy, heights, episodes: int, seed: int, layout: stairs.StairsCo
     jobs = [(policy, episode.EpisodeConfig(height=float(h), stairs=layout), range(seed, seed + episodes))
             for h in heights]
     results = parallel.run_jobs(jobs, workers, progress, desc=f"sweep {policy.name}")
-    return [_row(policy.name, h, records) for h, records in zip(heights, results)]
+    return [_row(policy.name, h, layout, records) for h, records in zip(heights, results)]
 
 
 def _jax_policy(policy):
@@ -99,7 +113,7 @@ def sweep_mjx(policy, heights, episodes: int, seed: int, layout: stairs.StairsCo
     step_fn = jax.jit(lambda s, k: jax.vmap(env.step)(s, act(s.obs, k)))
     n = len(noise)
     done, success, fell, steps = (np.zeros(n, bool), np.zeros(n, bool), np.zeros(n, bool), np.zeros(n, int))
-    for k in range(env.cfg.task.max_steps):
+    for k in range(env.cfg.episode_steps):
         state = step_fn(state, k)
         d, s, f = (np.asarray(state.done) > 0, np.asarray(state.metrics["success"]) > 0,
                    np.asarray(state.metrics["fell"]) > 0)
@@ -108,22 +122,25 @@ def sweep_mjx(policy, heights, episodes: int, seed: int, layout: stairs.StairsCo
         done |= d
         if done.all():
             break
-    steps[~done] = env.cfg.task.max_steps
+    steps[~done] = env.cfg.episode_steps
     rows = []
     for j, h in enumerate(heights):
         sl = slice(j * episodes, (j + 1) * episodes)
         records = [{"success": bool(a), "fell": bool(b), "steps": int(c)} for a, b, c in
                    zip(success[sl], fell[sl], steps[sl])]
-        rows.append(_row(policy.name, h, records))
+        rows.append(_row(policy.name, h, layout, records))
     return rows
 
 
 def plot(rows: list[dict], path: Path, train_range=(0.05, 0.15)) -> None:
+    """Success and falls against height (one flight length), or a heat map per policy (several)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    if len({r["stairs"] for r in rows}) > 1:
+        return heat_map(rows, path, plt)
     fig, ax = plt.subplots(figsize=(7, 3.8))
     ax.axvspan(100 * train_range[0], 100 * train_range[1], color="0.9", label="training heights")
     for name in dict.fromkeys(r["policy"] for r in rows):
@@ -139,13 +156,41 @@ def plot(rows: list[dict], path: Path, train_range=(0.05, 0.15)) -> None:
     plt.close(fig)
 
 
+def heat_map(rows: list[dict], path: Path, plt) -> None:
+    """Success [%] over (height x number of steps), one panel per policy, each cell labelled."""
+    names = list(dict.fromkeys(r["policy"] for r in rows))
+    heights = sorted({r["height"] for r in rows})
+    flights = sorted({r["stairs"] for r in rows})
+    fig, axes = plt.subplots(1, len(names), figsize=(1.5 + 0.7 * len(heights) * len(names), 1.6 + 0.5 * len(flights)),
+                             squeeze=False, sharey=True)
+    for ax, name in zip(axes[0], names):
+        grid = np.full((len(flights), len(heights)), np.nan)
+        for r in rows:
+            if r["policy"] == name:
+                grid[flights.index(r["stairs"]), heights.index(r["height"])] = 100 * r["success_rate"]
+        im = ax.imshow(grid, origin="lower", cmap="RdYlGn", vmin=0, vmax=100, aspect="auto")
+        for (i, j), v in np.ndenumerate(grid):
+            if np.isfinite(v):
+                ax.text(j, i, f"{v:.0f}", ha="center", va="center", fontsize=7)
+        ax.set_xticks(range(len(heights)), [f"{100 * h:g}" for h in heights], fontsize=7)
+        ax.set_yticks(range(len(flights)), [str(n) for n in flights])
+        ax.set(xlabel="stair height [cm]", title=f"{name}: success [%]")
+    axes[0][0].set_ylabel(f"steps of the flight (tread {rows[0]['tread']:g} m)")
+    fig.colorbar(im, ax=axes[0].tolist(), label="success [%]", shrink=0.9)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+
 def main(argv=None) -> int:
     p = ArgumentParser(prog="python -m eval.sweep", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--policy", default="sac", help=POLICY_HELP)
     p.add_argument("--compare", default="baseline,edge-aware",
                    help="comma list of scripted policies swept beside it ('baseline', 'edge-aware'; '' for none)")
     p.add_argument("--heights", default="0.03:0.20:0.01", help="lo:hi:step or a comma list [m]")
-    p.add_argument("--episodes", type=int, default=20, help="episodes per height")
+    p.add_argument("--stairs", default="1", help=f"comma list of flight lengths (1 to {stairs.MAX_FLIGHT} steps); "
+                   "several give a heat map over (height x steps)")
+    p.add_argument("--tread", type=float, default=0.3, help=f"tread of the flights [m] ({stairs.MIN_TREAD} to {stairs.MAX_TREAD})")
+    p.add_argument("--episodes", type=int, default=20, help="episodes per height (per cell)")
     p.add_argument("--backend", choices=("mjx", "cpu"), default="mjx")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="sweep", help="output directory")
@@ -153,15 +198,21 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     try:
         heights = parse_heights(args.heights)
+        layouts = [stairs.StairsConfig(n_steps=n, tread=args.tread) for n in parse_flights(args.stairs)]
         require_positive("--episodes", args.episodes)
         require_positive("--workers", args.workers)
-        policies = [load_policy(args.policy)] + scripted_policies(args.compare, exclude=args.policy)
+        policy = load_policy(args.policy, layouts[0])
+        scripted_policies(args.compare, exclude=args.policy)  # names checked before any work
     except (ValueError, OSError) as e:
         return fail(e)
-    policy = policies[0]
     run = sweep_mjx if args.backend == "mjx" else sweep_cpu
-    layout = stairs.StairsConfig()
-    rows = [r for pol in policies for r in run(pol, heights, args.episodes, args.seed, layout, args.workers, args.progress)]
+    rows = []
+    for layout in layouts:  # the scripted crawls are told each flight's risers; a learnt policy is blind
+        pols = [load_policy(args.policy, layout)] + scripted_policies(args.compare, args.policy, layout)
+        rows += [r for pol in pols for r in run(pol, heights, args.episodes, args.seed, layout, args.workers,
+                                                 args.progress)]
+    order = list(dict.fromkeys(r["policy"] for r in rows))  # the policy first, then the crawls
+    rows.sort(key=lambda r: (order.index(r["policy"]), r["stairs"], r["height"]))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "sweep.csv", "w", newline="") as f:
@@ -171,7 +222,7 @@ def main(argv=None) -> int:
     tc = getattr(policy, "header", {}).get("train_config", {})
     plot(rows, out / "sweep.png", (tc.get("height_min", 0.05), tc.get("height_max", 0.15)))
     for r in rows:
-        print(f"{r['policy']:>10} {100 * r['height']:5.1f} cm  success {100 * r['success_rate']:5.1f} %  "
+        print(f"{r['policy']:>10} {100 * r['height']:5.1f} cm x {r['stairs']:2d}  success {100 * r['success_rate']:5.1f} %  "
               f"falls {r['falls']}/{r['episodes']}")
     print(f"wrote {out / 'sweep.csv'} and {out / 'sweep.png'}")
     return 0

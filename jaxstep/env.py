@@ -11,8 +11,12 @@ Reward: eqs. 2-6 (`task.step_reward`; forward progress counts from the episode's
 physics blow-up (NaN/inf: counted in `metrics['blowup']`, ended as a fall); `EpisodeWrapper`
 truncates at `TaskConfig.max_steps`.
 
-Each episode draws its own stair height from [height_min, height_max]: the height lives in the
-mocap bodies of `Data`, so nothing is recompiled. Brax's `AutoResetWrapper` would restart every
+Each episode draws its own course: the stair height from [height_min, height_max] and, where
+`tread_range` / `steps_range` are set, the tread and the number of steps of the flight (the scene has
+`stairs.n_steps` boxes; a shorter flight stacks the rest onto its last step). All of it lives in the
+mocap bodies of `Data`, so nothing is recompiled. The policy stays blind: the course enters the
+observation only through the goal, which sits on the top platform `stairs.target_past` beyond the
+last riser. Brax's `AutoResetWrapper` would restart every
 episode from the env's first state (same height forever); `wrap_for_training` uses
 `FreshAutoResetWrapper`, which calls `reset` with a new key instead.
 """
@@ -42,13 +46,33 @@ class EnvConfig:
     stairs: stairs.StairsConfig = stairs.StairsConfig()
     step: gait.StableStepConfig = gait.StableStepConfig()
     task: task.TaskConfig = task.TaskConfig()
+    tread_range: tuple[float, float] | None = None  # [m] tread drawn per episode; None: stairs.tread
+    steps_range: tuple[int, int] | None = None  # steps of the flight drawn per episode; None: stairs.n_steps
     start_xy_noise: float = 0.02  # [m] uniform perturbation of the start position
     start_yaw_noise: float = 0.03  # [rad] uniform perturbation of the start heading
 
     def __post_init__(self):
-        if not 0.0 <= self.height_min <= self.height_max <= self.stairs.max_height:
-            raise ValueError(f"need 0 <= height_min <= height_max <= {self.stairs.max_height} m, "
-                             f"got [{self.height_min}, {self.height_max}]")
+        self.courses.check(self.stairs)
+
+    @property
+    def treads(self) -> tuple[float, float]:
+        """[m] the range the tread is drawn from."""
+        return self.tread_range or (self.stairs.tread, self.stairs.tread)
+
+    @property
+    def flights(self) -> tuple[int, int]:
+        """The range the number of steps is drawn from (both ends included)."""
+        return self.steps_range or (self.stairs.n_steps, self.stairs.n_steps)
+
+    @property
+    def courses(self) -> stairs.Courses:
+        """The ranges each episode's course is drawn from."""
+        return stairs.Courses(heights=(self.height_min, self.height_max), treads=self.treads, flights=self.flights)
+
+    @property
+    def episode_steps(self) -> int:
+        """Macro-steps an episode may take: `task.episode_limit` of the longest course."""
+        return task.episode_limit(self.task, self.courses.farthest_target_x(self.stairs))
 
 
 METRIC_NAMES = task.METRIC_NAMES
@@ -78,60 +102,74 @@ class StairClimbEnv(brax_base.Env):
     def backend(self) -> str:
         return "mjx"
 
-    def start_data(self, rng: jax.Array, height: jax.Array) -> mjx.Data:
-        """Standing keyframe, perturbed by the random start noise, before a stair of `height` [m]."""
+    def start_data(self, rng: jax.Array, height: jax.Array, tread=None, steps=None) -> mjx.Data:
+        """Standing keyframe, perturbed by the random start noise, before the stairs (`start_data_at`)."""
         cfg = self.cfg
         k_xy, k_yaw = jax.random.split(rng)
         xy = jax.random.uniform(k_xy, (2,), minval=-cfg.start_xy_noise, maxval=cfg.start_xy_noise)
         yaw = jax.random.uniform(k_yaw, (), minval=-cfg.start_yaw_noise, maxval=cfg.start_yaw_noise)
-        return self.start_data_at(xy, yaw, height)
+        return self.start_data_at(xy, yaw, height, tread, steps)
 
-    def start_data_at(self, xy: jax.Array, yaw: jax.Array, height: jax.Array) -> mjx.Data:
-        """Standing keyframe moved by xy (2,) [m] and turned by yaw [rad], before a stair of `height` [m]."""
-        cfg = self.cfg
+    def start_data_at(self, xy: jax.Array, yaw: jax.Array, height: jax.Array, tread=None, steps=None) -> mjx.Data:
+        """Standing keyframe moved by xy (2,) [m] and turned by yaw [rad], before a flight of `steps`
+        steps (None: the scene's) of `height` [m] and `tread` [m] (None: the scene's)."""
         d = self._data0
         quat = jnp.array([jnp.cos(yaw / 2), 0.0, 0.0, jnp.sin(yaw / 2)])
         qpos = d.qpos.at[:2].add(xy).at[3:7].set(_quat_mul(quat, d.qpos[3:7]))
-        mocap = d.mocap_pos.at[self.ids.mocap_ids].set(
-            stairs.stair_mocap_pos(height, jnp.float32(cfg.stairs.tread), cfg.stairs))
+        tread, steps = self._course(height, tread, steps)
+        mocap = d.mocap_pos.at[self.ids.mocap_ids].set(stairs.stair_mocap_pos(height, tread, self.cfg.stairs, steps))
         return mjx.forward(self.mjx_model, d.replace(qpos=qpos, mocap_pos=mocap))
 
-    def _observe(self, data, height):
+    def _course(self, height, tread, steps):
+        """(tread, steps) as arrays, the scene's defaults where None."""
+        sc = self.cfg.stairs
+        return (jnp.asarray(sc.tread if tread is None else tread, jnp.float32) + 0 * height,
+                jnp.asarray(sc.n_steps if steps is None else steps, jnp.int32))
+
+    def _observe(self, data, info):
         meas = measure(self.ids, data)
-        goal = stairs.goal_position(height, self.cfg.stairs)
+        goal = stairs.goal_position(info["height"], self.cfg.stairs, info["tread"], info["stairs"])
         return task.observation(goal, meas.com, meas.feet, meas.foot_fz), meas, goal
 
     def reset(self, rng: jax.Array) -> brax_base.State:
-        rng, k_h, k_start = jax.random.split(rng, 3)
-        height = jax.random.uniform(k_h, (), minval=self.cfg.height_min, maxval=self.cfg.height_max)
-        return self.state_from(self.start_data(k_start, height), height, rng)
+        cfg = self.cfg
+        rng, k_h, k_t, k_n, k_start = jax.random.split(rng, 5)
+        height = jax.random.uniform(k_h, (), minval=cfg.height_min, maxval=cfg.height_max)
+        tread = jax.random.uniform(k_t, (), minval=cfg.treads[0], maxval=cfg.treads[1])
+        steps = jax.random.randint(k_n, (), cfg.flights[0], cfg.flights[1] + 1)
+        return self.state_from(self.start_data(k_start, height, tread, steps), height, rng, tread, steps)
 
-    def state_from(self, data: mjx.Data, height: jax.Array, rng: jax.Array) -> brax_base.State:
-        """The first State of an episode that starts at `data` before a stair of `height` [m]."""
-        obs, meas, _ = self._observe(data, height)
-        metrics = {name: jnp.zeros(()) for name in METRIC_NAMES}
-        metrics["height"] = height
-        info = {"rng": rng, "height": height, "passed": jnp.array(False), "best_x": meas.com[0],
+    def state_from(self, data: mjx.Data, height: jax.Array, rng: jax.Array, tread=None, steps=None) -> brax_base.State:
+        """The first State of an episode that starts at `data` before a flight of `steps` steps (None:
+        the scene's) of `height` [m] and `tread` [m] (None: the scene's)."""
+        tread, steps = self._course(height, tread, steps)
+        info = {"rng": rng, "height": height, "tread": tread, "stairs": steps, "passed": jnp.array(False),
                 "ep_steps": jnp.zeros((), jnp.int32)}
+        obs, meas, _ = self._observe(data, info)
+        info["best_x"] = meas.com[0]
+        metrics = {name: jnp.zeros(()) for name in METRIC_NAMES}
+        metrics.update(height=height, tread=tread, stairs=steps.astype(jnp.float32))
         return brax_base.State(pipeline_state=data, obs=obs, reward=jnp.zeros(()), done=jnp.zeros(()),
                                metrics=metrics, info=info)
 
     def step(self, state: brax_base.State, action: jax.Array) -> brax_base.State:
-        cfg, height = self.cfg, state.info["height"]
+        cfg, info = self.cfg, state.info
         leg, dx, dy, h = task.action_to_step(action, cfg.step)
         com_before = measure(self.ids, state.pipeline_state).com
         data, res = stable_step(self.mjx_model, state.pipeline_state, leg, dx, dy, h, cfg.step, self.ids)
-        obs, meas, goal = self._observe(data, height)
+        obs, meas, goal = self._observe(data, info)
         obs, finite = task.finite_observation(obs, data.qpos, data.qvel)
-        steps = state.info["ep_steps"] + 1
+        steps = info["ep_steps"] + 1
+        edge = stairs.last_riser_x(info["tread"], cfg.stairs, info["stairs"])
         v = task.judge_step(com_before, meas.com, meas.feet, goal, res.outcome == gait.FELL, finite,
-                            state.info["passed"], state.info["best_x"], steps, cfg.stairs.last_riser_x, cfg.task)
+                            info["passed"], info["best_x"], steps, edge, cfg.task)
         done = v.fell | v.success
         metrics = {f"reward/{n}": x for n, x in zip(task.StepReward._fields, v.terms)}
         metrics.update(success=v.success.astype(jnp.float32), fell=v.fell.astype(jnp.float32),
-                       blowup=v.blowup.astype(jnp.float32), height=height, com_x=v.com[0],
+                       blowup=v.blowup.astype(jnp.float32), height=info["height"], tread=info["tread"],
+                       stairs=info["stairs"].astype(jnp.float32), com_x=v.com[0],
                        physics_steps=res.physics_steps.astype(jnp.float32))
-        info = {**state.info, "passed": v.passed, "best_x": v.best_x, "ep_steps": steps}
+        info = {**info, "passed": v.passed, "best_x": v.best_x, "ep_steps": steps}
         return state.replace(pipeline_state=data, obs=obs, reward=v.reward, done=done.astype(jnp.float32),
                              metrics=metrics, info=info)
 
@@ -148,7 +186,7 @@ class FreshAutoResetWrapper(brax_training.Wrapper):
     """Auto-reset that starts each new episode from `reset(new key)`: a new stair height each time.
 
     Before resetting, the finished episode's summary goes to `info['finished']`
-    (done, success, fell, return, length, height) for logging."""
+    (done, success, fell, blowup, return, length, height, tread, stairs) for logging."""
 
     def reset(self, rng: jax.Array) -> brax_base.State:
         state = self.env.reset(rng)
@@ -170,7 +208,7 @@ class FreshAutoResetWrapper(brax_training.Wrapper):
         pipeline_state = jax.tree.map(pick, fresh.pipeline_state, state.pipeline_state)
         obs = pick(fresh.obs, state.obs)
         info = dict(state.info)
-        for k in ("height", "passed", "best_x", "ep_steps"):
+        for k in ("height", "tread", "stairs", "passed", "best_x", "ep_steps"):
             info[k] = pick(fresh.info[k], state.info[k])
         info["rng"] = pick(fresh.info["rng"], jax.vmap(lambda k: jax.random.split(k)[0])(state.info["rng"]))
         info["finished"] = finished
@@ -182,11 +220,12 @@ def _finished(state, done):
     zeros = jnp.zeros_like(done)
     return {"done": done, "success": state.metrics["success"] * done, "fell": state.metrics["fell"] * done,
             "blowup": state.metrics["blowup"] * done, "return": em.get("sum_reward", zeros) * done,
-            "length": em.get("length", zeros) * done, "height": state.info["height"] * done}
+            "length": em.get("length", zeros) * done, "height": state.info["height"] * done,
+            "tread": state.info["tread"] * done, "stairs": state.info["stairs"] * done}
 
 
 def wrap_for_training(env: StairClimbEnv, episode_length: int | None = None) -> brax_training.Wrapper:
     """Vmap + episode limit + fresh auto-reset (new stair height per episode)."""
     env = brax_training.VmapWrapper(env)
-    env = brax_training.EpisodeWrapper(env, episode_length or env.unwrapped.cfg.task.max_steps, 1)
+    env = brax_training.EpisodeWrapper(env, episode_length or env.unwrapped.cfg.episode_steps, 1)
     return FreshAutoResetWrapper(env)

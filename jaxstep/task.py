@@ -7,6 +7,7 @@ MuJoCo evaluation, so both define the very same task. Every constant is in `Task
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import NamedTuple
 
 from jaxstep import gait
@@ -59,12 +60,19 @@ class TaskConfig:
     progress_from: str = "best"  # "best" | "previous"
     forward_needs_progress: bool = True
     r_stair: float = 200.0  # eq. 6: r_stair / steps when all four feet have passed the stair
-    max_steps: int = 120  # macro-steps per episode
+    max_steps: int = 120  # macro-steps per episode on the paper's course (target `course_m` ahead)
+    course_m: float = 1.5  # [m] the paper's course: a longer one gets max_steps per course_m (`episode_limit`)
     success_tolerance: float = 0.0  # [m] CoM x >= target_x - tolerance counts as reaching it
 
     def __post_init__(self):
         if self.progress_from not in ("best", "previous"):
             raise ValueError(f"progress_from must be 'best' or 'previous', got {self.progress_from!r}")
+
+
+def episode_limit(cfg: TaskConfig, target_x: float) -> int:
+    """Macro-steps an episode may take when the target is `target_x` [m] ahead of the start: `max_steps`
+    per `course_m` of course, and never fewer than `max_steps` (the paper's single stair: 120)."""
+    return max(cfg.max_steps, math.ceil(cfg.max_steps * target_x / cfg.course_m - 1e-9))
 
 
 class StepReward(NamedTuple):
@@ -109,9 +117,10 @@ def observation(goal, com, feet, foot_fz):
 
 
 def feet_on_top(feet, last_riser_x, top_z):
-    """(...) bool: every foot (..., 4, 3) [m] is past the last riser and resting on the top platform (top_z (...))."""
+    """(...) bool: every foot (..., 4, 3) [m] is past the last riser (last_riser_x (...) [m]) and resting
+    on the top platform (top_z (...) [m])."""
     xp = xp_of(feet)
-    past = feet[..., 0] > last_riser_x + K.FOOT_RADIUS
+    past = feet[..., 0] > xp.asarray(last_riser_x)[..., None] + K.FOOT_RADIUS
     high = feet[..., 2] > xp.asarray(top_z)[..., None] + 0.5 * K.FOOT_RADIUS
     return xp.all(past & high, axis=-1)
 
@@ -140,7 +149,7 @@ def reached_goal(com, goal, on_top, cfg: TaskConfig):
 
 # Per-step metrics of every training env (the Brax env's `metrics`, the CPU workers' likewise).
 METRIC_NAMES = tuple(f"reward/{n}" for n in StepReward._fields) + (
-    "success", "fell", "blowup", "height", "com_x", "physics_steps")
+    "success", "fell", "blowup", "height", "tread", "stairs", "com_x", "physics_steps")
 
 
 class Verdict(NamedTuple):

@@ -8,8 +8,8 @@ domain randomisation) because the height then resets with the rest of the state,
 state the agent's environment carries, and needs no custom vmap axes in Brax's training loop.
 
 Box i (0-based) has its riser at `riser_x + i * tread` and its top at `(i + 1) * height`; it runs on
-past the target, so the last box is the top platform that holds the target at `target_x` (the
-paper's x = 1.5 m, eq. 4). Boxes reach below the floor; terrain geoms never collide with each other
+past the target, so the last box is the top platform that holds the target `target_past` beyond the
+last riser (the paper's x = 1.5 m for its single stair, eq. 4). Boxes reach below the floor; terrain geoms never collide with each other
 (contype=1 conaffinity=0), robot geoms only with terrain (contype=0 conaffinity=1).
 """
 
@@ -29,53 +29,120 @@ BOX_HALF_HEIGHT = 0.5  # [m] z half-extent: the box bottom stays below the floor
 BOX_HALF_WIDTH = 1.5  # [m]
 
 
+MAX_FLIGHT = 10  # most steps a flight may have (the range tested)
+MIN_TREAD, MAX_TREAD = 0.2, 0.6  # [m] treads a flight may have (the robot's stance is ~0.4 m long)
+
+
 @dataclasses.dataclass(frozen=True)
 class StairsConfig:
-    """Static layout of a stairs scene (what changes per environment is height and tread)."""
+    """Static layout of a stairs scene: the compiled model has `n_steps` stair boxes.
 
-    n_steps: int = 1  # number of steps; 1 is the paper's single stair onto a platform
+    What changes per environment (in `Data`, no recompilation) is the step height, the tread and the
+    number of steps actually used (a flight of k <= n_steps steps: the boxes past the k-th sit on the
+    k-th, so the top platform starts at its riser). The target sits `target_past` past the flight's last
+    riser, on the top platform: the paper's single stair (riser at 0.5 m) puts it at x = 1.5 m."""
+
+    n_steps: int = 1  # number of stair boxes; 1 is the paper's single stair onto a platform
     riser_x: float = 0.5  # [m] x of the first riser; the front feet start at x ~ 0.19 m
     tread: float = 0.3  # [m] default tread of a flight (unused for a single step)
-    target_x: float = 1.5  # [m] x of the goal on the top platform (paper eq. 4)
+    target_past: float = 1.0  # [m] the target's x past the flight's last riser (paper eq. 4: x = 1.5 m)
     max_height: float = 0.25  # [m] largest step height the scene is meant for (validation only)
 
     @property
     def last_riser_x(self) -> float:
-        """[m] x of the flight's last riser (the edge of the top platform)."""
+        """[m] x of the last riser (the edge of the top platform) of a full flight at the default tread."""
         return self.riser_x + (self.n_steps - 1) * self.tread
 
+    @property
+    def target_x(self) -> float:
+        """[m] x of the goal of a full flight at the default tread."""
+        return self.last_riser_x + self.target_past
+
     def __post_init__(self):
-        if self.n_steps < 1:
-            raise ValueError(f"n_steps must be >= 1, got {self.n_steps}")
-        if self.tread <= 0.05:
-            raise ValueError(f"tread must be > 0.05 m, got {self.tread}")
-        if self.last_riser_x > self.target_x - 0.35:
-            raise ValueError(
-                f"the flight's last riser at x={self.last_riser_x:.2f} m leaves no room for the robot on the "
-                f"top platform before the target at x={self.target_x:.2f} m (need >= 0.35 m)"
-            )
+        if not 1 <= self.n_steps <= MAX_FLIGHT:
+            raise ValueError(f"n_steps must be in [1, {MAX_FLIGHT}], got {self.n_steps}")
+        if not MIN_TREAD <= self.tread <= MAX_TREAD:
+            raise ValueError(f"tread must be in [{MIN_TREAD}, {MAX_TREAD}] m, got {self.tread}")
+        if not 0.35 <= self.target_past <= 2 * BOX_HALF_LENGTH - 0.5:
+            raise ValueError(f"target_past must leave room for the robot on the top platform: in [0.35, "
+                             f"{2 * BOX_HALF_LENGTH - 0.5}] m, got {self.target_past}")
 
 
-def stair_mocap_pos(height, tread, cfg: StairsConfig):
+def course_steps(cfg: StairsConfig, steps=None):
+    """Number of steps of a flight: `steps` (...) or, if None, the scene's `n_steps`."""
+    return cfg.n_steps if steps is None else steps
+
+
+def risers_x(tread, cfg: StairsConfig, steps=None):
+    """tread (...) [m], steps (...) or None -> (..., n_steps) x [m] of each box's riser. Box i >= steps
+    sits at the flight's last riser (same riser, same top): the platform."""
+    xp = xp_of(tread)
+    i = xp.arange(cfg.n_steps)
+    k = xp.minimum(i, xp.asarray(course_steps(cfg, steps))[..., None] - 1)
+    return cfg.riser_x + k * xp.asarray(tread)[..., None]
+
+
+def last_riser_x(tread, cfg: StairsConfig, steps=None):
+    """(...) x [m] of the flight's last riser (the top platform's edge)."""
+    xp = xp_of(tread)
+    return cfg.riser_x + (xp.asarray(course_steps(cfg, steps)) - 1) * xp.asarray(tread)
+
+
+def stair_mocap_pos(height, tread, cfg: StairsConfig, steps=None):
     """Mocap positions of the stair boxes and the target marker.
 
-    height: () step height [m]; tread: () tread [m] (NumPy or JAX scalars, traceable).
-    Returns (n_steps + 1, 3) positions [m]: the boxes' centres, then the target (on the top surface).
+    height, tread: (...) step height and tread [m]; steps: (...) number of steps of the flight, 1 to
+    `cfg.n_steps` (None: all). NumPy or JAX, traceable.
+    Returns (..., n_steps + 1, 3) positions [m]: the boxes' centres, then the target (on the top surface).
     """
     xp = xp_of(height, tread)
-    i = xp.arange(cfg.n_steps)
-    riser = cfg.riser_x + i * tread
-    box = xp.stack(
-        [riser + BOX_HALF_LENGTH, xp.zeros_like(riser), (i + 1) * height - BOX_HALF_HEIGHT], axis=-1
-    )
-    target = xp.stack([xp.asarray(cfg.target_x) + 0 * height, 0 * height, cfg.n_steps * height])
-    return xp.concatenate([box, target[None]], axis=0)
+    height = xp.asarray(height)
+    n = xp.asarray(course_steps(cfg, steps))
+    riser = risers_x(tread, cfg, steps)
+    top = xp.minimum(xp.arange(cfg.n_steps) + 1, n[..., None]) * height[..., None]
+    box = xp.stack([riser + BOX_HALF_LENGTH, 0.0 * riser, top - BOX_HALF_HEIGHT], axis=-1)
+    target = goal_position(height, cfg, tread, steps)
+    return xp.concatenate([box, target[..., None, :]], axis=-2)
 
 
-def goal_position(height, cfg: StairsConfig):
-    """height: (...) step height [m] -> (..., 3) goal in the world frame [m] (on top of the platform)."""
+def goal_position(height, cfg: StairsConfig, tread=None, steps=None):
+    """height (...) [m] (tread (...) [m] and steps (...) of the flight; None: the scene's) -> (..., 3)
+    goal in the world frame [m]: `target_past` beyond the last riser, on top of the platform."""
     xp = xp_of(height)
-    return xp.stack([xp.asarray(cfg.target_x) + 0 * height, 0 * height, cfg.n_steps * height], axis=-1)
+    height = xp.asarray(height)
+    tread = cfg.tread + 0.0 * height if tread is None else xp.asarray(tread) + 0.0 * height
+    x = last_riser_x(tread, cfg, steps) + cfg.target_past
+    return xp.stack([x, 0.0 * height, xp.asarray(course_steps(cfg, steps)) * height], axis=-1)
+
+
+@dataclasses.dataclass(frozen=True)
+class Courses:
+    """The ranges each training episode's course is drawn from, uniformly: stair height [m], tread [m]
+    and the number of steps of the flight (integers, both ends included)."""
+
+    heights: tuple[float, float] = (0.05, 0.15)
+    treads: tuple[float, float] = (0.3, 0.3)
+    flights: tuple[int, int] = (1, 1)
+
+    def check(self, layout: StairsConfig) -> None:
+        """Raises ValueError unless every course of these ranges fits the scene `layout`."""
+        (lo, hi), (t_lo, t_hi), (n_lo, n_hi) = self.heights, self.treads, self.flights
+        if not 0.0 <= lo <= hi <= layout.max_height:
+            raise ValueError(f"need 0 <= height_min <= height_max <= {layout.max_height} m, got [{lo}, {hi}]")
+        if not MIN_TREAD <= t_lo <= t_hi <= MAX_TREAD:
+            raise ValueError(f"need {MIN_TREAD} <= tread_min <= tread_max <= {MAX_TREAD} m, got [{t_lo}, {t_hi}]")
+        if not 1 <= n_lo <= n_hi <= layout.n_steps:
+            raise ValueError(f"need 1 <= steps_min <= steps_max <= {layout.n_steps} (the scene's stair boxes), "
+                             f"got [{n_lo}, {n_hi}]")
+
+    def farthest_target_x(self, layout: StairsConfig) -> float:
+        """[m] x of the goal of the longest course (most steps at the longest tread)."""
+        return float(last_riser_x(np.float64(self.treads[1]), layout, np.int64(self.flights[1])) + layout.target_past)
+
+    def draw(self, rng: np.random.Generator) -> tuple[float, float, int]:
+        """(height [m], tread [m], steps) of one episode, drawn from `rng` (NumPy; the MJX env draws its own)."""
+        return (float(rng.uniform(*self.heights)), float(rng.uniform(*self.treads)),
+                int(rng.integers(self.flights[0], self.flights[1] + 1)))
 
 
 def build_spec(cfg: StairsConfig = StairsConfig()) -> mujoco.MjSpec:
@@ -158,18 +225,30 @@ class SceneIds:
         )
 
 
-def set_stairs(m: mujoco.MjModel, d: mujoco.MjData, height: float, cfg: StairsConfig,
-               tread: float | None = None) -> None:
-    """CPU MuJoCo: put the stair boxes and target of `d` at step height `height` [m]."""
+def check_course(cfg: StairsConfig, height: float, tread: float | None = None, steps: int | None = None) -> None:
+    """Raises ValueError unless (height, tread, steps) is a flight the scene `cfg` can hold."""
     if not 0.0 <= height <= cfg.max_height:
         raise ValueError(f"stair height must be in [0, {cfg.max_height}] m, got {height}")
+    if tread is not None and not MIN_TREAD <= tread <= MAX_TREAD:
+        raise ValueError(f"tread must be in [{MIN_TREAD}, {MAX_TREAD}] m, got {tread}")
+    if steps is not None and not 1 <= steps <= cfg.n_steps:
+        raise ValueError(f"a flight of this scene has 1 to {cfg.n_steps} steps, got {steps}")
+
+
+def set_stairs(m: mujoco.MjModel, d: mujoco.MjData, height: float, cfg: StairsConfig,
+               tread: float | None = None, steps: int | None = None) -> None:
+    """CPU MuJoCo: put the stair boxes and target of `d` at step height `height` [m], tread `tread` [m]
+    and `steps` steps (None: the scene's defaults)."""
+    check_course(cfg, height, tread, steps)
     ids = SceneIds.from_model(m, cfg.n_steps)
     d.mocap_pos[ids.mocap_ids] = stair_mocap_pos(np.float64(height),
-                                                 np.float64(cfg.tread if tread is None else tread), cfg)
+                                                 np.float64(cfg.tread if tread is None else tread), cfg,
+                                                 None if steps is None else np.int64(steps))
 
 
-def reset_standing(m: mujoco.MjModel, d: mujoco.MjData, height: float, cfg: StairsConfig) -> None:
-    """CPU MuJoCo: the standing keyframe at x = 0 in front of a stair of `height` [m]."""
+def reset_standing(m: mujoco.MjModel, d: mujoco.MjData, height: float, cfg: StairsConfig,
+                   tread: float | None = None, steps: int | None = None) -> None:
+    """CPU MuJoCo: the standing keyframe at x = 0 in front of the stairs (`set_stairs`)."""
     mujoco.mj_resetDataKeyframe(m, d, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "stand"))
-    set_stairs(m, d, height, cfg)
+    set_stairs(m, d, height, cfg, tread, steps)
     mujoco.mj_forward(m, d)

@@ -72,24 +72,46 @@ def test_batched_mjx_envs_each_have_their_own_stair_height():
     assert np.all(np.asarray(out.sensordata[:, ids.foot_sensor_adr]) > 10.0)
 
 
-def test_flight_layout():
-    cfg = stairs.StairsConfig(n_steps=3, tread=0.25)
-    pos = stairs.stair_mocap_pos(np.float64(0.1), np.float64(0.25), cfg)
+@pytest.mark.parametrize("n, tread", [(1, 0.3), (4, 0.25), (10, 0.4)])
+def test_a_flight_of_n_steps_has_n_risers_at_its_tread_and_the_target_past_the_last(n, tread):
+    cfg = stairs.StairsConfig(n_steps=n, tread=tread, target_past=0.8)
+    pos = stairs.stair_mocap_pos(np.float64(0.1), np.float64(tread), cfg)
     tops = pos[:-1, 2] + stairs.BOX_HALF_HEIGHT
     risers = pos[:-1, 0] - stairs.BOX_HALF_LENGTH
-    np.testing.assert_allclose(tops, [0.1, 0.2, 0.3])
-    np.testing.assert_allclose(risers, [0.5, 0.75, 1.0])
-    np.testing.assert_allclose(pos[-1], [1.5, 0.0, 0.3])
-    np.testing.assert_allclose(stairs.goal_position(np.float64(0.1), cfg), [1.5, 0.0, 0.3])
-    # the top platform reaches past the target
-    assert risers[-1] + 2 * stairs.BOX_HALF_LENGTH > cfg.target_x + 0.5
+    np.testing.assert_allclose(risers, 0.5 + tread * np.arange(n))
+    np.testing.assert_allclose(tops, 0.1 * np.arange(1, n + 1))
+    goal = [0.5 + tread * (n - 1) + 0.8, 0.0, 0.1 * n]
+    np.testing.assert_allclose(pos[-1], goal)
+    np.testing.assert_allclose(stairs.goal_position(np.float64(0.1), cfg), goal)
+    assert cfg.target_x == pytest.approx(goal[0])
+    assert risers[-1] + 2 * stairs.BOX_HALF_LENGTH > cfg.target_x + 0.5  # the top platform reaches past the target
+    m = stairs.build_model(cfg)  # and the compiled scene puts them there
+    d = mujoco.MjData(m)
+    stairs.set_stairs(m, d, 0.1, cfg)
+    mujoco.mj_forward(m, d)
+    ids = stairs.SceneIds.from_model(m)
+    np.testing.assert_allclose(d.geom_xpos[ids.stair_geoms, 0] - stairs.BOX_HALF_LENGTH, risers)
 
 
-def test_flight_that_leaves_no_platform_is_refused():
-    with pytest.raises(ValueError, match="top platform"):
-        stairs.StairsConfig(n_steps=5, tread=0.3)
-    with pytest.raises(ValueError, match="n_steps"):
-        stairs.StairsConfig(n_steps=0)
+def test_the_paper_single_stair_keeps_its_target_at_1_5_m():
+    assert stairs.StairsConfig().target_x == pytest.approx(1.5)
+
+
+def test_a_shorter_flight_in_a_longer_scene_stacks_the_spare_boxes_onto_its_last_step():
+    cfg = stairs.StairsConfig(n_steps=4, tread=0.25)
+    pos = stairs.stair_mocap_pos(np.array([0.1, 0.05]), np.array([0.25, 0.3]), cfg, np.array([2, 4]))
+    np.testing.assert_allclose(pos[0, :-1, 0] - stairs.BOX_HALF_LENGTH, [0.5, 0.75, 0.75, 0.75])
+    np.testing.assert_allclose(pos[0, :-1, 2] + stairs.BOX_HALF_HEIGHT, [0.1, 0.2, 0.2, 0.2])
+    np.testing.assert_allclose(pos[0, -1], [0.75 + 1.0, 0.0, 0.2])
+    np.testing.assert_allclose(pos[1, -1], [1.4 + 1.0, 0.0, 0.2])
+    np.testing.assert_allclose(stairs.last_riser_x(np.array([0.25, 0.3]), cfg, np.array([2, 4])), [0.75, 1.4])
+
+
+@pytest.mark.parametrize("kw, words", [({"n_steps": 0}, "n_steps"), ({"n_steps": 11}, "n_steps"),
+                                       ({"tread": 0.1}, "tread"), ({"target_past": 0.2}, "target_past")])
+def test_a_flight_that_cannot_be_built_is_refused(kw, words):
+    with pytest.raises(ValueError, match=words):
+        stairs.StairsConfig(**kw)
 
 
 def test_set_stairs_rejects_bad_heights():

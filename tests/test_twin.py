@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from eval import baseline, episode
+from models import stairs
 from tests.test_train import ROOT, TINY, run_cli
 
 RESULTS = ROOT / "docs" / "results"
@@ -60,7 +61,7 @@ def test_bad_workers_exit_2_with_one_line(tool):
 def _pool(n=4, workers=2, seed=0):
     from train.cpu_envs import CpuEnvPool
 
-    return CpuEnvPool(n, workers, seed, 0.05, 0.15, episode.EpisodeConfig())
+    return CpuEnvPool(n, workers, seed, stairs.Courses(heights=(0.05, 0.15)), episode.EpisodeConfig(), 120)
 
 
 def test_cpu_envs_draw_new_heights_and_a_dead_worker_ends_its_episodes_as_falls():
@@ -90,7 +91,7 @@ def test_cpu_envs_draw_new_heights_and_a_dead_worker_ends_its_episodes_as_falls(
 def test_a_blowup_in_a_cpu_env_ends_that_episode_as_a_fall_and_is_counted():
     from train.cpu_envs import WorkerSpec, _Envs
 
-    envs = _Envs(WorkerSpec(n=2, seed=0, height_min=0.05, height_max=0.15, episode=episode.EpisodeConfig()))
+    envs = _Envs(WorkerSpec(n=2, seed=0, courses=stairs.Courses(), episode=episode.EpisodeConfig(), episode_steps=120))
     obs = envs.reset_all()
     envs.tasks.datas[1].qpos[2] = np.nan
     out = envs.step(baseline.BaselinePolicy().actions(obs, 0))

@@ -8,6 +8,7 @@ import math
 from pathlib import Path
 
 from jaxstep.cli import ArgumentParser, fail, parse_bool
+from models.stairs import MAX_FLIGHT, MAX_TREAD, MIN_TREAD
 
 
 @dataclasses.dataclass(frozen=True)
@@ -24,6 +25,10 @@ class TrainConfig:
     num_timesteps: int = dataclasses.field(default=200_000, metadata={"help": "environment (macro-)steps to train for"})
     height_min: float = dataclasses.field(default=0.05, metadata={"help": "lowest stair height [m]"})
     height_max: float = dataclasses.field(default=0.15, metadata={"help": "highest stair height [m]"})
+    flight_min: int = dataclasses.field(default=1, metadata={"help": "fewest steps of a flight, drawn per episode (1: the paper's single stair)"})
+    flight_max: int = dataclasses.field(default=1, metadata={"help": f"most steps of a flight, drawn per episode (<= {MAX_FLIGHT})"})
+    tread_min: float = dataclasses.field(default=0.3, metadata={"help": "shortest tread of a flight, drawn per episode [m]"})
+    tread_max: float = dataclasses.field(default=0.3, metadata={"help": "longest tread of a flight, drawn per episode [m]"})
     seed: int = dataclasses.field(default=0, metadata={"help": "random seed"})
     out: str = dataclasses.field(default="runs/sac", metadata={"help": "run directory (checkpoints, events, policy, plots)"})
     resume: bool = dataclasses.field(default=False, metadata={"help": "continue from the latest checkpoint in --out"})
@@ -92,6 +97,13 @@ class TrainConfig:
             raise ValueError(f"--height-min {self.height_min} is above --height-max {self.height_max}")
         if self.height_max > 0.25:
             raise ValueError(f"--height-max must be <= 0.25 m, got {self.height_max}")
+        if not 1 <= self.flight_min <= self.flight_max <= MAX_FLIGHT:
+            raise ValueError(f"need 1 <= --flight-min <= --flight-max <= {MAX_FLIGHT}, got "
+                             f"[{self.flight_min}, {self.flight_max}]")
+        if not (math.isfinite(self.tread_min) and math.isfinite(self.tread_max)
+                and MIN_TREAD <= self.tread_min <= self.tread_max <= MAX_TREAD):
+            raise ValueError(f"need {MIN_TREAD} <= --tread-min <= --tread-max <= {MAX_TREAD} m, got "
+                             f"[{self.tread_min}, {self.tread_max}]")
         if not 0.0 < self.discounting <= 1.0:
             raise ValueError(f"--discounting must be in (0, 1], got {self.discounting}")
         if self.demo_steps < 0 or (self.demo_ratio == 0 and self.demo_steps * self.num_envs > self.replay_size):

@@ -2,7 +2,7 @@
 
 Each worker process holds its share of the envs as one `eval.episode.CpuTasks` batch (C MuJoCo and the
 batched NumPy gait maths; no JAX) and, per batched env step, takes the actions, runs one stable step of
-every env, and auto-resets finished envs with a fresh stair height and start pose. What it returns
+every env, and auto-resets finished envs with a fresh course (height, tread, steps) and start pose. What it returns
 mirrors the Brax env under `jaxstep.env.wrap_for_training`: next observations (a reset env's first
 observation), rewards, `done` (fall, success or the episode limit), Brax's `truncation` flag, the
 per-step metrics of `jaxstep.task.METRIC_NAMES` and each finished episode's summary. The task is the one
@@ -23,7 +23,7 @@ import numpy as np
 
 from jaxstep import task
 
-FINISHED_FIELDS = ("done", "success", "fell", "blowup", "return", "length", "height")
+FINISHED_FIELDS = ("done", "success", "fell", "blowup", "return", "length", "height", "tread", "stairs")
 
 
 class BatchStep(NamedTuple):
@@ -44,9 +44,9 @@ class WorkerSpec:
 
     n: int
     seed: int
-    height_min: float
-    height_max: float
+    courses: object  # jaxstep.env.Courses: the ranges each episode's course is drawn from
     episode: object  # eval.episode.EpisodeConfig (height unused: drawn per episode)
+    episode_steps: int  # the episode limit (the MJX env's `EnvConfig.episode_steps`)
 
 
 class _Envs:
@@ -62,9 +62,9 @@ class _Envs:
         self.obs = np.zeros((spec.n, task.OBS_SIZE))
 
     def reset(self, i: int) -> None:
-        height = self.rng.uniform(self.spec.height_min, self.spec.height_max)
+        height, tread, steps = self.spec.courses.draw(self.rng)
         xy, yaw = self.episode.draw_start_noise(self.spec.episode, self.rng)
-        self.obs[i] = self.tasks.reset(i, height, xy, yaw)
+        self.obs[i] = self.tasks.reset(i, height, xy, yaw, tread, steps)
         self.ret[i] = 0.0
 
     def reset_all(self) -> np.ndarray:
@@ -73,22 +73,23 @@ class _Envs:
         return self.obs.copy()
 
     def step(self, actions: np.ndarray) -> BatchStep:
-        cfg = self.spec.episode
-        heights = self.tasks.height.copy()
+        heights, treads = self.tasks.height.copy(), self.tasks.tread.copy()
+        flights = self.tasks.stairs.astype(float)
         out = self.tasks.step(actions)
         v = out.verdict
         self.ret += v.reward
-        limit = self.tasks.steps >= cfg.task.max_steps
+        limit = self.tasks.steps >= self.spec.episode_steps
         ended = v.fell | v.success
         done = ended | limit
         metrics = {f"reward/{n}": np.asarray(x, dtype=np.float64) for n, x in zip(task.StepReward._fields, v.terms)}
         metrics.update(success=v.success.astype(float), fell=v.fell.astype(float), blowup=v.blowup.astype(float),
-                       height=heights, com_x=v.com[:, 0].copy(),
+                       height=heights, tread=treads, stairs=flights, com_x=v.com[:, 0].copy(),
                        physics_steps=np.asarray(out.result.physics_steps, dtype=float))
         finished = {"done": done.astype(float), "success": (v.success & done).astype(float),
                     "fell": (v.fell & done).astype(float), "blowup": (v.blowup & done).astype(float),
                     "return": np.where(done, self.ret, 0.0), "length": np.where(done, self.tasks.steps, 0).astype(float),
-                    "height": np.where(done, heights, 0.0)}
+                    "height": np.where(done, heights, 0.0), "tread": np.where(done, treads, 0.0),
+                    "stairs": np.where(done, flights, 0.0)}
         self.obs[:] = out.obs
         for i in np.flatnonzero(done):
             self.reset(i)
@@ -113,15 +114,15 @@ def _worker(conn, spec: WorkerSpec) -> None:
 class CpuEnvPool:
     """`num_envs` CPU-twin envs split over `workers` processes (spawned, so the caller may hold JAX)."""
 
-    def __init__(self, num_envs: int, workers: int, seed: int, height_min: float, height_max: float, episode_cfg):
+    def __init__(self, num_envs: int, workers: int, seed: int, courses, episode_cfg, episode_steps: int):
         if not 1 <= workers <= num_envs:
             raise ValueError(f"--workers must be in [1, --num-envs], got {workers}")
         bounds = np.linspace(0, num_envs, workers + 1).round().astype(int)
         self.slices = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
         self.num_envs, self.seed, self.restarts = num_envs, seed, 0
         self.episode_cfg = episode_cfg
-        self._specs = [WorkerSpec(n=s.stop - s.start, seed=0, height_min=height_min, height_max=height_max,
-                                  episode=episode_cfg) for s in self.slices]
+        self._specs = [WorkerSpec(n=s.stop - s.start, seed=0, courses=courses, episode=episode_cfg,
+                                  episode_steps=episode_steps) for s in self.slices]
         self._ctx = multiprocessing.get_context("spawn")
         self._procs, self._conns = [None] * workers, [None] * workers
         self._starts = [0] * workers
@@ -169,7 +170,8 @@ class CpuEnvPool:
         metrics = {name: zeros.copy() for name in task.METRIC_NAMES}
         metrics.update({"reward/fall": r_fall, "fell": ones})
         finished = {"done": ones, "success": zeros, "fell": ones, "blowup": zeros,
-                    "return": r_fall, "length": (self.ep_steps[sl] + 1).astype(float), "height": zeros}
+                    "return": r_fall, "length": (self.ep_steps[sl] + 1).astype(float), "height": zeros,
+                    "tread": zeros, "stairs": zeros}
         return BatchStep(obs=obs, reward=r_fall, done=ones, truncation=zeros, ep_steps=np.zeros(n, dtype=np.int64),
                          metrics=metrics, finished=finished)
 

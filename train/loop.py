@@ -30,6 +30,7 @@ from jaxstep import compat
 from jaxstep.env import EnvConfig, StairClimbEnv, wrap_for_training
 from jaxstep import task
 from jaxstep.task import TaskConfig
+from models.stairs import StairsConfig
 from train.config import TrainConfig
 
 compat.install()
@@ -62,8 +63,10 @@ class SacParts:
 
 
 def env_config(cfg: TrainConfig) -> EnvConfig:
-    """The training task of `cfg` (stair heights, eq. 2's fall reward)."""
+    """The training task of `cfg` (stair heights, treads and flights; eq. 2's fall reward)."""
     return EnvConfig(height_min=cfg.height_min, height_max=cfg.height_max,
+                     stairs=StairsConfig(n_steps=cfg.flight_max, tread=cfg.tread_min),
+                     tread_range=(cfg.tread_min, cfg.tread_max), steps_range=(cfg.flight_min, cfg.flight_max),
                      task=dataclasses.replace(TaskConfig(), r_fall=cfg.r_fall))
 
 

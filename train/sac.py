@@ -36,7 +36,8 @@ def _episodes_from_logs(logs, start_env_step: int, num_envs: int, wall_s: float)
         rows.append({"env_step": start_env_step + (int(t) + 1) * num_envs, "env": int(i), "wall_s": round(wall_s, 2),
                      "success": bool(fin["success"][t, i] > 0), "fell": bool(fin["fell"][t, i] > 0),
                      "blowup": bool(fin["blowup"][t, i] > 0), "return": float(fin["return"][t, i]),
-                     "length": int(fin["length"][t, i]), "height": float(fin["height"][t, i])})
+                     "length": int(fin["length"][t, i]), "height": float(fin["height"][t, i]),
+                     "tread": round(float(fin["tread"][t, i]), 4), "stairs": int(fin["stairs"][t, i])})
     return rows
 
 
@@ -143,7 +144,7 @@ def start_cpu_envs(cfg: TrainConfig, env_cfg):
     workers = cfg.workers or min(cfg.num_envs, parallel.default_workers())
     ep = episode.EpisodeConfig(stairs=env_cfg.stairs, step=env_cfg.step, task=env_cfg.task,
                                start_xy_noise=env_cfg.start_xy_noise, start_yaw_noise=env_cfg.start_yaw_noise)
-    return CpuEnvPool(cfg.num_envs, workers, cfg.seed, cfg.height_min, cfg.height_max, ep)
+    return CpuEnvPool(cfg.num_envs, workers, cfg.seed, env_cfg.courses, ep, env_cfg.episode_steps)
 
 
 def _train(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path, t0: float) -> dict:

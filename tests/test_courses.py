@@ -1,0 +1,127 @@
+"""Beyond one stair: flights of any length, courses drawn per episode, and the tools that take them."""
+
+import subprocess
+import sys
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from eval import baseline, episode, sweep
+from jaxstep import task
+from jaxstep.env import EnvConfig, StairClimbEnv, wrap_for_training
+from models import stairs
+from tests.test_train import ROOT
+from train.config import TrainConfig, parse_args
+
+FLIGHTS = EnvConfig(stairs=stairs.StairsConfig(n_steps=4, tread=0.25), tread_range=(0.22, 0.40), steps_range=(1, 4))
+GOAL = task.obs_slice("goal")
+
+
+def test_longer_courses_get_proportionally_longer_episodes():
+    assert EnvConfig().episode_steps == task.TaskConfig().max_steps == 120  # the paper's single stair
+    longest = 0.5 + 3 * 0.40 + 1.0  # 4 steps at the longest tread, the target 1 m past the last riser
+    assert FLIGHTS.episode_steps == int(np.ceil(120 * longest / 1.5))
+    assert episode.EpisodeConfig(stairs=stairs.StairsConfig(n_steps=10, tread=0.4)).episode_steps == 408
+
+
+def test_treads_and_flights_differ_across_envs_and_episodes_and_stay_out_of_the_observation():
+    w = wrap_for_training(StairClimbEnv(FLIGHTS), episode_length=2)
+    reset, step = jax.jit(w.reset), jax.jit(w.step)
+    state = reset(jax.random.split(jax.random.PRNGKey(5), 8))
+    seen = {k: [np.asarray(state.info[k])] for k in ("tread", "stairs")}
+    action = jnp.tile(jnp.array([[0.3, 0.0, 0.0, 0.2]]), (8, 1))
+    for _ in range(4):  # episode_length=2: new episodes at steps 2 and 4
+        state = step(state, action)
+        for k in seen:
+            seen[k].append(np.asarray(state.info[k]))
+        np.testing.assert_array_equal(np.asarray(state.metrics["stairs"]) > 0, True)  # counted per step
+    treads, flights = np.concatenate(seen["tread"]), np.concatenate(seen["stairs"])
+    assert len(np.unique(np.round(seen["tread"][0], 6))) == 8  # across envs
+    assert len(np.unique(np.round(treads, 6))) >= 8 * 3  # and episodes
+    assert np.all((treads >= 0.22) & (treads <= 0.40))
+    assert set(flights.tolist()) == {1, 2, 3, 4}
+    # The same start before two different courses: only the goal (where the target is) tells them apart.
+    env = StairClimbEnv(FLIGHTS)
+    start = jax.jit(lambda t, n: env.state_from(env.start_data_at(jnp.zeros(2), jnp.zeros(()), jnp.float32(0.1), t, n),
+                                                jnp.float32(0.1), jax.random.PRNGKey(0), t, n).obs)
+    a, b = np.asarray(start(jnp.float32(0.22), jnp.int32(1))), np.asarray(start(jnp.float32(0.40), jnp.int32(4)))
+    rest = np.ones(task.OBS_SIZE, bool)
+    rest[GOAL] = False
+    np.testing.assert_allclose(a[rest], b[rest], atol=1e-6)
+    np.testing.assert_allclose(a[GOAL], [0.5 + 1.0, 0.0, 0.1], atol=1e-6)
+    np.testing.assert_allclose(b[GOAL], [0.5 + 3 * 0.40 + 1.0, 0.0, 0.4], atol=1e-6)
+
+
+def test_cpu_training_envs_draw_treads_and_flights_too():
+    from train.cpu_envs import CpuEnvPool
+
+    courses = stairs.Courses(heights=(0.05, 0.15), treads=(0.22, 0.40), flights=(1, 4))
+    ep = episode.EpisodeConfig(stairs=stairs.StairsConfig(n_steps=4, tread=0.22))
+    pool = CpuEnvPool(6, 2, 0, courses, ep, FLIGHTS.episode_steps)
+    try:
+        obs = pool.reset()
+        out = pool.step(baseline.BaselinePolicy().actions(obs, pool.ep_steps))
+    finally:
+        pool.close()
+    treads, flights = out.metrics["tread"], out.metrics["stairs"]
+    assert len(np.unique(np.round(treads, 6))) == 6 and np.all((treads >= 0.22) & (treads <= 0.40))
+    assert set(flights.tolist()) <= {1, 2, 3, 4} and len(set(flights.tolist())) > 1
+    goal_x = 0.5 + (flights - 1) * treads + 1.0  # each env's goal sits 1 m past its own last riser
+    np.testing.assert_allclose(obs[:, GOAL][:, 0], goal_x, atol=1e-9)
+
+
+def test_train_flags_set_the_drawn_courses():
+    from train import loop
+
+    env_cfg = loop.env_config(TrainConfig(flight_min=2, flight_max=4, tread_min=0.25, tread_max=0.35))
+    assert env_cfg.stairs.n_steps == 4 and env_cfg.flights == (2, 4) and env_cfg.treads == (0.25, 0.35)
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--flight-min", "0"], "flight-min"),
+    (["--flight-min", "3", "--flight-max", "2"], "flight-min"),
+    (["--flight-max", "11"], "flight-max"),
+    (["--tread-min", "0.1"], "tread-min"),
+    (["--tread-min", "0.35", "--tread-max", "0.3"], "tread-min"),
+    (["--tread-max", "nan"], "tread-max"),
+])
+def test_bad_course_ranges_exit_2_with_one_line(args, words, tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        parse_args([*args, "--out", str(tmp_path / "run")])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
+
+
+@pytest.mark.parametrize("tool, args", [
+    ("eval.run", ["--stairs", "11"]), ("eval.run", ["--tread", "0.1"]),
+    ("eval.sweep", ["--stairs", "1,0"]), ("eval.sweep", ["--stairs", "two"]),
+])
+def test_eval_tools_refuse_bad_flights_with_one_line(tool, args):
+    res = subprocess.run([sys.executable, "-m", tool, "--policy", "baseline", *args], cwd=ROOT,
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
+
+
+def test_a_flight_runs_the_same_in_the_cpu_twin_and_mjx():
+    layout = stairs.StairsConfig(n_steps=3, tread=0.3)
+    pol = baseline.EdgeAwareCrawl(stairs_cfg=layout)  # told where the three risers are
+    heights = np.array([0.10])
+    cpu = sweep.sweep_cpu(pol, heights, episodes=2, seed=1, layout=layout)
+    mjx = sweep.sweep_mjx(pol, heights, episodes=2, seed=1, layout=layout)
+    assert cpu[0]["success_rate"] == mjx[0]["success_rate"] == 1.0  # all three steps, to a target at x = 2.1 m
+    assert mjx[0]["mean_steps"] == pytest.approx(cpu[0]["mean_steps"], abs=2)
+
+
+def test_the_sweep_draws_a_heat_map_over_height_and_flight_length(tmp_path):
+    res = subprocess.run([sys.executable, "-m", "eval.sweep", "--policy", "baseline", "--compare", "",
+                          "--heights", "0.06,0.12", "--stairs", "1,2", "--episodes", "1", "--backend", "cpu",
+                          "--workers", "2", "--out", str(tmp_path)], cwd=ROOT, capture_output=True, text=True,
+                         timeout=600)
+    assert res.returncode == 0, res.stderr
+    lines = (tmp_path / "sweep.csv").read_text().splitlines()
+    assert lines[0] == "policy,height,stairs,tread,episodes,success_rate,falls,mean_steps"
+    assert [tuple(r.split(",")[1:3]) for r in lines[1:]] == [("0.06", "1"), ("0.12", "1"), ("0.06", "2"), ("0.12", "2")]
+    assert (tmp_path / "sweep.png").stat().st_size > 0
