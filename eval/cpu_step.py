@@ -81,14 +81,16 @@ def _keep(done, old, new):
     return np.where(np.reshape(done, done.shape + (1,) * (np.ndim(new) - done.ndim)), old, new)
 
 
-def stable_step_batch(m: mujoco.MjModel, datas, leg_id, dx, dy, h, cfg: gait.StableStepConfig,
+def stable_step_batch(m, datas, leg_id, dx, dy, h, cfg: gait.StableStepConfig,
                       ids: SceneIds, reader: Reader | None = None, on_tick=None) -> gait.StepResult:
     """One stable step of each robot `datas[i]` (in place): leg_id (B,) int, dx, dy, h (B,) [m].
+    `m`: the `MjModel` of all robots, or a sequence of one per robot (per-episode physics).
 
     Same contract as `jaxstep.stable_step.stable_step`, batched: returns a `gait.StepResult` of (B,)
     arrays. `reader`: a `Reader` for len(datas) robots, reused across calls to save allocations.
     `on_tick(i, d)`, if given, is called for every robot still stepping after every control tick."""
     n = len(datas)
+    models = list(m) if isinstance(m, (list, tuple)) else [m] * n
     reader = reader or Reader(ids, n)
     rows = np.arange(n)
     reader.read(datas, rows, ctrl=True)
@@ -102,7 +104,7 @@ def stable_step_batch(m: mujoco.MjModel, datas, leg_id, dx, dy, h, cfg: gait.Sta
         for i in live:
             d = datas[i]
             d.ctrl[:] = q[i]
-            mujoco.mj_step(m, d, cfg.substeps)
+            mujoco.mj_step(models[i], d, cfg.substeps)
             if on_tick is not None:
                 on_tick(i, d)
         reader.read(datas, live)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 from typing import NamedTuple
 
@@ -80,19 +81,25 @@ class CpuTasks:
     def __init__(self, scene: Scene, cfg: EpisodeConfig, n: int = 1):
         self.scene, self.cfg, self.n = scene, cfg, n
         self.datas = [scene.data] + [mujoco.MjData(scene.model) for _ in range(n - 1)]
+        self.models = [scene.model] * n  # an env gets a model of its own once its physics is drawn
+        self.friction = np.full(n, float(scene.model.geom_friction[scene.ids.foot_geoms[0], 0]))
+        self.payload = np.zeros(n)
         self.reader = cpu_step.Reader(scene.ids, n)
         self.height, self.goal, self.steps = np.zeros(n), np.zeros((n, 3)), np.zeros(n, dtype=np.int64)
         self.tread, self.stairs = np.full(n, cfg.stairs.tread), np.full(n, cfg.stairs.n_steps, dtype=np.int64)
         self.passed, self.best_x, self.com = np.zeros(n, dtype=bool), np.zeros(n), np.zeros((n, 3))
 
     def reset(self, i: int, height: float, xy=(0.0, 0.0), yaw: float = 0.0, tread: float | None = None,
-              steps: int | None = None) -> np.ndarray:
+              steps: int | None = None, physics: tuple[float, float] | None = None) -> np.ndarray:
         """Starts env i's episode before a flight of `steps` steps (None: the layout's) of `height` [m]
-        and `tread` [m] (None: the layout's); returns its first observation."""
+        and `tread` [m] (None: the layout's), with `physics` = (friction, payload [kg]) (None: the
+        model's own, `stairs.Physics`); returns its first observation."""
         sc, layout = self.scene, self.cfg.stairs
+        if physics is not None:
+            self._set_physics(i, *physics)
         tread = layout.tread if tread is None else float(tread)
         steps = layout.n_steps if steps is None else int(steps)
-        start_pose(sc.model, self.datas[i], layout, height, np.asarray(xy, dtype=np.float64), yaw, tread, steps)
+        start_pose(self.models[i], self.datas[i], layout, height, np.asarray(xy, dtype=np.float64), yaw, tread, steps)
         self.height[i], self.steps[i], self.passed[i] = float(height), 0, False
         self.tread[i], self.stairs[i] = tread, steps
         self.goal[i] = stairs.goal_position(np.float64(height), layout, np.float64(tread), np.int64(steps))
@@ -100,6 +107,16 @@ class CpuTasks:
         self.com[i] = meas.com[0]
         self.best_x[i] = meas.com[0, 0]
         return obs[0]
+
+    def _set_physics(self, i: int, friction: float, payload: float) -> None:
+        """Env i's model: the scene's, with the sliding friction of feet and terrain and a trunk payload."""
+        base = self.scene.model
+        if self.models[i] is base:
+            self.models[i] = copy.copy(base)
+        m = self.models[i]
+        m.geom_friction[:], m.body_mass[:], m.body_subtreemass[:] = stairs.physics_fields(
+            base.geom_friction, base.body_mass, base.body_subtreemass, self.scene.ids, float(friction), float(payload))
+        self.friction[i], self.payload[i] = friction, payload
 
     def _observe(self, rows: np.ndarray):
         self.reader.read(self.datas, rows)
@@ -115,7 +132,7 @@ class CpuTasks:
         leg, dx, dy, h = task.action_to_step(np.asarray(actions, dtype=np.float64), cfg.step)
         datas = [self.datas[i] for i in rows]
         tick = None if on_tick is None else (lambda j, d: on_tick(rows[j], d))
-        res = cpu_step.stable_step_batch(sc.model, datas, leg, dx, dy, h, cfg.step, sc.ids,
+        res = cpu_step.stable_step_batch([self.models[i] for i in rows], datas, leg, dx, dy, h, cfg.step, sc.ids,
                                          cpu_step.Reader(sc.ids, len(rows)), tick)
         self.steps[rows] += 1
         obs, meas = self._observe(rows)

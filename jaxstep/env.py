@@ -35,6 +35,7 @@ from mujoco import mjx
 from jaxstep import gait, task
 from jaxstep.stable_step import measure, stable_step
 from models import stairs
+from models.stairs import Physics
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,6 +49,7 @@ class EnvConfig:
     task: task.TaskConfig = task.TaskConfig()
     tread_range: tuple[float, float] | None = None  # [m] tread drawn per episode; None: stairs.tread
     steps_range: tuple[int, int] | None = None  # steps of the flight drawn per episode; None: stairs.n_steps
+    physics: Physics = Physics()  # friction and trunk payload drawn per episode (off by default)
     start_xy_noise: float = 0.02  # [m] uniform perturbation of the start position
     start_yaw_noise: float = 0.03  # [rad] uniform perturbation of the start heading
 
@@ -102,23 +104,35 @@ class StairClimbEnv(brax_base.Env):
     def backend(self) -> str:
         return "mjx"
 
-    def start_data(self, rng: jax.Array, height: jax.Array, tread=None, steps=None) -> mjx.Data:
+    def start_data(self, rng: jax.Array, height: jax.Array, tread=None, steps=None, model=None) -> mjx.Data:
         """Standing keyframe, perturbed by the random start noise, before the stairs (`start_data_at`)."""
         cfg = self.cfg
         k_xy, k_yaw = jax.random.split(rng)
         xy = jax.random.uniform(k_xy, (2,), minval=-cfg.start_xy_noise, maxval=cfg.start_xy_noise)
         yaw = jax.random.uniform(k_yaw, (), minval=-cfg.start_yaw_noise, maxval=cfg.start_yaw_noise)
-        return self.start_data_at(xy, yaw, height, tread, steps)
+        return self.start_data_at(xy, yaw, height, tread, steps, model)
 
-    def start_data_at(self, xy: jax.Array, yaw: jax.Array, height: jax.Array, tread=None, steps=None) -> mjx.Data:
+    def start_data_at(self, xy: jax.Array, yaw: jax.Array, height: jax.Array, tread=None, steps=None,
+                      model=None) -> mjx.Data:
         """Standing keyframe moved by xy (2,) [m] and turned by yaw [rad], before a flight of `steps`
-        steps (None: the scene's) of `height` [m] and `tread` [m] (None: the scene's)."""
+        steps (None: the scene's) of `height` [m] and `tread` [m] (None: the scene's), in `model`
+        (None: the nominal one; see `episode_model`)."""
         d = self._data0
         quat = jnp.array([jnp.cos(yaw / 2), 0.0, 0.0, jnp.sin(yaw / 2)])
         qpos = d.qpos.at[:2].add(xy).at[3:7].set(_quat_mul(quat, d.qpos[3:7]))
         tread, steps = self._course(height, tread, steps)
         mocap = d.mocap_pos.at[self.ids.mocap_ids].set(stairs.stair_mocap_pos(height, tread, self.cfg.stairs, steps))
-        return mjx.forward(self.mjx_model, d.replace(qpos=qpos, mocap_pos=mocap))
+        return mjx.forward(self.mjx_model if model is None else model, d.replace(qpos=qpos, mocap_pos=mocap))
+
+    def episode_model(self, info) -> mjx.Model:
+        """The model of an episode: the nominal one, with its drawn friction and payload (info) when
+        `cfg.physics` randomises them. Per-env fields of a pytree, so nothing recompiles."""
+        if not self.cfg.physics.randomised:
+            return self.mjx_model
+        m = self.mjx_model
+        friction, mass, subtree = stairs.physics_fields(m.geom_friction, m.body_mass, m.body_subtreemass, self.ids,
+                                                        info["friction"], info["payload"])
+        return m.replace(geom_friction=friction, body_mass=mass, body_subtreemass=subtree)
 
     def _course(self, height, tread, steps):
         """(tread, steps) as arrays, the scene's defaults where None."""
@@ -133,22 +147,43 @@ class StairClimbEnv(brax_base.Env):
 
     def reset(self, rng: jax.Array) -> brax_base.State:
         cfg = self.cfg
-        rng, k_h, k_t, k_n, k_start = jax.random.split(rng, 5)
+        rng, k_h, k_t, k_n, k_f, k_p, k_start = jax.random.split(rng, 7)
         height = jax.random.uniform(k_h, (), minval=cfg.height_min, maxval=cfg.height_max)
         tread = jax.random.uniform(k_t, (), minval=cfg.treads[0], maxval=cfg.treads[1])
         steps = jax.random.randint(k_n, (), cfg.flights[0], cfg.flights[1] + 1)
-        return self.state_from(self.start_data(k_start, height, tread, steps), height, rng, tread, steps)
+        physics = self._draw_physics(k_f, k_p)
+        model = self.episode_model(physics)
+        return self.state_from(self.start_data(k_start, height, tread, steps, model), height, rng, tread, steps,
+                               physics)
 
-    def state_from(self, data: mjx.Data, height: jax.Array, rng: jax.Array, tread=None, steps=None) -> brax_base.State:
+    def nominal_physics(self) -> dict:
+        """{'friction', 'payload' [kg]} of the model as built: its feet's sliding friction, no payload."""
+        return {"friction": jnp.float32(self.mj_model.geom_friction[self.ids.foot_geoms[0], 0]),
+                "payload": jnp.float32(0.0)}
+
+    def _draw_physics(self, k_f, k_p) -> dict:
+        """{'friction', 'payload' [kg]} of one episode: drawn where `cfg.physics` has a range, else nominal."""
+        ph, out = self.cfg.physics, self.nominal_physics()
+        if ph.friction is not None:
+            out["friction"] = jax.random.uniform(k_f, (), minval=ph.friction[0], maxval=ph.friction[1])
+        if ph.payload is not None:
+            out["payload"] = jax.random.uniform(k_p, (), minval=ph.payload[0], maxval=ph.payload[1])
+        return out
+
+    def state_from(self, data: mjx.Data, height: jax.Array, rng: jax.Array, tread=None, steps=None,
+                   physics=None) -> brax_base.State:
         """The first State of an episode that starts at `data` before a flight of `steps` steps (None:
-        the scene's) of `height` [m] and `tread` [m] (None: the scene's)."""
+        the scene's) of `height` [m] and `tread` [m] (None: the scene's), with `physics` ({'friction',
+        'payload'}; None: nominal)."""
         tread, steps = self._course(height, tread, steps)
+        physics = self.nominal_physics() if physics is None else physics
         info = {"rng": rng, "height": height, "tread": tread, "stairs": steps, "passed": jnp.array(False),
-                "ep_steps": jnp.zeros((), jnp.int32)}
+                "ep_steps": jnp.zeros((), jnp.int32), **physics}
         obs, meas, _ = self._observe(data, info)
         info["best_x"] = meas.com[0]
         metrics = {name: jnp.zeros(()) for name in METRIC_NAMES}
-        metrics.update(height=height, tread=tread, stairs=steps.astype(jnp.float32))
+        metrics.update(height=height, tread=tread, stairs=steps.astype(jnp.float32), friction=physics["friction"],
+                       payload=physics["payload"])
         return brax_base.State(pipeline_state=data, obs=obs, reward=jnp.zeros(()), done=jnp.zeros(()),
                                metrics=metrics, info=info)
 
@@ -156,7 +191,7 @@ class StairClimbEnv(brax_base.Env):
         cfg, info = self.cfg, state.info
         leg, dx, dy, h = task.action_to_step(action, cfg.step)
         com_before = measure(self.ids, state.pipeline_state).com
-        data, res = stable_step(self.mjx_model, state.pipeline_state, leg, dx, dy, h, cfg.step, self.ids)
+        data, res = stable_step(self.episode_model(info), state.pipeline_state, leg, dx, dy, h, cfg.step, self.ids)
         obs, meas, goal = self._observe(data, info)
         obs, finite = task.finite_observation(obs, data.qpos, data.qvel)
         steps = info["ep_steps"] + 1
@@ -167,7 +202,8 @@ class StairClimbEnv(brax_base.Env):
         metrics = {f"reward/{n}": x for n, x in zip(task.StepReward._fields, v.terms)}
         metrics.update(success=v.success.astype(jnp.float32), fell=v.fell.astype(jnp.float32),
                        blowup=v.blowup.astype(jnp.float32), height=info["height"], tread=info["tread"],
-                       stairs=info["stairs"].astype(jnp.float32), com_x=v.com[0],
+                       stairs=info["stairs"].astype(jnp.float32), friction=info["friction"],
+                       payload=info["payload"], com_x=v.com[0],
                        physics_steps=res.physics_steps.astype(jnp.float32))
         info = {**info, "passed": v.passed, "best_x": v.best_x, "ep_steps": steps}
         return state.replace(pipeline_state=data, obs=obs, reward=v.reward, done=done.astype(jnp.float32),
@@ -208,7 +244,7 @@ class FreshAutoResetWrapper(brax_training.Wrapper):
         pipeline_state = jax.tree.map(pick, fresh.pipeline_state, state.pipeline_state)
         obs = pick(fresh.obs, state.obs)
         info = dict(state.info)
-        for k in ("height", "tread", "stairs", "passed", "best_x", "ep_steps"):
+        for k in ("height", "tread", "stairs", "friction", "payload", "passed", "best_x", "ep_steps"):
             info[k] = pick(fresh.info[k], state.info[k])
         info["rng"] = pick(fresh.info["rng"], jax.vmap(lambda k: jax.random.split(k)[0])(state.info["rng"]))
         info["finished"] = finished

@@ -149,7 +149,7 @@ def reached_goal(com, goal, on_top, cfg: TaskConfig):
 
 # Per-step metrics of every training env (the Brax env's `metrics`, the CPU workers' likewise).
 METRIC_NAMES = tuple(f"reward/{n}" for n in StepReward._fields) + (
-    "success", "fell", "blowup", "height", "tread", "stairs", "com_x", "physics_steps")
+    "success", "fell", "blowup", "height", "tread", "stairs", "friction", "payload", "com_x", "physics_steps")
 
 
 class Verdict(NamedTuple):

@@ -31,6 +31,8 @@ BOX_HALF_WIDTH = 1.5  # [m]
 
 MAX_FLIGHT = 10  # most steps a flight may have (the range tested)
 MIN_TREAD, MAX_TREAD = 0.2, 0.6  # [m] treads a flight may have (the robot's stance is ~0.4 m long)
+FRICTION_LIMITS = (0.05, 3.0)  # sliding friction a randomised episode may draw
+PAYLOAD_LIMITS = (0.0, 10.0)  # [kg] trunk payload a randomised episode may draw
 
 
 @dataclasses.dataclass(frozen=True)
@@ -197,6 +199,7 @@ class SceneIds:
     stair_geoms: np.ndarray  # (n_steps,)
     floor_geom: int
     mocap_ids: np.ndarray  # (n_steps + 1,) mocap rows of stair_0.., target
+    trunk_chain: np.ndarray  # (nbody,) bool: the trunk and the bodies above it (whose subtree holds it)
 
     @classmethod
     def from_model(cls, m: mujoco.MjModel, n_steps: int | None = None) -> "SceneIds":
@@ -222,7 +225,57 @@ class SceneIds:
             stair_geoms=np.array([ident(obj.mjOBJ_GEOM, f"stair_{i}") for i in range(n_steps)]),
             floor_geom=ident(obj.mjOBJ_GEOM, "floor"),
             mocap_ids=np.array([m.body_mocapid[b] for b in bodies]),
+            trunk_chain=_chain(m, ident(obj.mjOBJ_BODY, "trunk")),
         )
+
+
+def _chain(m: mujoco.MjModel, body: int) -> np.ndarray:
+    """(nbody,) bool: `body` and its ancestors up to the world body."""
+    chain = np.zeros(m.nbody, dtype=bool)
+    while True:
+        chain[body] = True
+        if body == 0:
+            return chain
+        body = int(m.body_parentid[body])
+
+
+@dataclasses.dataclass(frozen=True)
+class Physics:
+    """Physics drawn per episode, each range off (None) or uniform: the sliding friction of the feet,
+    stairs and floor (all set to the drawn value; the model's is 1.0) and a payload on the trunk [kg]
+    (a point mass at the trunk's CoM: mass only, inertia unchanged; the robot is 12.5 kg). They change
+    per-env model fields (`physics_fields`), never the compiled model, and never the observation."""
+
+    friction: tuple[float, float] | None = None
+    payload: tuple[float, float] | None = None
+
+    def __post_init__(self):
+        for name, rng, (a, b) in (("friction", self.friction, FRICTION_LIMITS), ("payload", self.payload, PAYLOAD_LIMITS)):
+            if rng is not None and not a <= rng[0] <= rng[1] <= b:
+                raise ValueError(f"need {a} <= {name}_min <= {name}_max <= {b}, got {list(rng)}")
+
+    @property
+    def randomised(self) -> bool:
+        return self.friction is not None or self.payload is not None
+
+    def draw(self, rng: np.random.Generator, nominal_friction: float) -> tuple[float, float]:
+        """(friction, payload [kg]) of one episode (NumPy); the nominal values where a range is off."""
+        f = float(rng.uniform(*self.friction)) if self.friction is not None else nominal_friction
+        return f, float(rng.uniform(*self.payload)) if self.payload is not None else 0.0
+
+
+def physics_fields(geom_friction, body_mass, body_subtreemass, ids: SceneIds, friction, payload):
+    """The nominal model's (ngeom, 3) geom_friction, (nbody,) body_mass and body_subtreemass -> the same
+    three for one episode: sliding friction `friction` on the feet, stairs and floor, `payload` [kg] on
+    the trunk (and in the subtree masses of its chain, which C MuJoCo and MJX read for the CoM)."""
+    xp = xp_of(geom_friction, friction)
+    geoms = np.concatenate([ids.foot_geoms, ids.stair_geoms, [ids.floor_geom]])
+    hit = np.zeros(geom_friction.shape[0], dtype=bool)
+    hit[geoms] = True
+    slide = xp.where(xp.asarray(hit), friction, geom_friction[:, 0])
+    trunk = np.arange(body_mass.shape[0]) == ids.trunk_body
+    return (xp.concatenate([slide[:, None], geom_friction[:, 1:]], axis=1), body_mass + payload * xp.asarray(trunk),
+            body_subtreemass + payload * xp.asarray(ids.trunk_chain))
 
 
 def check_course(cfg: StairsConfig, height: float, tread: float | None = None, steps: int | None = None) -> None:

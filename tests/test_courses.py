@@ -54,12 +54,12 @@ def test_treads_and_flights_differ_across_envs_and_episodes_and_stay_out_of_the_
     np.testing.assert_allclose(b[GOAL], [0.5 + 3 * 0.40 + 1.0, 0.0, 0.4], atol=1e-6)
 
 
-def test_cpu_training_envs_draw_treads_and_flights_too():
+def test_cpu_training_envs_draw_treads_flights_and_physics_too():
     from train.cpu_envs import CpuEnvPool
 
     courses = stairs.Courses(heights=(0.05, 0.15), treads=(0.22, 0.40), flights=(1, 4))
     ep = episode.EpisodeConfig(stairs=stairs.StairsConfig(n_steps=4, tread=0.22))
-    pool = CpuEnvPool(6, 2, 0, courses, ep, FLIGHTS.episode_steps)
+    pool = CpuEnvPool(6, 2, 0, courses, ep, FLIGHTS.episode_steps, PHYSICS)
     try:
         obs = pool.reset()
         out = pool.step(baseline.BaselinePolicy().actions(obs, pool.ep_steps))
@@ -68,6 +68,9 @@ def test_cpu_training_envs_draw_treads_and_flights_too():
     treads, flights = out.metrics["tread"], out.metrics["stairs"]
     assert len(np.unique(np.round(treads, 6))) == 6 and np.all((treads >= 0.22) & (treads <= 0.40))
     assert set(flights.tolist()) <= {1, 2, 3, 4} and len(set(flights.tolist())) > 1
+    for name, (lo, hi) in (("friction", PHYSICS.friction), ("payload", PHYSICS.payload)):
+        x = out.metrics[name]
+        assert len(np.unique(np.round(x, 6))) == 6 and np.all((x >= lo) & (x <= hi))
     goal_x = 0.5 + (flights - 1) * treads + 1.0  # each env's goal sits 1 m past its own last riser
     np.testing.assert_allclose(obs[:, GOAL][:, 0], goal_x, atol=1e-9)
 
@@ -125,3 +128,82 @@ def test_the_sweep_draws_a_heat_map_over_height_and_flight_length(tmp_path):
     assert lines[0] == "policy,height,stairs,tread,episodes,success_rate,falls,mean_steps"
     assert [tuple(r.split(",")[1:3]) for r in lines[1:]] == [("0.06", "1"), ("0.12", "1"), ("0.06", "2"), ("0.12", "2")]
     assert (tmp_path / "sweep.png").stat().st_size > 0
+
+
+# --- physics drawn per episode ------------------------------------------------------------------
+
+PHYSICS = stairs.Physics(friction=(0.4, 1.2), payload=(0.0, 4.0))
+
+
+def test_friction_and_payload_differ_across_envs_and_episodes_and_only_the_com_sees_the_payload():
+    env = StairClimbEnv(EnvConfig(physics=PHYSICS))
+    w = wrap_for_training(env, episode_length=2)
+    state = jax.jit(w.reset)(jax.random.split(jax.random.PRNGKey(7), 6))
+    step = jax.jit(w.step)
+    seen = {k: [np.asarray(state.metrics[k])] for k in ("friction", "payload")}
+    for _ in range(4):
+        state = step(state, jnp.tile(jnp.array([[0.3, 0.0, 0.0, 0.2]]), (6, 1)))
+        for k in seen:
+            seen[k].append(np.asarray(state.metrics[k]))
+    f, p = np.concatenate(seen["friction"]), np.concatenate(seen["payload"])
+    assert len(np.unique(np.round(f, 6))) >= 6 * 3 and np.all((f >= 0.4) & (f <= 1.2))
+    assert len(np.unique(np.round(p, 6))) >= 6 * 3 and np.all((p >= 0.0) & (p <= 4.0))
+    # The episode's model carries them; the observation has no slot for either: the same start with other
+    # physics gives the same observation, but for the whole-body CoM, which the payload really moves.
+    ph = {"friction": jnp.float32(0.5), "payload": jnp.float32(3.0)}
+    m = env.episode_model(ph)
+    ids = env.ids
+    assert float(m.geom_friction[ids.foot_geoms[0], 0]) == pytest.approx(0.5)
+    assert float(m.geom_friction[ids.floor_geom, 0]) == pytest.approx(0.5)
+    assert float(m.body_mass[ids.trunk_body]) == pytest.approx(env.mj_model.body_mass[ids.trunk_body] + 3.0)
+    start = jax.jit(lambda phys: env.state_from(env.start_data_at(jnp.zeros(2), jnp.zeros(()), jnp.float32(0.1),
+                                                                  model=env.episode_model(phys)),
+                                                jnp.float32(0.1), jax.random.PRNGKey(0), physics=phys).obs)
+    a = np.asarray(start(env.nominal_physics()))
+    b = np.asarray(start({"friction": jnp.float32(0.5), "payload": jnp.float32(0.0)}))
+    c = np.asarray(start(ph))
+    np.testing.assert_allclose(a, b, atol=1e-6)
+    com = task.obs_slice("com")
+    rest = np.ones(task.OBS_SIZE, bool)
+    rest[com] = False
+    np.testing.assert_allclose(a[rest], c[rest], atol=1e-5)
+    assert np.abs(a[com] - c[com]).max() > 1e-4
+
+
+def test_cpu_twin_physics_matches_mjx_for_a_heavy_slippery_episode():
+    # One stable step with a 4 kg payload and friction 0.5 in both twins: the same feet and CoM.
+    layout = stairs.StairsConfig()
+    env = StairClimbEnv(EnvConfig(physics=PHYSICS))
+    ph = {"friction": jnp.float32(0.5), "payload": jnp.float32(4.0)}
+    s = env.state_from(env.start_data_at(jnp.zeros(2), jnp.zeros(()), jnp.float32(0.1), model=env.episode_model(ph)),
+                       jnp.float32(0.1), jax.random.PRNGKey(0), physics=ph)
+    action = jnp.array([0.3, 0.2, 0.0, 0.1])
+    out = jax.jit(env.step)(s, action)
+    tasks = episode.CpuTasks(episode.Scene(layout), episode.EpisodeConfig(stairs=layout), 2)
+    o0 = tasks.reset(0, 0.1, physics=(0.5, 4.0))
+    tasks.reset(1, 0.1)  # a nominal env beside it keeps its own model
+    np.testing.assert_allclose(o0, np.asarray(s.obs), atol=2e-3)
+    res = tasks.step(np.stack([np.asarray(action)] * 2))
+    np.testing.assert_allclose(res.obs[0], np.asarray(out.obs), atol=0.01)
+    assert tasks.models[1] is tasks.scene.model and tasks.models[0] is not tasks.scene.model
+    assert tasks.models[0].body_mass[tasks.scene.ids.trunk_body] == pytest.approx(tasks.scene.model.body_mass[
+        tasks.scene.ids.trunk_body] + 4.0)
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--friction-min", "0.01"], "friction-min"),
+    (["--friction-min", "1.2", "--friction-max", "0.8"], "friction-min"),
+    (["--payload-max", "20"], "payload-max"),
+    (["--payload-min", "-1"], "payload-min"),
+    (["--start-xy-noise", "1"], "start-xy-noise"),
+])
+def test_bad_physics_ranges_exit_2_with_one_line(args, words, tmp_path, capsys):
+    test_bad_course_ranges_exit_2_with_one_line(args, words, tmp_path, capsys)
+
+
+def test_physics_flags_reach_the_env_and_are_off_by_default():
+    from train import loop
+
+    assert not loop.env_config(TrainConfig()).physics.randomised
+    cfg = loop.env_config(TrainConfig(friction_min=0.5, friction_max=1.0, payload_max=3.0))
+    assert cfg.physics == stairs.Physics(friction=(0.5, 1.0), payload=(0.0, 3.0))

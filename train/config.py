@@ -8,7 +8,7 @@ import math
 from pathlib import Path
 
 from jaxstep.cli import ArgumentParser, fail, parse_bool
-from models.stairs import MAX_FLIGHT, MAX_TREAD, MIN_TREAD
+from models.stairs import FRICTION_LIMITS, MAX_FLIGHT, MAX_TREAD, MIN_TREAD, PAYLOAD_LIMITS, Physics
 
 
 @dataclasses.dataclass(frozen=True)
@@ -29,6 +29,12 @@ class TrainConfig:
     flight_max: int = dataclasses.field(default=1, metadata={"help": f"most steps of a flight, drawn per episode (<= {MAX_FLIGHT})"})
     tread_min: float = dataclasses.field(default=0.3, metadata={"help": "shortest tread of a flight, drawn per episode [m]"})
     tread_max: float = dataclasses.field(default=0.3, metadata={"help": "longest tread of a flight, drawn per episode [m]"})
+    friction_min: float = dataclasses.field(default=1.0, metadata={"help": "lowest sliding friction of feet, stairs and floor, drawn per episode (1.0 and 1.0: the model's, not drawn)"})
+    friction_max: float = dataclasses.field(default=1.0, metadata={"help": "highest sliding friction, drawn per episode"})
+    payload_min: float = dataclasses.field(default=0.0, metadata={"help": "lightest payload on the trunk [kg], drawn per episode (0 and 0: none)"})
+    payload_max: float = dataclasses.field(default=0.0, metadata={"help": "heaviest payload on the trunk [kg] (the robot is 12.5 kg)"})
+    start_xy_noise: float = dataclasses.field(default=0.02, metadata={"help": "uniform perturbation of the start position, each axis [m]"})
+    start_yaw_noise: float = dataclasses.field(default=0.03, metadata={"help": "uniform perturbation of the start heading [rad]"})
     seed: int = dataclasses.field(default=0, metadata={"help": "random seed"})
     out: str = dataclasses.field(default="runs/sac", metadata={"help": "run directory (checkpoints, events, policy, plots)"})
     resume: bool = dataclasses.field(default=False, metadata={"help": "continue from the latest checkpoint in --out"})
@@ -97,6 +103,13 @@ class TrainConfig:
             raise ValueError(f"--height-min {self.height_min} is above --height-max {self.height_max}")
         if self.height_max > 0.25:
             raise ValueError(f"--height-max must be <= 0.25 m, got {self.height_max}")
+        for name, (a, b) in (("friction", FRICTION_LIMITS), ("payload", PAYLOAD_LIMITS)):
+            lo, hi = getattr(self, f"{name}_min"), getattr(self, f"{name}_max")
+            if not (math.isfinite(lo) and math.isfinite(hi) and a <= lo <= hi <= b):
+                raise ValueError(f"need {a} <= --{name}-min <= --{name}-max <= {b}, got [{lo}, {hi}]")
+        for name in ("start_xy_noise", "start_yaw_noise"):
+            if not 0.0 <= getattr(self, name) <= 0.2 or not math.isfinite(getattr(self, name)):
+                raise ValueError(f"--{name.replace('_', '-')} must be in [0, 0.2], got {getattr(self, name)}")
         if not 1 <= self.flight_min <= self.flight_max <= MAX_FLIGHT:
             raise ValueError(f"need 1 <= --flight-min <= --flight-max <= {MAX_FLIGHT}, got "
                              f"[{self.flight_min}, {self.flight_max}]")
@@ -114,6 +127,12 @@ class TrainConfig:
         if self.resume and not (Path(self.out) / "checkpoints").is_dir():
             raise ValueError(f"--resume: no checkpoints in {self.out}")
 
+
+    @property
+    def physics(self) -> Physics:
+        """The per-episode physics of the flags: a range is off where it is the model's own value."""
+        return Physics(friction=None if self.friction_min == self.friction_max == 1.0 else (self.friction_min, self.friction_max),
+                       payload=None if self.payload_min == self.payload_max == 0.0 else (self.payload_min, self.payload_max))
 
     @property
     def demo_batch(self) -> int:

@@ -2,7 +2,8 @@
 
 Each worker process holds its share of the envs as one `eval.episode.CpuTasks` batch (C MuJoCo and the
 batched NumPy gait maths; no JAX) and, per batched env step, takes the actions, runs one stable step of
-every env, and auto-resets finished envs with a fresh course (height, tread, steps) and start pose. What it returns
+every env, and auto-resets finished envs with a fresh course (height, tread, steps), physics (friction,
+payload; where randomised) and start pose. What it returns
 mirrors the Brax env under `jaxstep.env.wrap_for_training`: next observations (a reset env's first
 observation), rewards, `done` (fall, success or the episode limit), Brax's `truncation` flag, the
 per-step metrics of `jaxstep.task.METRIC_NAMES` and each finished episode's summary. The task is the one
@@ -22,6 +23,7 @@ from typing import NamedTuple
 import numpy as np
 
 from jaxstep import task
+from models import stairs
 
 FINISHED_FIELDS = ("done", "success", "fell", "blowup", "return", "length", "height", "tread", "stairs")
 
@@ -44,9 +46,10 @@ class WorkerSpec:
 
     n: int
     seed: int
-    courses: object  # jaxstep.env.Courses: the ranges each episode's course is drawn from
+    courses: object  # models.stairs.Courses: the ranges each episode's course is drawn from
     episode: object  # eval.episode.EpisodeConfig (height unused: drawn per episode)
     episode_steps: int  # the episode limit (the MJX env's `EnvConfig.episode_steps`)
+    physics: stairs.Physics = stairs.Physics()  # friction and payload ranges (off: None each)
 
 
 class _Envs:
@@ -58,13 +61,16 @@ class _Envs:
         self.spec, self.episode = spec, episode
         self.rng = np.random.default_rng(spec.seed)
         self.tasks = episode.CpuTasks(episode.Scene(spec.episode.stairs), spec.episode, spec.n)
+        self.nominal_friction = float(self.tasks.friction[0])
         self.ret = np.zeros(spec.n)
         self.obs = np.zeros((spec.n, task.OBS_SIZE))
 
     def reset(self, i: int) -> None:
         height, tread, steps = self.spec.courses.draw(self.rng)
         xy, yaw = self.episode.draw_start_noise(self.spec.episode, self.rng)
-        self.obs[i] = self.tasks.reset(i, height, xy, yaw, tread, steps)
+        ph = self.spec.physics
+        physics = ph.draw(self.rng, self.nominal_friction) if ph.randomised else None
+        self.obs[i] = self.tasks.reset(i, height, xy, yaw, tread, steps, physics)
         self.ret[i] = 0.0
 
     def reset_all(self) -> np.ndarray:
@@ -74,6 +80,7 @@ class _Envs:
 
     def step(self, actions: np.ndarray) -> BatchStep:
         heights, treads = self.tasks.height.copy(), self.tasks.tread.copy()
+        friction, payload = self.tasks.friction.copy(), self.tasks.payload.copy()
         flights = self.tasks.stairs.astype(float)
         out = self.tasks.step(actions)
         v = out.verdict
@@ -83,7 +90,8 @@ class _Envs:
         done = ended | limit
         metrics = {f"reward/{n}": np.asarray(x, dtype=np.float64) for n, x in zip(task.StepReward._fields, v.terms)}
         metrics.update(success=v.success.astype(float), fell=v.fell.astype(float), blowup=v.blowup.astype(float),
-                       height=heights, tread=treads, stairs=flights, com_x=v.com[:, 0].copy(),
+                       height=heights, tread=treads, stairs=flights, friction=friction, payload=payload,
+                       com_x=v.com[:, 0].copy(),
                        physics_steps=np.asarray(out.result.physics_steps, dtype=float))
         finished = {"done": done.astype(float), "success": (v.success & done).astype(float),
                     "fell": (v.fell & done).astype(float), "blowup": (v.blowup & done).astype(float),
@@ -114,15 +122,16 @@ def _worker(conn, spec: WorkerSpec) -> None:
 class CpuEnvPool:
     """`num_envs` CPU-twin envs split over `workers` processes (spawned, so the caller may hold JAX)."""
 
-    def __init__(self, num_envs: int, workers: int, seed: int, courses, episode_cfg, episode_steps: int):
+    def __init__(self, num_envs: int, workers: int, seed: int, courses, episode_cfg, episode_steps: int,
+                 physics: stairs.Physics = stairs.Physics()):
         if not 1 <= workers <= num_envs:
             raise ValueError(f"--workers must be in [1, --num-envs], got {workers}")
         bounds = np.linspace(0, num_envs, workers + 1).round().astype(int)
         self.slices = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
         self.num_envs, self.seed, self.restarts = num_envs, seed, 0
         self.episode_cfg = episode_cfg
-        self._specs = [WorkerSpec(n=s.stop - s.start, seed=0, courses=courses, episode=episode_cfg,
-                                  episode_steps=episode_steps) for s in self.slices]
+        self._specs = [WorkerSpec(n=s.stop - s.start, seed=0, courses=courses, physics=physics,
+                                  episode=episode_cfg, episode_steps=episode_steps) for s in self.slices]
         self._ctx = multiprocessing.get_context("spawn")
         self._procs, self._conns = [None] * workers, [None] * workers
         self._starts = [0] * workers

@@ -144,7 +144,7 @@ def start_cpu_envs(cfg: TrainConfig, env_cfg):
     workers = cfg.workers or min(cfg.num_envs, parallel.default_workers())
     ep = episode.EpisodeConfig(stairs=env_cfg.stairs, step=env_cfg.step, task=env_cfg.task,
                                start_xy_noise=env_cfg.start_xy_noise, start_yaw_noise=env_cfg.start_yaw_noise)
-    return CpuEnvPool(cfg.num_envs, workers, cfg.seed, env_cfg.courses, ep, env_cfg.episode_steps)
+    return CpuEnvPool(cfg.num_envs, workers, cfg.seed, env_cfg.courses, ep, env_cfg.episode_steps, env_cfg.physics)
 
 
 def _train(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path, t0: float) -> dict:
