@@ -12,8 +12,8 @@ from eval import baseline, episode, sweep
 from jaxstep import task
 from jaxstep.env import EnvConfig, StairClimbEnv, wrap_for_training
 from models import stairs
-from tests.test_train import ROOT
-from train.config import TrainConfig, parse_args
+from tests.test_train import ROOT, expect_one_line_exit_2
+from train.config import TrainConfig
 
 FLIGHTS = EnvConfig(stairs=stairs.StairsConfig(n_steps=4, tread=0.25), tread_range=(0.22, 0.40), steps_range=(1, 4))
 GOAL = task.obs_slice("goal")
@@ -91,11 +91,7 @@ def test_train_flags_set_the_drawn_courses():
     (["--tread-max", "nan"], "tread-max"),
 ])
 def test_bad_course_ranges_exit_2_with_one_line(args, words, tmp_path, capsys):
-    with pytest.raises(SystemExit) as e:
-        parse_args([*args, "--out", str(tmp_path / "run")])
-    assert e.value.code == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and words in err[0], err
+    expect_one_line_exit_2([*args, "--out", str(tmp_path / "run")], words, capsys)
 
 
 @pytest.mark.parametrize("tool, args", [
@@ -198,7 +194,7 @@ def test_cpu_twin_physics_matches_mjx_for_a_heavy_slippery_episode():
     (["--start-xy-noise", "1"], "start-xy-noise"),
 ])
 def test_bad_physics_ranges_exit_2_with_one_line(args, words, tmp_path, capsys):
-    test_bad_course_ranges_exit_2_with_one_line(args, words, tmp_path, capsys)
+    expect_one_line_exit_2([*args, "--out", str(tmp_path / "run")], words, capsys)
 
 
 def test_physics_flags_reach_the_env_and_are_off_by_default():

@@ -13,7 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from tests.test_train import ROOT, TINY, run_cli
+from tests.test_train import ROOT, TINY, expect_one_line_exit_2, run_cli
 from train.config import TrainConfig, parse_args
 from train.curves import learning_marks
 
@@ -34,11 +34,7 @@ from train.curves import learning_marks
     (["--checkpoint-minutes", "-1"], "checkpoint-minutes"),
 ])
 def test_bad_recipe_flags_exit_2_with_one_line(args, words, tmp_path, capsys):
-    with pytest.raises(SystemExit) as e:
-        parse_args([*args, "--out", str(tmp_path / "run")])
-    assert e.value.code == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and words in err[0], err
+    expect_one_line_exit_2([*args, "--out", str(tmp_path / "run")], words, capsys)
 
 
 @pytest.fixture(scope="module")

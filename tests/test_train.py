@@ -25,6 +25,15 @@ def run_cli(args, timeout=600):
                           text=True, timeout=timeout)
 
 
+def expect_one_line_exit_2(argv, words, capsys):
+    """`parse_args(argv)` exits 2 with one line on stderr that contains `words`."""
+    with pytest.raises(SystemExit) as e:
+        parse_args(argv)
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
+
+
 def test_help_lists_the_flags():
     out = subprocess.run([sys.executable, "-m", "train.sac", "--help"], cwd=ROOT, capture_output=True, text=True)
     assert out.returncode == 0
