@@ -14,9 +14,12 @@ truncates at `TaskConfig.max_steps`.
 Each episode draws its own course: the stair height from [height_min, height_max] and, where
 `tread_range` / `steps_range` are set, the tread and the number of steps of the flight (the scene has
 `stairs.n_steps` boxes; a shorter flight stacks the rest onto its last step). All of it lives in the
-mocap bodies of `Data`, so nothing is recompiled. The policy stays blind: the course enters the
-observation only through the goal, which sits on the top platform `stairs.target_past` beyond the
-last riser. Brax's `AutoResetWrapper` would restart every
+mocap bodies of `Data`, so nothing is recompiled. Where `physics` sets ranges, each episode also
+draws the sliding friction of feet and terrain and a trunk payload, applied to per-env model fields
+(`episode_model`: the episode's `mjx.Model` is built inside the vmapped step, one compiled program).
+The policy stays blind: the course enters the observation only through the goal, which sits on the
+top platform `stairs.target_past` beyond the last riser; the physics not at all (a payload moves the
+measured whole-body CoM, as it would on a robot). Brax's `AutoResetWrapper` would restart every
 episode from the env's first state (same height forever); `wrap_for_training` uses
 `FreshAutoResetWrapper`, which calls `reset` with a new key instead.
 """
