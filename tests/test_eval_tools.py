@@ -66,8 +66,9 @@ def test_sweep_cli_writes_csv_and_plot(tmp_path):
                          cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     lines = (tmp_path / "sweep.csv").read_text().splitlines()
-    assert lines[0] == "policy,height,episodes,success_rate,falls,mean_steps"
-    assert [row.split(",")[:3] for row in lines[1:]] == [["baseline", "0.07", "1"], ["edge-aware", "0.07", "1"]]
+    assert lines[0] == "policy,height,stairs,tread,episodes,success_rate,falls,mean_steps"
+    assert [row.split(",")[:5] for row in lines[1:]] == [["baseline", "0.07", "1", "0.3", "1"],
+                                                         ["edge-aware", "0.07", "1", "0.3", "1"]]
     assert (tmp_path / "sweep.png").stat().st_size > 0
 
 
