@@ -136,11 +136,12 @@ def test_friction_and_payload_differ_across_envs_and_episodes_and_only_the_com_s
     w = wrap_for_training(env, episode_length=2)
     state = jax.jit(w.reset)(jax.random.split(jax.random.PRNGKey(7), 6))
     step = jax.jit(w.step)
-    seen = {k: [np.asarray(state.metrics[k])] for k in ("friction", "payload")}
-    for _ in range(4):
+    seen = {k: [np.asarray(state.info[k])] for k in ("friction", "payload")}
+    for _ in range(4):  # episode_length=2: new episodes at steps 2 and 4
         state = step(state, jnp.tile(jnp.array([[0.3, 0.0, 0.0, 0.2]]), (6, 1)))
         for k in seen:
-            seen[k].append(np.asarray(state.metrics[k]))
+            seen[k].append(np.asarray(state.info[k]))
+        assert np.all(np.asarray(state.metrics["friction"]) > 0)  # and counted in every step's metrics
     f, p = np.concatenate(seen["friction"]), np.concatenate(seen["payload"])
     assert len(np.unique(np.round(f, 6))) >= 6 * 3 and np.all((f >= 0.4) & (f <= 1.2))
     assert len(np.unique(np.round(p, 6))) >= 6 * 3 and np.all((p >= 0.0) & (p <= 4.0))
@@ -158,10 +159,12 @@ def test_friction_and_payload_differ_across_envs_and_episodes_and_only_the_com_s
     a = np.asarray(start(env.nominal_physics()))
     b = np.asarray(start({"friction": jnp.float32(0.5), "payload": jnp.float32(0.0)}))
     c = np.asarray(start(ph))
-    np.testing.assert_allclose(a, b, atol=1e-6)
-    com = task.obs_slice("com")
+    forces, com = task.obs_slice("foot_forces"), task.obs_slice("com")
+    np.testing.assert_allclose(a[:forces.start], b[:forces.start], atol=1e-6)  # positions: the same
+    np.testing.assert_allclose(a[forces], b[forces], atol=0.01)  # measured forces: what friction moves, a little
     rest = np.ones(task.OBS_SIZE, bool)
     rest[com] = False
+    rest[forces] = False
     np.testing.assert_allclose(a[rest], c[rest], atol=1e-5)
     assert np.abs(a[com] - c[com]).max() > 1e-4
 
