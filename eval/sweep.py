@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from eval import baseline, episode, parallel
-from eval.run import POLICY_HELP, add_worker_flags, load_policy, scripted_policies
+from eval.run import POLICY_HELP, SCRIPTED, add_worker_flags, load_policy, scripted, scripted_policies
 from jaxstep.cli import ArgumentParser, fail, require_positive
 from models import stairs
 
@@ -208,7 +208,8 @@ def main(argv=None) -> int:
     run = sweep_mjx if args.backend == "mjx" else sweep_cpu
     rows = []
     for layout in layouts:  # the scripted crawls are told each flight's risers; a learnt policy is blind
-        pols = [load_policy(args.policy, layout)] + scripted_policies(args.compare, args.policy, layout)
+        own = scripted(args.policy, layout) if args.policy in SCRIPTED else policy  # a policy file is read once
+        pols = [own] + scripted_policies(args.compare, args.policy, layout)
         rows += [r for pol in pols for r in run(pol, heights, args.episodes, args.seed, layout, args.workers,
                                                  args.progress)]
     order = list(dict.fromkeys(r["policy"] for r in rows))  # the policy first, then the crawls
