@@ -32,9 +32,9 @@ class BaselinePolicy:
         return task.step_to_action(leg, np.float64(self.dx), np.float64(self.dy), np.float64(self.h),
                                    self.step_cfg)
 
-    def actions(self, obs, step):
-        """obs: (B, OBS_SIZE), step: () or (B,) macro-step index of each episode (may be traced)
-        -> (B, 4) actions in [-1, 1] (NumPy or JAX)."""
+    def actions(self, obs, step, course=None):
+        """obs: (B, OBS_SIZE), step: () or (B,) macro-step index of each episode (may be traced);
+        course: unused (the crawl is blind to the layout) -> (B, 4) actions in [-1, 1] (NumPy or JAX)."""
         xp = K.xp_of(obs, step)
         leg = xp.asarray(self.order)[xp.asarray(step) % len(self.order)] + xp.zeros(obs.shape[0], dtype=int)
         zero = 0.0 * obs[:, 0]
@@ -45,7 +45,8 @@ class BaselinePolicy:
 class EdgeAwareCrawl:
     """The same crawl, but each foot's step is chosen from its own x so that it never lands on an edge.
 
-    Knows where the risers are in x (a fixed layout, as the goal is), not how high they are. A foot
+    Knows where the risers are in x (those of `stairs_cfg`, or of each episode's course when `actions`
+    is given one), not how high they are. A foot
     far from its next riser takes steps of (`dx`, `h`), but stops `approach` short of the riser;
     from there it crosses in one step with the riser under the parabola's apex (h = 0.20 m), landing
     at least `clearance` past the edge. Not the paper's ablation: a reference for what foot
@@ -61,12 +62,17 @@ class EdgeAwareCrawl:
     step_cfg: gait.StableStepConfig = gait.StableStepConfig()
     name: str = "edge-aware"
 
-    def foot_step(self, foot_x):
-        """foot_x: (B,) foot x [m] (NumPy or JAX) -> (dx, h): (B,) each [m]."""
+    def foot_step(self, foot_x, course=None):
+        """foot_x: (B,) foot x [m] (NumPy or JAX); course: None (the risers of `stairs_cfg`) or
+        (tread (B,) [m], steps (B,)) of each episode's flight, at most `stairs_cfg.n_steps` steps
+        -> (dx, h): (B,) each [m]."""
         xp = K.xp_of(foot_x)
         c, (lo, hi) = self.stairs_cfg, self.step_cfg.dx_range
-        risers = c.riser_x + c.tread * xp.arange(c.n_steps)
-        gaps = risers[None, :] - foot_x[:, None]
+        if course is None:
+            risers = (c.riser_x + c.tread * xp.arange(c.n_steps))[None, :]
+        else:
+            risers = stairs.risers_x(xp.asarray(course[0]), c, xp.asarray(course[1]))  # (B, n_steps)
+        gaps = risers - foot_x[:, None]
         gap = xp.min(xp.where(gaps > -self.over, gaps, xp.inf), axis=1)  # to the next riser; inf past the last
         far = gap - self.approach > self.dx - 0.02  # a normal step ends near or short of the waiting point
         closing = gap > self.approach + 0.03
@@ -75,13 +81,14 @@ class EdgeAwareCrawl:
         h = xp.where(far | closing, self.h, self.step_cfg.h_range[1])
         return xp.clip(xp.where(xp.isfinite(gap), dx, self.dx), lo, hi), h
 
-    def actions(self, obs, step):
-        """obs: (B, OBS_SIZE), step: () or (B,) macro-step index of each episode (may be traced)
-        -> (B, 4) actions in [-1, 1] (NumPy or JAX)."""
+    def actions(self, obs, step, course=None):
+        """obs: (B, OBS_SIZE), step: () or (B,) macro-step index of each episode (may be traced);
+        course: None or (tread (B,), steps (B,)) of each episode (`foot_step`) -> (B, 4) actions in
+        [-1, 1] (NumPy or JAX)."""
         xp = K.xp_of(obs, step)
         leg = xp.asarray(self.order)[xp.asarray(step) % len(self.order)] + xp.zeros(obs.shape[0], dtype=int)
         foot_x = task.obs_slice("feet").start + 3 * leg  # column of the moving foot's x
-        dx, h = self.foot_step(xp.take_along_axis(obs, foot_x[:, None], axis=1)[:, 0])
+        dx, h = self.foot_step(xp.take_along_axis(obs, foot_x[:, None], axis=1)[:, 0], course)
         zero = 0.0 * dx
         return task.step_to_action(leg + zero, dx, zero, h, self.step_cfg).T
 
@@ -96,9 +103,10 @@ class SplitDemo:
 
     policies: tuple
 
-    def actions(self, obs, step):
-        """obs: (B, OBS_SIZE), step: () or (B,) -> (B, 4) actions (NumPy or JAX)."""
+    def actions(self, obs, step, course=None):
+        """obs: (B, OBS_SIZE), step: () or (B,), course: None or (tread (B,), steps (B,)) of each
+        episode -> (B, 4) actions (NumPy or JAX)."""
         xp = K.xp_of(obs, step)
         which = (xp.arange(obs.shape[0]) * len(self.policies)) // obs.shape[0]
-        acts = xp.stack([p.actions(obs, step) for p in self.policies])  # (P, B, 4)
+        acts = xp.stack([p.actions(obs, step, course) for p in self.policies])  # (P, B, 4)
         return xp.take_along_axis(acts, which[None, :, None], axis=0)[0]

@@ -27,6 +27,7 @@ ROBOT_XML = Path(__file__).with_name("quadruped.xml")
 BOX_HALF_LENGTH = 2.0  # [m] x half-extent of each stair box: it runs well past the target
 BOX_HALF_HEIGHT = 0.5  # [m] z half-extent: the box bottom stays below the floor for any height
 BOX_HALF_WIDTH = 1.5  # [m]
+PARK_DEPTH = 1.0  # [m] how far under the floor the top of a box unused by the episode's flight sits
 
 
 MAX_FLIGHT = 10  # most steps a flight may have (the range tested)
@@ -40,8 +41,8 @@ class StairsConfig:
     """Static layout of a stairs scene: the compiled model has `n_steps` stair boxes.
 
     What changes per environment (in `Data`, no recompilation) is the step height, the tread and the
-    number of steps actually used (a flight of k <= n_steps steps: the boxes past the k-th sit on the
-    k-th, so the top platform starts at its riser). The target sits `target_past` past the flight's last
+    number of steps actually used (a flight of k <= n_steps steps: the k-th box is the top platform, and
+    the boxes past it are parked `PARK_DEPTH` under the floor, out of reach). The target sits `target_past` past the flight's last
     riser, on the top platform: the paper's single stair (riser at 0.5 m) puts it at x = 1.5 m."""
 
     n_steps: int = 1  # number of stair boxes; 1 is the paper's single stair onto a platform
@@ -77,7 +78,7 @@ def course_steps(cfg: StairsConfig, steps=None):
 
 def risers_x(tread, cfg: StairsConfig, steps=None):
     """tread (...) [m], steps (...) or None -> (..., n_steps) x [m] of each box's riser. Box i >= steps
-    sits at the flight's last riser (same riser, same top): the platform."""
+    takes the flight's last riser (it is parked under the floor there: `stair_mocap_pos`)."""
     xp = xp_of(tread)
     i = xp.arange(cfg.n_steps)
     k = xp.minimum(i, xp.asarray(course_steps(cfg, steps))[..., None] - 1)
@@ -96,12 +97,15 @@ def stair_mocap_pos(height, tread, cfg: StairsConfig, steps=None):
     height, tread: (...) step height and tread [m]; steps: (...) number of steps of the flight, 1 to
     `cfg.n_steps` (None: all). NumPy or JAX, traceable.
     Returns (..., n_steps + 1, 3) positions [m]: the boxes' centres, then the target (on the top surface).
+    The boxes past the flight are parked with their tops `PARK_DEPTH` under the floor: boxes stacked
+    onto the last step instead would give every foot on the platform doubled contacts.
     """
     xp = xp_of(height, tread)
     height = xp.asarray(height)
     n = xp.asarray(course_steps(cfg, steps))
     riser = risers_x(tread, cfg, steps)
-    top = xp.minimum(xp.arange(cfg.n_steps) + 1, n[..., None]) * height[..., None]
+    i = xp.arange(cfg.n_steps)
+    top = xp.where(i < n[..., None], (i + 1) * height[..., None], -PARK_DEPTH)
     box = xp.stack([riser + BOX_HALF_LENGTH, 0.0 * riser, top - BOX_HALF_HEIGHT], axis=-1)
     target = goal_position(height, cfg, tread, steps)
     return xp.concatenate([box, target[..., None, :]], axis=-2)

@@ -73,6 +73,58 @@ def test_cpu_training_envs_draw_treads_flights_and_physics_too():
         assert len(np.unique(np.round(x, 6))) == 6 and np.all((x >= lo) & (x <= hi))
     goal_x = 0.5 + (flights - 1) * treads + 1.0  # each env's goal sits 1 m past its own last riser
     np.testing.assert_allclose(obs[:, GOAL][:, 0], goal_x, atol=1e-9)
+    np.testing.assert_allclose(out.course, np.stack([treads, flights], axis=1))  # no env ended: same courses
+    np.testing.assert_allclose(pool.course, out.course)
+
+
+def test_the_edge_aware_crawl_told_each_episodes_course_steps_as_one_told_that_layout():
+    crawl = baseline.EdgeAwareCrawl(stairs_cfg=stairs.StairsConfig(n_steps=4))
+    foot_x = np.linspace(0.1, 1.8, 60)
+    for tread, steps in ((0.25, 3), (0.35, 2), (0.3, 1), (0.22, 4)):
+        course = (np.full(60, tread), np.full(60, steps))
+        alone = baseline.EdgeAwareCrawl(stairs_cfg=stairs.StairsConfig(n_steps=steps, tread=tread))
+        np.testing.assert_allclose(crawl.foot_step(foot_x, course), alone.foot_step(foot_x), atol=1e-12)
+        np.testing.assert_allclose(crawl.foot_step(jnp.asarray(foot_x), tuple(map(jnp.asarray, course))),
+                                   alone.foot_step(foot_x), atol=1e-6)
+    mixed = (np.where(foot_x > 1.0, 0.25, 0.35), np.where(foot_x > 1.0, 3, 2))  # per env, not one layout
+    dx, _ = crawl.foot_step(foot_x, mixed)
+    assert not np.allclose(dx, crawl.foot_step(foot_x, (np.full(60, 0.35), np.full(60, 2)))[0])
+
+
+class CourseEcho:
+    """A demonstrator whose actions are the course it is told: (tread, steps / 10, 0, 0)."""
+
+    def actions(self, obs, step, course):
+        xp = jnp if isinstance(obs, jax.Array) else np
+        tread, steps = (xp.asarray(c, dtype=xp.float32) for c in course)
+        zero = 0.0 * tread
+        return xp.stack([tread, steps / 10.0, zero, zero], axis=1)
+
+
+@pytest.mark.parametrize("backend", ["mjx", "cpu"])
+def test_demonstrations_on_drawn_flights_are_told_each_episodes_course(backend):
+    from train import config, loop, sac
+
+    cfg = config.parse_args(["--backend", backend, "--num-envs", "6", "--workers", "2", "--flight-min", "1",
+                             "--flight-max", "4", "--tread-min", "0.22", "--tread-max", "0.4", "--hidden", "8",
+                             "--layers", "1"])
+    parts = loop.build(cfg, with_env=backend == "mjx")
+    if backend == "mjx":
+        rs = loop.init_state(parts, seed=0)
+        course = np.stack([np.asarray(rs.env.info["tread"]), np.asarray(rs.env.info["stairs"])], axis=1)
+        filled = loop.make_prefill(parts, CourseEcho(), steps=1)(rs)
+    else:
+        pool = sac.start_cpu_envs(cfg, loop.env_config(cfg))
+        try:
+            obs = pool.reset()
+            rs = loop.init_state(parts, seed=0, env_state=jnp.asarray(obs, jnp.float32))
+            course = pool.course.copy()
+            filled = loop.make_cpu_prefill(parts, pool, CourseEcho(), steps=1)(rs)
+        finally:
+            pool.close()
+    assert len(set(course[:, 1].tolist())) > 1 and len(np.unique(np.round(course[:, 0], 6))) == 6
+    stored = np.asarray(parts.replay._unflatten_fn(filled.buffer.data[: cfg.num_envs]).action)
+    np.testing.assert_allclose(stored[:, :2], course * [1.0, 0.1], atol=1e-6)
 
 
 def test_train_flags_set_the_drawn_courses():
@@ -206,3 +258,20 @@ def test_physics_flags_reach_the_env_and_are_off_by_default():
     assert not loop.env_config(TrainConfig()).physics.randomised
     cfg = loop.env_config(TrainConfig(friction_min=0.5, friction_max=1.0, payload_max=3.0))
     assert cfg.physics == stairs.Physics(friction=(0.5, 1.0), payload=(0.0, 3.0))
+
+
+def test_a_flight_in_a_scene_with_more_boxes_runs_as_in_a_scene_of_its_own_length():
+    """The boxes a flight leaves unused are out of reach: no doubled contacts on its top platform."""
+    runs = []
+    for n_boxes in (2, 4):
+        layout = stairs.StairsConfig(n_steps=n_boxes, tread=0.3)
+        tasks = episode.CpuTasks(episode.Scene(layout), episode.EpisodeConfig(stairs=layout), 1)
+        obs = tasks.reset(0, 0.10, tread=0.3, steps=2)
+        crawl = baseline.EdgeAwareCrawl(stairs_cfg=stairs.StairsConfig(n_steps=2, tread=0.3))
+        traj = [obs]
+        for k in range(30):  # past the first riser: the front feet reach the second step
+            obs = tasks.step(crawl.act(obs, k)[None]).obs[0]
+            traj.append(obs)
+        runs.append(np.array(traj))
+    assert runs[0][-1][task.obs_slice("com")][0] > 0.5
+    np.testing.assert_allclose(runs[0], runs[1], atol=1e-9)

@@ -97,11 +97,12 @@ def test_the_paper_single_stair_keeps_its_target_at_1_5_m():
     assert stairs.StairsConfig().target_x == pytest.approx(1.5)
 
 
-def test_a_shorter_flight_in_a_longer_scene_stacks_the_spare_boxes_onto_its_last_step():
+def test_a_shorter_flight_in_a_longer_scene_parks_the_spare_boxes_under_the_floor():
     cfg = stairs.StairsConfig(n_steps=4, tread=0.25)
     pos = stairs.stair_mocap_pos(np.array([0.1, 0.05]), np.array([0.25, 0.3]), cfg, np.array([2, 4]))
     np.testing.assert_allclose(pos[0, :-1, 0] - stairs.BOX_HALF_LENGTH, [0.5, 0.75, 0.75, 0.75])
-    np.testing.assert_allclose(pos[0, :-1, 2] + stairs.BOX_HALF_HEIGHT, [0.1, 0.2, 0.2, 0.2])
+    np.testing.assert_allclose(pos[0, :-1, 2] + stairs.BOX_HALF_HEIGHT, [0.1, 0.2, -1.0, -1.0])
+    np.testing.assert_allclose(pos[1, :-1, 2] + stairs.BOX_HALF_HEIGHT, [0.05, 0.1, 0.15, 0.2])
     np.testing.assert_allclose(pos[0, -1], [0.75 + 1.0, 0.0, 0.2])
     np.testing.assert_allclose(pos[1, -1], [1.4 + 1.0, 0.0, 0.2])
     np.testing.assert_allclose(stairs.last_riser_x(np.array([0.25, 0.3]), cfg, np.array([2, 4])), [0.75, 1.4])

@@ -92,7 +92,7 @@ def test_a_blowup_in_a_cpu_env_ends_that_episode_as_a_fall_and_is_counted():
     from train.cpu_envs import WorkerSpec, _Envs
 
     envs = _Envs(WorkerSpec(n=2, seed=0, courses=stairs.Courses(), episode=episode.EpisodeConfig(), episode_steps=120))
-    obs = envs.reset_all()
+    obs, _ = envs.reset_all()
     envs.tasks.datas[1].qpos[2] = np.nan
     out = envs.step(baseline.BaselinePolicy().actions(obs, 0))
     assert out.done.tolist() == [0.0, 1.0] and out.metrics["blowup"].tolist() == [0.0, 1.0]

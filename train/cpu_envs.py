@@ -36,6 +36,7 @@ class BatchStep(NamedTuple):
     done: np.ndarray  # (N,) 1.0 where the episode ended (fall, success or the step limit)
     truncation: np.ndarray  # (N,) 1.0 where it ended at the step limit only (Brax's EpisodeWrapper)
     ep_steps: np.ndarray  # (N,) macro-steps of each env's current episode (0 after a reset)
+    course: np.ndarray  # (N, 2) tread [m] and number of steps of each env's current course (the new one where done)
     metrics: dict  # METRIC_NAMES -> (N,)
     finished: dict  # FINISHED_FIELDS -> (N,), zero where no episode ended
 
@@ -73,10 +74,15 @@ class _Envs:
         self.obs[i] = self.tasks.reset(i, height, xy, yaw, tread, steps, physics)
         self.ret[i] = 0.0
 
-    def reset_all(self) -> np.ndarray:
+    def reset_all(self) -> tuple[np.ndarray, np.ndarray]:
+        """Fresh episodes in every env: (first observations (n, OBS_SIZE), courses (n, 2))."""
         for i in range(self.spec.n):
             self.reset(i)
-        return self.obs.copy()
+        return self.obs.copy(), self.course()
+
+    def course(self) -> np.ndarray:
+        """(n, 2) tread [m] and number of steps of each env's current course."""
+        return np.stack([self.tasks.tread, self.tasks.stairs.astype(float)], axis=1)
 
     def step(self, actions: np.ndarray) -> BatchStep:
         heights, treads = self.tasks.height.copy(), self.tasks.tread.copy()
@@ -103,7 +109,7 @@ class _Envs:
             self.reset(i)
         return BatchStep(obs=self.obs.copy(), reward=np.asarray(v.reward, dtype=float), done=done.astype(float),
                          truncation=(limit & ~ended).astype(float), ep_steps=self.tasks.steps.copy(),
-                         metrics=metrics, finished=finished)
+                         course=self.course(), metrics=metrics, finished=finished)
 
 
 def _worker(conn, spec: WorkerSpec) -> None:
@@ -136,6 +142,7 @@ class CpuEnvPool:
         self._procs, self._conns = [None] * workers, [None] * workers
         self._starts = [0] * workers
         self.ep_steps = np.zeros(num_envs, dtype=np.int64)
+        self.course = np.zeros((num_envs, 2))  # tread [m] and steps of each env's current course
         for w in range(workers):
             self._start(w)
 
@@ -155,7 +162,9 @@ class CpuEnvPool:
         for c in self._conns:
             c.send(("reset", None))
         self.ep_steps[:] = 0
-        return np.concatenate([self._recv(w, None) for w in range(len(self._conns))])
+        parts = [self._recv(w, None) for w in range(len(self._conns))]
+        self.course = np.concatenate([c for _, c in parts])
+        return np.concatenate([o for o, _ in parts])
 
     def _recv(self, w: int, sent_actions):
         try:
@@ -169,9 +178,9 @@ class CpuEnvPool:
         self._procs[w].join(timeout=5)
         self._start(w)
         self._conns[w].send(("reset", None))
-        obs = self._conns[w].recv()
+        obs, course = self._conns[w].recv()
         if sent_actions is None:
-            return obs
+            return obs, course
         n = obs.shape[0]
         sl = self.slices[w]
         r_fall = np.full(n, self.episode_cfg.task.r_fall)
@@ -182,7 +191,7 @@ class CpuEnvPool:
                     "return": r_fall, "length": (self.ep_steps[sl] + 1).astype(float), "height": zeros,
                     "tread": zeros, "stairs": zeros}
         return BatchStep(obs=obs, reward=r_fall, done=ones, truncation=zeros, ep_steps=np.zeros(n, dtype=np.int64),
-                         metrics=metrics, finished=finished)
+                         course=course, metrics=metrics, finished=finished)
 
     def step(self, actions: np.ndarray) -> BatchStep:
         """One stable step of every env for actions (N, 4); finished envs restart."""
@@ -207,9 +216,10 @@ class CpuEnvPool:
                         done=np.concatenate([p.done for p in parts]),
                         truncation=np.concatenate([p.truncation for p in parts]),
                         ep_steps=np.concatenate([p.ep_steps for p in parts]),
+                        course=np.concatenate([p.course for p in parts]),
                         metrics={k: np.concatenate([p.metrics[k] for p in parts]) for k in parts[0].metrics},
                         finished={k: np.concatenate([p.finished[k] for p in parts]) for k in FINISHED_FIELDS})
-        self.ep_steps = out.ep_steps.copy()
+        self.ep_steps, self.course = out.ep_steps.copy(), out.course.copy()
         return out
 
     def kill_worker(self, w: int) -> None:

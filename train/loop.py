@@ -86,10 +86,12 @@ def make_networks(cfg: TrainConfig, obs_size: int, action_size: int) -> sac_netw
 
 
 def demo_policy(cfg: TrainConfig):
-    """The scripted crawls of `cfg.demo_policies`, side by side over the envs (`eval.baseline.SplitDemo`)."""
+    """The scripted crawls of `cfg.demo_policies`, side by side over the envs (`eval.baseline.SplitDemo`);
+    the edge-aware crawl is told the risers of each episode's course."""
     from eval import baseline
 
-    crawls = {"baseline": baseline.BaselinePolicy, "edge-aware": baseline.EdgeAwareCrawl}
+    layout = env_config(cfg).stairs
+    crawls = {"baseline": baseline.BaselinePolicy, "edge-aware": lambda: baseline.EdgeAwareCrawl(stairs_cfg=layout)}
     return baseline.SplitDemo(tuple(crawls[n]() for n in cfg.demo_policies.split(",") if n))
 
 
@@ -179,16 +181,17 @@ def store_demonstrations(parts: SacParts, rs: RunState, transitions) -> RunState
 
 def make_prefill(parts: SacParts, demo, steps: int):
     """jit(run_state) -> run_state with `steps` batched env steps of the scripted policy `demo`
-    (`demo.actions(obs, episode_step)`) stored by `store_demonstrations`, through Brax's
+    (`demo.actions(obs, episode_step, (tread, steps))`) stored by `store_demonstrations`, through Brax's
     `acting.actor_step`; the envs are then reset, so no training episode starts mid-demonstration."""
     env = parts.env
 
     def one_step(rs: RunState, _):
         key, k_act = jax.random.split(rs.key)
-        steps_in_episode = rs.env.info["ep_steps"]
+        info = rs.env.info
+        steps_in_episode, course = info["ep_steps"], (info["tread"], info["stairs"])
 
         def policy(obs, _key):
-            return demo.actions(obs, steps_in_episode), {}
+            return demo.actions(obs, steps_in_episode, course), {}
 
         env_state, transitions = acting.actor_step(env, rs.env, policy, k_act, extra_fields=("truncation",))
         return store_demonstrations(parts, rs._replace(env=env_state, key=key), transitions), None
@@ -299,7 +302,7 @@ def make_cpu_prefill(parts: SacParts, pool, demo, steps: int):
     def prefill(rs: RunState) -> RunState:
         obs = np.asarray(rs.env)
         for _ in range(steps):
-            actions = np.asarray(demo.actions(obs, pool.ep_steps), dtype=np.float32)
+            actions = np.asarray(demo.actions(obs, pool.ep_steps, pool.course.T), dtype=np.float32)
             out = pool.step(actions)
             rs = store(rs, cpu_transitions(obs, actions, out))
             obs = out.obs
