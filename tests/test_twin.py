@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -114,3 +115,31 @@ def test_training_on_the_twin_writes_a_checkpoint_policy_and_curves_and_resumes(
     assert json.loads(second.stdout.strip().splitlines()[-1])["env_steps"] == 24
     wrong = run_cli([*TINY, "--backend", "mjx", "--out", str(run), "--num-timesteps", "32", "--resume"])
     assert wrong.returncode == 2 and "--backend" in wrong.stderr.strip().splitlines()[-1]
+
+
+def test_overlapped_learning_stores_every_step_and_learns_from_the_buffer_before_the_step():
+    """--overlap runs a batched step's updates while the workers step: the same transitions reach the
+    buffer, and the learner starts one batched step later (it sees the buffer before that step)."""
+    from train import config, loop, sac
+
+    runs = {}
+    for overlap in ("true", "false"):
+        cfg = config.parse_args([*TINY, "--backend", "cpu", "--workers", "1", "--steps-per-chunk", "4",
+                                 "--overlap", overlap])
+        parts = loop.build(cfg, with_env=False)
+        pool = sac.start_cpu_envs(cfg, loop.env_config(cfg))
+        try:
+            rs = loop.init_state(parts, seed=0, env_state=jnp.asarray(pool.reset(), jnp.float32))
+            rs, logs = loop.make_cpu_chunk(parts, pool)(rs)
+        finally:
+            pool.close()
+        runs[overlap] = rs, logs
+    (on, on_logs), (off, off_logs) = runs["true"], runs["false"]
+    size = 4 * 4  # 4 batched steps of 4 envs
+    assert int(on.buffer.insert_position) == int(off.buffer.insert_position) == size
+    # the first batched step's 4 transitions, before any update changed the policy, are the same
+    np.testing.assert_allclose(np.asarray(on.buffer.data)[:4], np.asarray(off.buffer.data)[:4], atol=1e-6)
+    assert np.asarray(off_logs["learned"]).tolist() == [False, True, True, True]  # 8 transitions after step 2
+    assert np.asarray(on_logs["learned"]).tolist() == [False, False, True, True]  # 8 before step 3
+    assert loop.as_int(off.training.gradient_steps) == 3 * 2 and loop.as_int(on.training.gradient_steps) == 2 * 2
+    assert loop.env_steps(on) == loop.env_steps(off) == size

@@ -55,6 +55,7 @@ class TrainConfig:
     max_buffer_mb: float = dataclasses.field(default=512.0, metadata={"help": "largest replay buffer saved with a checkpoint [MB]"})
     init_alpha: float = dataclasses.field(default=0.01, metadata={"help": "initial entropy temperature alpha (Brax SAC: 1.0; FastSAC 0.001, SimbaV2 0.01); tuned automatically from there"})
     critic_layer_norm: bool = dataclasses.field(default=True, metadata={"help": "LayerNorm in the critic's hidden layers (Brax's q_network_layer_norm; RLPD, FastSAC; Brax's default: false)"})
+    overlap: bool = dataclasses.field(default=True, metadata={"help": "--backend cpu: run each batched step's gradient updates while the workers step (the updates then draw from the buffer before that step's transitions arrive); false: one after the other, as with MJX"})
     demo_steps: int = dataclasses.field(default=64, metadata={"help": "batched env steps of scripted demonstrations (--demo-policies, split over the envs) recorded before a fresh run (a resume restores them); 0: none (the paper's setup)"})
     demo_policies: str = dataclasses.field(default="edge-aware", metadata={"help": "comma list of the scripted crawls that demonstrate (eval.run names: baseline, edge-aware); the envs are split evenly between them"})
     demo_ratio: float = dataclasses.field(default=0.0, metadata={"help": "share of every gradient batch drawn from a separate demo buffer that is never overwritten (RLPD: 0.5); 0: the demonstrations go into the FIFO replay buffer, where online data overwrites them"})

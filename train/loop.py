@@ -228,18 +228,20 @@ def update(parts: SacParts, ts: TrainingState, buffer, demo, key):
     return ts, buffer, demo, jax.tree.map(jnp.mean, m)
 
 
-def observe_and_learn(parts: SacParts, rs: RunState, transitions, key):
-    """One batched env step's transitions into the normaliser and the replay buffer, then
-    `grad_updates_per_step` SGD steps once the buffer holds `min_replay` transitions (the order of
-    Brax's `sac.train`). Returns (run_state, sgd_metrics, learned)."""
-    cfg, replay = parts.cfg, parts.replay
+def observe(parts: SacParts, rs: RunState, transitions) -> RunState:
+    """One batched env step's transitions into the normaliser and the replay buffer."""
     ts = rs.training.replace(
         normalizer_params=running_statistics.update(rs.training.normalizer_params, transitions.observation),
-        env_steps=rs.training.env_steps + cfg.num_envs)
-    buffer = replay.insert(rs.buffer, transitions)
-    ready = replay.size(buffer) >= cfg.min_replay
+        env_steps=rs.training.env_steps + parts.cfg.num_envs)
+    return rs._replace(training=ts, buffer=parts.replay.insert(rs.buffer, transitions))
 
-    def learn(args):
+
+def learn(parts: SacParts, rs: RunState, key):
+    """`grad_updates_per_step` SGD steps once the buffer holds `min_replay` transitions.
+    Returns (run_state, sgd_metrics, learned)."""
+    ready = parts.replay.size(rs.buffer) >= parts.cfg.min_replay
+
+    def go(args):
         return update(parts, *args, key)
 
     def wait(args):
@@ -248,8 +250,13 @@ def observe_and_learn(parts: SacParts, rs: RunState, transitions, key):
         return ts, buffer, demo, {"critic_loss": zero, "actor_loss": zero, "alpha_loss": zero,
                                   "alpha": jnp.exp(ts.alpha_params)}
 
-    ts, buffer, demo, sgd_metrics = jax.lax.cond(ready, learn, wait, (ts, buffer, rs.demo))
+    ts, buffer, demo, sgd_metrics = jax.lax.cond(ready, go, wait, (rs.training, rs.buffer, rs.demo))
     return rs._replace(training=ts, buffer=buffer, demo=demo), sgd_metrics, ready
+
+
+def observe_and_learn(parts: SacParts, rs: RunState, transitions, key):
+    """`observe`, then `learn` (the order of Brax's `sac.train`). Returns (run_state, sgd_metrics, learned)."""
+    return learn(parts, observe(parts, rs, transitions), key)
 
 
 def make_chunk(parts: SacParts):
@@ -313,26 +320,37 @@ def make_cpu_prefill(parts: SacParts, pool, demo, steps: int):
 
 def make_cpu_chunk(parts: SacParts, pool):
     """run_state -> (run_state, logs) as `make_chunk`, with the envs of `pool` stepping on the host
-    between a jitted policy step and a jitted `observe_and_learn`; `run_state.env` holds the envs'
-    current observations."""
+    between a jitted policy step and the jitted learner; `run_state.env` holds the envs' current
+    observations. With `cfg.overlap`, each batched step's SGD updates run (JAX dispatches them
+    asynchronously) while the workers step, so they draw from the buffer before that step's
+    transitions arrive; without it, as `make_chunk`: `observe_and_learn` after the step."""
     cfg = parts.cfg
 
     @jax.jit
     def act(ts, obs, key):
         return parts.make_policy((ts.normalizer_params, ts.policy_params))(obs, key)[0]
 
-    learn = jax.jit(lambda rs, tr, key: observe_and_learn(parts, rs, tr, key), donate_argnums=0)
+    learn_after = jax.jit(lambda rs, tr, key: observe_and_learn(parts, rs, tr, key), donate_argnums=0)
+    learn_now = jax.jit(lambda rs, key: learn(parts, rs, key), donate_argnums=0)
+    store = jax.jit(lambda rs, tr: observe(parts, rs, tr), donate_argnums=0)
 
     def chunk(rs: RunState):
         logs = []
         for _ in range(cfg.steps_per_chunk):
             key, k_act, k_sgd = jax.random.split(rs.key, 3)
-            obs = rs.env
+            obs = np.asarray(rs.env)  # a host copy: `learn_now` donates rs, rs.env included
             actions = np.asarray(act(rs.training, obs, k_act))
-            out = pool.step(actions)
+            rs = rs._replace(key=key)
+            pool.send(actions)
+            if cfg.overlap:
+                rs, sgd_metrics, ready = learn_now(rs, k_sgd)  # returns at once; runs while the workers step
+            out = pool.recv()
             transitions = cpu_transitions(obs, actions, out)
-            rs = rs._replace(key=key, env=jnp.asarray(out.obs, jnp.float32))  # its own buffer: rs is donated
-            rs, sgd_metrics, ready = learn(rs, transitions, k_sgd)
+            rs = rs._replace(env=jnp.asarray(out.obs, jnp.float32))  # its own buffer: rs is donated
+            if cfg.overlap:
+                rs = store(rs, transitions)
+            else:
+                rs, sgd_metrics, ready = learn_after(rs, transitions, k_sgd)
             logs.append({"finished": out.finished, "sgd": sgd_metrics, "learned": ready,
                          "reward": np.mean(out.reward), "env": {k: np.mean(v) for k, v in out.metrics.items()}})
         return rs, jax.tree.map(lambda *x: np.stack([np.asarray(v) for v in x]), *logs)
