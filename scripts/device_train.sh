@@ -12,7 +12,8 @@
 #   bash scripts/device_train.sh start peer 555 python3 -m eval.peer --concurrent --minutes 14 --out runs/peer ...
 #
 # On return, copies into $OUT the job's log, the exported policy (runs/RUN/policy.npz or
-# runs/RUN/jaxstep/policy.npz) and RUN.tgz: every small file of runs/RUN (json, png, logs; no checkpoints).
+# runs/RUN/jaxstep/policy.npz) and RUN.tgz: every small file of runs/RUN (json, png, logs, the exported
+# policy; no checkpoints).
 set -u
 cmd=$1 run=$2 follow_s=$3
 shift 3
@@ -37,5 +38,5 @@ for p in "$dir/policy.npz" "$dir/jaxstep/policy.npz"; do
   [ -f "$p" ] && [ ! -f "$OUT/policy.npz" ] && cp "$p" "$OUT/"
 done
 (cd runs && find "$run" -path '*/checkpoints' -prune -o -path '*/tb' -prune -o -type f \
-   \( -name '*.json' -o -name '*.png' -o -name '*.log' -o -name '*.txt' \) -print | tar czf "$OUT/$run.tgz" -T -)
+   \( -name '*.json' -o -name '*.png' -o -name '*.log' -o -name '*.txt' -o -name policy.npz \) -print | tar czf "$OUT/$run.tgz" -T -)
 if kill -0 "$(cat "runs/$run.pid")" 2>/dev/null; then echo "STILL RUNNING"; else echo "FINISHED"; fi
