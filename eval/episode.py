@@ -87,7 +87,7 @@ class CpuTasks:
         self.reader = cpu_step.Reader(scene.ids, n)
         self.height, self.goal, self.steps = np.zeros(n), np.zeros((n, 3)), np.zeros(n, dtype=np.int64)
         self.tread, self.stairs = np.full(n, cfg.stairs.tread), np.full(n, cfg.stairs.n_steps, dtype=np.int64)
-        self.passed, self.best_x, self.com = np.zeros(n, dtype=bool), np.zeros(n), np.zeros((n, 3))
+        self.passed, self.best_x, self.com = np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros((n, 3))
 
     def reset(self, i: int, height: float, xy=(0.0, 0.0), yaw: float = 0.0, tread: float | None = None,
               steps: int | None = None, physics: tuple[float, float] | None = None) -> np.ndarray:
@@ -100,7 +100,7 @@ class CpuTasks:
         tread = layout.tread if tread is None else float(tread)
         steps = layout.n_steps if steps is None else int(steps)
         start_pose(self.models[i], self.datas[i], layout, height, np.asarray(xy, dtype=np.float64), yaw, tread, steps)
-        self.height[i], self.steps[i], self.passed[i] = float(height), 0, False
+        self.height[i], self.steps[i], self.passed[i] = float(height), 0, 0
         self.tread[i], self.stairs[i] = tread, steps
         self.goal[i] = stairs.goal_position(np.float64(height), layout, np.float64(tread), np.int64(steps))
         obs, meas = self._observe(np.array([i]))
@@ -140,7 +140,8 @@ class CpuTasks:
         finite &= ~np.array([_blew_up(d) for d in datas])
         v = task.judge_step(self.com[rows], meas.com, meas.feet, self.goal[rows], res.outcome == gait.FELL, finite,
                             self.passed[rows], self.best_x[rows], self.steps[rows],
-                            stairs.last_riser_x(self.tread[rows], cfg.stairs, self.stairs[rows]), cfg.task)
+                            stairs.flight_edges(self.height[rows], self.tread[rows], cfg.stairs, self.stairs[rows]),
+                            cfg.task)
         self.passed[rows], self.best_x[rows], self.com[rows] = v.passed, v.best_x, meas.com
         return StepOutcome(obs=obs, verdict=v, result=res)
 

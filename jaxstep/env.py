@@ -180,7 +180,7 @@ class StairClimbEnv(brax_base.Env):
         'payload'}; None: nominal)."""
         tread, steps = self._course(height, tread, steps)
         physics = self.nominal_physics() if physics is None else physics
-        info = {"rng": rng, "height": height, "tread": tread, "stairs": steps, "passed": jnp.array(False),
+        info = {"rng": rng, "height": height, "tread": tread, "stairs": steps, "passed": jnp.array(0, jnp.int32),
                 "ep_steps": jnp.zeros((), jnp.int32), **physics}
         obs, meas, _ = self._observe(data, info)
         info["best_x"] = meas.com[0]
@@ -198,9 +198,9 @@ class StairClimbEnv(brax_base.Env):
         obs, meas, goal = self._observe(data, info)
         obs, finite = task.finite_observation(obs, data.qpos, data.qvel)
         steps = info["ep_steps"] + 1
-        edge = stairs.last_riser_x(info["tread"], cfg.stairs, info["stairs"])
+        edges = stairs.flight_edges(info["height"], info["tread"], cfg.stairs, info["stairs"])
         v = task.judge_step(com_before, meas.com, meas.feet, goal, res.outcome == gait.FELL, finite,
-                            info["passed"], info["best_x"], steps, edge, cfg.task)
+                            info["passed"], info["best_x"], steps, edges, cfg.task)
         done = v.fell | v.success
         metrics = {f"reward/{n}": x for n, x in zip(task.StepReward._fields, v.terms)}
         metrics.update(success=v.success.astype(jnp.float32), fell=v.fell.astype(jnp.float32),
@@ -208,7 +208,7 @@ class StairClimbEnv(brax_base.Env):
                        stairs=info["stairs"].astype(jnp.float32), friction=info["friction"],
                        payload=info["payload"], com_x=v.com[0],
                        physics_steps=res.physics_steps.astype(jnp.float32))
-        info = {**info, "passed": v.passed, "best_x": v.best_x, "ep_steps": steps}
+        info = {**info, "passed": v.passed.astype(jnp.int32), "best_x": v.best_x, "ep_steps": steps}
         return state.replace(pipeline_state=data, obs=obs, reward=v.reward, done=done.astype(jnp.float32),
                              metrics=metrics, info=info)
 

@@ -60,6 +60,9 @@ class TaskConfig:
     progress_from: str = "best"  # "best" | "previous"
     forward_needs_progress: bool = True
     r_stair: float = 200.0  # eq. 6: r_stair / steps when all four feet have passed the stair
+    # On a flight, eq. 6 is paid for each stair the four feet pass ("each"), or once, for the top
+    # platform ("top"); on the paper's single stair the two are the same.
+    stair_bonus: str = "each"  # "each" | "top"
     max_steps: int = 120  # macro-steps per episode on the paper's course (target `course_m` ahead)
     course_m: float = 1.5  # [m] the paper's course: a longer one gets max_steps per course_m (`episode_limit`)
     success_tolerance: float = 0.0  # [m] CoM x >= target_x - tolerance counts as reaching it
@@ -67,6 +70,8 @@ class TaskConfig:
     def __post_init__(self):
         if self.progress_from not in ("best", "previous"):
             raise ValueError(f"progress_from must be 'best' or 'previous', got {self.progress_from!r}")
+        if self.stair_bonus not in ("each", "top"):
+            raise ValueError(f"stair_bonus must be 'each' or 'top', got {self.stair_bonus!r}")
 
 
 def episode_limit(cfg: TaskConfig, target_x: float) -> int:
@@ -125,10 +130,19 @@ def feet_on_top(feet, last_riser_x, top_z):
     return xp.all(past & high, axis=-1)
 
 
+def risers_passed(feet, edges):
+    """feet (..., 4, 3) [m], edges: `models.stairs.FlightEdges` (..., n) -> (...) int, the flight's
+    stairs that all four feet are past and above (`feet_on_top` of each stair's riser and top)."""
+    xp = xp_of(feet)
+    over = feet_on_top(feet[..., None, :, :], edges.riser_x, edges.top_z)
+    return xp.sum(over & edges.used, axis=-1)
+
+
 def step_reward(ref_x, com_after, goal, fell, passed_now, steps, cfg: TaskConfig) -> StepReward:
     """Reward terms of one macro-step, each (...). ref_x: (...) the x [m] progress counts from
-    (`progress_reference`); com_after (..., 3), goal (..., 3) [m]; `passed_now` (...): the feet passed
-    the stair in this step; steps (...): macro-steps taken in the episode so far, this one included."""
+    (`progress_reference`); com_after (..., 3), goal (..., 3) [m]; `passed_now` (...): the stairs eq. 6
+    pays for in this step (bool or count); steps (...): macro-steps taken in the episode so far, this
+    one included."""
     xp = xp_of(com_after)
     zero = 0.0 * com_after[..., 0]
     lateral = xp.where(xp.abs(com_after[..., 1] - goal[..., 1]) > cfg.y_tolerance, cfg.r_y, zero)
@@ -137,7 +151,7 @@ def step_reward(ref_x, com_after, goal, fell, passed_now, steps, cfg: TaskConfig
     if cfg.forward_needs_progress:
         forward = xp.where(stood_still, zero, forward)
     no_move = xp.where(stood_still, cfg.r_nm, zero)
-    stair = xp.where(passed_now, cfg.r_stair / xp.maximum(steps, 1), zero)
+    stair = xp.asarray(passed_now) * (cfg.r_stair / xp.maximum(steps, 1)) + zero
     return StepReward(fall=xp.where(fell, cfg.r_fall, zero), lateral=lateral, forward=forward,
                       no_move=no_move, stair=stair)
 
@@ -161,7 +175,7 @@ class Verdict(NamedTuple):
     fell: object  # () bool, the stable step fell or the physics blew up
     blowup: object  # () bool, non-finite state
     success: object  # () bool
-    passed: object  # () bool, all four feet have passed the stair (in this step or before)
+    passed: object  # () int, the most stairs of the flight all four feet have passed (this step or before)
     best_x: object  # () furthest CoM x of the episode so far [m]
 
 
@@ -171,23 +185,30 @@ def progress_reference(com_before, best_x, cfg: TaskConfig):
 
 
 def judge_step(com_before, com_after, feet, goal, step_fell, finite, passed_before, best_x, steps,
-               last_riser_x, cfg: TaskConfig) -> Verdict:
+               edges, cfg: TaskConfig) -> Verdict:
     """Rewards and termination of one macro-step. com_before/after (..., 3), feet (..., 4, 3), goal
     (..., 3) [m]; step_fell (...): the stable step's outcome was FELL; finite (...): the new state is all
-    finite; passed_before (...): the feet had passed the stair already; best_x (...): furthest CoM x so
-    far [m] (the start x at an episode's start); steps (...): macro-steps so far, this one included.
+    finite; passed_before (...) int: `Verdict.passed` of the step before (0 at an episode's start);
+    best_x (...): furthest CoM x so far [m] (the start x at an episode's start); steps (...): macro-steps
+    so far, this one included; edges: the flight's `models.stairs.FlightEdges` (..., n_steps).
     Leading dimensions are batch dimensions."""
     xp = xp_of(com_after, feet)
     blowup = xp.logical_not(xp.asarray(finite))
     com = xp.where(blowup[..., None], com_before, com_after)
     fell = xp.logical_or(step_fell, blowup)
-    on_top = xp.logical_and(feet_on_top(feet, last_riser_x, goal[..., 2]), xp.logical_not(blowup))
-    passed_now = xp.logical_and(on_top, xp.logical_not(passed_before))
+    passed_before = xp.asarray(passed_before).astype(int)
+    count = xp.where(blowup, 0, risers_passed(feet, edges))
+    flight = xp.sum(edges.used, axis=-1)
+    on_top = count >= flight  # past the last riser, on the top platform
+    if cfg.stair_bonus == "each":
+        passed_now = xp.maximum(count - passed_before, 0)
+    else:
+        passed_now = on_top & (passed_before < flight)
     terms = step_reward(progress_reference(com_before, best_x, cfg), com, goal, fell, passed_now, steps, cfg)
     success = xp.logical_and(reached_goal(com, goal, on_top, cfg), xp.logical_not(fell))
     reward = xp.where(blowup, cfg.r_fall, terms.total())
     return Verdict(terms=terms, reward=reward, com=com, fell=fell, blowup=blowup, success=success,
-                   passed=xp.logical_or(passed_before, on_top), best_x=xp.maximum(best_x, com[..., 0]))
+                   passed=xp.maximum(passed_before, count), best_x=xp.maximum(best_x, com[..., 0]))
 
 
 def step_to_action(leg, dx, dy, h, cfg: gait.StableStepConfig):

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -89,6 +90,22 @@ def last_riser_x(tread, cfg: StairsConfig, steps=None):
     """(...) x [m] of the flight's last riser (the top platform's edge)."""
     xp = xp_of(tread)
     return cfg.riser_x + (xp.asarray(course_steps(cfg, steps)) - 1) * xp.asarray(tread)
+
+
+class FlightEdges(NamedTuple):
+    """Where each stair of a flight is: per box, (..., n_steps) each (NumPy or JAX)."""
+
+    riser_x: object  # [m] x of the box's riser
+    top_z: object  # [m] height of its top
+    used: object  # bool: the box is a stair of the flight (the others are parked under the floor)
+
+
+def flight_edges(height, tread, cfg: StairsConfig, steps=None) -> FlightEdges:
+    """height, tread (...) [m], steps (...) or None (the scene's n_steps) -> the flight's `FlightEdges`."""
+    xp = xp_of(height, tread)
+    i = xp.arange(cfg.n_steps)
+    return FlightEdges(riser_x=risers_x(tread, cfg, steps), top_z=(i + 1) * xp.asarray(height)[..., None],
+                       used=i < xp.asarray(course_steps(cfg, steps))[..., None])
 
 
 def stair_mocap_pos(height, tread, cfg: StairsConfig, steps=None):

@@ -275,3 +275,32 @@ def test_a_flight_in_a_scene_with_more_boxes_runs_as_in_a_scene_of_its_own_lengt
         runs.append(np.array(traj))
     assert runs[0][-1][task.obs_slice("com")][0] > 0.5
     np.testing.assert_allclose(runs[0], runs[1], atol=1e-9)
+
+
+@pytest.mark.parametrize("bonus", ["each", "top"])
+def test_eq6_pays_each_stair_of_a_flight_once_or_only_the_top(bonus):
+    """Feet placed on a 3-step flight (tread 0.3, 10 cm): flat ground, on step 1, on step 2, back on
+    step 1, on the top platform."""
+    cfg = task.TaskConfig(stair_bonus=bonus)
+    layout = stairs.StairsConfig(n_steps=4, tread=0.3)
+    edges = stairs.flight_edges(0.1, 0.3, layout, 3)
+    goal = stairs.goal_position(0.1, layout, 0.3, 3)
+
+    def feet_at(x, z):
+        return np.array([[x + 0.05, 0.1, z], [x + 0.05, -0.1, z], [x, 0.1, z], [x, -0.1, z]])
+
+    places = [(0.3, 0.02), (0.6, 0.12), (0.9, 0.22), (0.6, 0.12), (1.3, 0.32)]
+    passed, paid, tops = 0, [], []
+    for k, (x, z) in enumerate(places, start=1):
+        com = np.array([x, 0.0, z + 0.25])
+        v = task.judge_step(com, com, feet_at(x, z), goal, False, True, passed, 0.0, 10 * k, edges, cfg)
+        passed = int(v.passed)
+        paid.append(round(float(v.terms.stair), 6))
+        tops.append(passed)
+    assert tops == [0, 1, 2, 2, 3]
+    if bonus == "each":
+        np.testing.assert_allclose(paid, [0.0, 200 / 20, 200 / 30, 0.0, 200 / 50], atol=1e-5)
+    else:
+        np.testing.assert_allclose(paid, [0.0, 0.0, 0.0, 0.0, 200 / 50], atol=1e-5)
+    with pytest.raises(ValueError, match="stair_bonus"):
+        task.TaskConfig(stair_bonus="all")

@@ -7,6 +7,7 @@ import pytest
 
 from jaxstep import gait, task
 from jaxstep.env import METRIC_NAMES, EnvConfig, StairClimbEnv, wrap_for_training
+from models import stairs
 
 STEP = gait.StableStepConfig()
 TASK = task.TaskConfig()
@@ -74,7 +75,7 @@ def test_progress_counts_from_the_furthest_x_so_rocking_earns_nothing():
         best, paid = xs[0], []
         for k in range(1, len(xs)):
             v = task.judge_step(np.array([xs[k - 1], 0, 0.27]), np.array([xs[k], 0, 0.27]), feet, goal, False, True,
-                                False, best, k, 0.5, cfg)
+                                0, best, k, stairs.flight_edges(0.1, 0.3, stairs.StairsConfig()), cfg)
             best = float(v.best_x)
             paid.append((float(v.terms.forward) > 0, float(v.terms.no_move)))
         return paid, best
