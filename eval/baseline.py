@@ -68,11 +68,8 @@ class EdgeAwareCrawl:
         -> (dx, h): (B,) each [m]."""
         xp = K.xp_of(foot_x)
         c, (lo, hi) = self.stairs_cfg, self.step_cfg.dx_range
-        if course is None:
-            risers = (c.riser_x + c.tread * xp.arange(c.n_steps))[None, :]
-        else:
-            risers = stairs.risers_x(xp.asarray(course[0]), c, xp.asarray(course[1]))  # (B, n_steps)
-        gaps = risers - foot_x[:, None]
+        tread, steps = (c.tread, None) if course is None else (xp.asarray(course[0]), xp.asarray(course[1]))
+        gaps = stairs.risers_x(tread, c, steps) - foot_x[:, None]  # (B, n_steps)
         gap = xp.min(xp.where(gaps > -self.over, gaps, xp.inf), axis=1)  # to the next riser; inf past the last
         far = gap - self.approach > self.dx - 0.02  # a normal step ends near or short of the waiting point
         closing = gap > self.approach + 0.03

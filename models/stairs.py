@@ -43,8 +43,9 @@ class StairsConfig:
 
     What changes per environment (in `Data`, no recompilation) is the step height, the tread and the
     number of steps actually used (a flight of k <= n_steps steps: the k-th box is the top platform, and
-    the boxes past it are parked `PARK_DEPTH` under the floor, out of reach). The target sits `target_past` past the flight's last
-    riser, on the top platform: the paper's single stair (riser at 0.5 m) puts it at x = 1.5 m."""
+    the boxes past it are parked `PARK_DEPTH` under the floor, out of reach). The target sits
+    `target_past` past the flight's last riser, on the top platform: the paper's single stair (riser at
+    0.5 m) puts it at x = 1.5 m."""
 
     n_steps: int = 1  # number of stair boxes; 1 is the paper's single stair onto a platform
     riser_x: float = 0.5  # [m] x of the first riser; the front feet start at x ~ 0.19 m
@@ -118,12 +119,9 @@ def stair_mocap_pos(height, tread, cfg: StairsConfig, steps=None):
     onto the last step instead would give every foot on the platform doubled contacts.
     """
     xp = xp_of(height, tread)
-    height = xp.asarray(height)
-    n = xp.asarray(course_steps(cfg, steps))
-    riser = risers_x(tread, cfg, steps)
-    i = xp.arange(cfg.n_steps)
-    top = xp.where(i < n[..., None], (i + 1) * height[..., None], -PARK_DEPTH)
-    box = xp.stack([riser + BOX_HALF_LENGTH, 0.0 * riser, top - BOX_HALF_HEIGHT], axis=-1)
+    edges = flight_edges(height, tread, cfg, steps)
+    top = xp.where(edges.used, edges.top_z, -PARK_DEPTH)
+    box = xp.stack([edges.riser_x + BOX_HALF_LENGTH, 0.0 * top, top - BOX_HALF_HEIGHT], axis=-1)
     target = goal_position(height, cfg, tread, steps)
     return xp.concatenate([box, target[..., None, :]], axis=-2)
 

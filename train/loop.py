@@ -323,14 +323,13 @@ def make_cpu_chunk(parts: SacParts, pool):
     between a jitted policy step and the jitted learner; `run_state.env` holds the envs' current
     observations. With `cfg.overlap`, each batched step's SGD updates run (JAX dispatches them
     asynchronously) while the workers step, so they draw from the buffer before that step's
-    transitions arrive; without it, as `make_chunk`: `observe_and_learn` after the step."""
+    transitions arrive; without it, as `make_chunk`: `observe`, then `learn`, after the step."""
     cfg = parts.cfg
 
     @jax.jit
     def act(ts, obs, key):
         return parts.make_policy((ts.normalizer_params, ts.policy_params))(obs, key)[0]
 
-    learn_after = jax.jit(lambda rs, tr, key: observe_and_learn(parts, rs, tr, key), donate_argnums=0)
     learn_now = jax.jit(lambda rs, key: learn(parts, rs, key), donate_argnums=0)
     store = jax.jit(lambda rs, tr: observe(parts, rs, tr), donate_argnums=0)
 
@@ -346,11 +345,9 @@ def make_cpu_chunk(parts: SacParts, pool):
                 rs, sgd_metrics, ready = learn_now(rs, k_sgd)  # returns at once; runs while the workers step
             out = pool.recv()
             transitions = cpu_transitions(obs, actions, out)
-            rs = rs._replace(env=jnp.asarray(out.obs, jnp.float32))  # its own buffer: rs is donated
-            if cfg.overlap:
-                rs = store(rs, transitions)
-            else:
-                rs, sgd_metrics, ready = learn_after(rs, transitions, k_sgd)
+            rs = store(rs._replace(env=jnp.asarray(out.obs, jnp.float32)), transitions)  # own buffer: rs is donated
+            if not cfg.overlap:
+                rs, sgd_metrics, ready = learn_now(rs, k_sgd)
             logs.append({"finished": out.finished, "sgd": sgd_metrics, "learned": ready,
                          "reward": np.mean(out.reward), "env": {k: np.mean(v) for k, v in out.metrics.items()}})
         return rs, jax.tree.map(lambda *x: np.stack([np.asarray(v) for v in x]), *logs)
