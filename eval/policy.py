@@ -3,7 +3,8 @@
 File layout (written by `train.export.export_policy`): arrays `w0, b0, ..., wK, bK` (the actor MLP,
 ReLU between layers), `obs_mean`, `obs_std` (Brax's running observation normaliser) and `header`,
 a JSON string: format name and version, observation/action layouts and sizes, the stable-step
-action ranges, the training configuration, seed and package versions. The deterministic action is
+action ranges, the frame the actor reads the observation in (`policy_input`: `jaxstep.task.policy_input`;
+absent in older files: the world frame), the training configuration, seed and package versions. The deterministic action is
 tanh of the first `action_size` outputs (the mode of Brax's tanh-normal).
 """
 
@@ -14,6 +15,8 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
+
+from jaxstep import task  # NumPy array functions: jaxstep.task imports no JAX
 
 FORMAT = "jaxstep-policy"
 VERSION = 1
@@ -32,11 +35,11 @@ class Policy:
         self.header = header
         self.action_size = int(header["action_size"])
         self.name = header.get("name", "sac")
+        spec = header.get("policy_input") or {"frame": "world"}
+        self.frame, self.goal_horizon = spec["frame"], float(spec.get("goal_horizon", 0.5))
 
     @classmethod
     def load(cls, path: str | Path, expect_obs_layout=None, expect_action_size=None) -> "Policy":
-        from jaxstep import task  # layouts only: jaxstep.task imports no JAX
-
         expect_obs_layout = expect_obs_layout or [list(x) for x in task.OBS_LAYOUT]
         expect_action_size = expect_action_size or task.ACTION_SIZE
         path = Path(path)
@@ -62,6 +65,9 @@ class Policy:
                                   f"this jaxstep's {expect_obs_layout}")
         if header.get("action_size") != expect_action_size:
             raise PolicyFileError(f"{path}: action size {header.get('action_size')}, expected {expect_action_size}")
+        frame = (header.get("policy_input") or {"frame": "world"}).get("frame")
+        if frame not in task.POLICY_FRAMES:
+            raise PolicyFileError(f"{path}: policy input frame {frame!r}, this jaxstep reads {task.POLICY_FRAMES}")
         n = int(header.get("n_layers", -1))
         try:
             weights = [arrays[f"w{i}"].astype(np.float64) for i in range(n)]
@@ -80,8 +86,12 @@ class Policy:
             raise PolicyFileError(f"{path}: non-finite parameters")
         return cls(weights, biases, mean, std, header)
 
+    def features(self, obs: np.ndarray) -> np.ndarray:
+        """The world-frame observation (..., obs_size) in the actor's frame (`jaxstep.task.policy_input`)."""
+        return task.policy_input(np.asarray(obs, dtype=np.float64), self.frame, self.goal_horizon)
+
     def logits(self, obs: np.ndarray) -> np.ndarray:
-        x = (np.asarray(obs, dtype=np.float64) - self.obs_mean) / self.obs_std
+        x = (self.features(obs) - self.obs_mean) / self.obs_std
         for i, (w, b) in enumerate(zip(self.weights, self.biases)):
             x = x @ w + b
             if i < len(self.weights) - 1:

@@ -32,6 +32,32 @@ def obs_slice(name: str) -> slice:
             return slice(start, start + width)
         start += width
     raise KeyError(f"no observation field {name!r}")
+
+
+# The frames a policy may read the observation in (`policy_input`); the environment always emits "world".
+POLICY_FRAMES = ("world", "body")
+
+
+def policy_input(obs, frame: str = "world", goal_horizon: float = 0.5):
+    """obs (..., OBS_SIZE) world-frame observation -> (..., OBS_SIZE) what the policy reads, same layout.
+
+    "world": the observation itself (the paper's section 3.6). "body": free of the position on the
+    course, so that every stair of a flight looks alike: goal - CoM with each component clipped to
+    [-goal_horizon, goal_horizon] [m] (a far goal reads the same on any course), CoM - mean foot tip [m]
+    (the CoM over its support, and the trunk's height above the feet), foot tips - CoM [m], forces as
+    they are. `frame` and `goal_horizon` are static."""
+    if frame == "world":
+        return obs
+    if frame != "body":
+        raise ValueError(f"frame must be one of {POLICY_FRAMES}, got {frame!r}")
+    xp = xp_of(obs)
+    goal, com = obs[..., obs_slice("goal")], obs[..., obs_slice("com")]
+    feet = xp.reshape(obs[..., obs_slice("feet")], obs.shape[:-1] + (4, 3))
+    rel_goal = xp.clip(goal - com, -goal_horizon, goal_horizon)
+    rel_feet = xp.reshape(feet - com[..., None, :], obs.shape[:-1] + (12,))
+    return xp.concatenate([rel_goal, com - feet.mean(axis=-2), rel_feet, obs[..., obs_slice("foot_forces")]], axis=-1)
+
+
 ACTION_LAYOUT = (
     ("leg", "[-1, 1] -> four equal bins: FR, FL, RR, RL"),
     ("dx", "[-1, 1] -> dx_range [m]"),

@@ -100,6 +100,27 @@ def test_observation_layout():
     assert np.all(task.observation(obs[:3], obs[3:6], feet, np.zeros(4))[18:] == 0)  # no force: no NaN
 
 
+def test_the_body_frame_is_the_same_anywhere_on_the_course_and_the_world_frame_is_the_observation():
+    rng = np.random.default_rng(0)
+    feet = np.array([[0.2, -0.1, 0.0], [0.2, 0.1, 0.02], [-0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]])
+    com = np.array([0.01, 0.0, 0.25])
+    forces = rng.uniform(1, 50, 4)
+    obs = task.observation(np.array([2.55, 0.0, 0.6]), com, feet, forces)
+    shift = np.array([0.6, 0.05, 0.3])  # two stairs further up the flight, the goal as far as ever
+    moved = task.observation(np.array([2.55, 0.0, 0.6]) + np.array([0.0, 0.05, 0.0]), com + shift, feet + shift, forces)
+    body, body_moved = task.policy_input(obs, "body", 0.5), task.policy_input(moved, "body", 0.5)
+    assert body.shape == obs.shape
+    np.testing.assert_allclose(body[3:], body_moved[3:], atol=1e-12)  # CoM over the feet, feet, forces
+    np.testing.assert_allclose(body[:3], [0.5, 0.0, 0.35])  # goal - CoM, x clipped to the horizon
+    np.testing.assert_allclose(body[3:6], com - feet.mean(axis=0))
+    np.testing.assert_allclose(body[6:18], (feet - com).ravel())
+    near = task.observation(com + np.array([0.2, -0.7, 0.05]), com, feet, forces)
+    np.testing.assert_allclose(task.policy_input(near, "body", 0.5)[:3], [0.2, -0.5, 0.05])
+    assert task.policy_input(obs, "world") is obs
+    with pytest.raises(ValueError, match="frame"):
+        task.policy_input(obs, "robot")
+
+
 def test_reset_and_step_jit_with_documented_shapes(env):
     state = jax.jit(env.reset)(jax.random.PRNGKey(0))
     assert state.obs.shape == (env.observation_size,) == (22,)

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from eval.policy import Policy, PolicyFileError
+from jaxstep import task
 from train.config import TrainConfig, parse_args
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -121,6 +122,29 @@ def test_exported_numpy_policy_matches_jax(tiny_parts, tmp_path):
     assert out.stdout.strip() == "ok", out.stderr
 
 
+def test_a_body_frame_policy_acts_in_numpy_and_in_the_mjx_sweep_as_in_training(tmp_path):
+    from brax.training.acme import running_statistics, specs
+
+    from eval.sweep import _jax_policy
+    from train import loop
+    from train.export import export_policy
+
+    cfg = TrainConfig(num_envs=2, hidden=32, layers=2, obs_frame="body", goal_horizon=0.4)
+    parts = loop.build(cfg, with_env=False)
+    params = parts.networks.policy_network.init(jax.random.PRNGKey(3))
+    obs = np.random.default_rng(0).normal(size=(64, 22)).astype(np.float32)
+    norm = loop.update_normalizer(cfg, running_statistics.init_state(specs.Array((22,), np.dtype("float32"))), obs)
+    np.testing.assert_allclose(np.asarray(norm.mean), task.policy_input(obs, "body", 0.4).mean(axis=0), atol=1e-5)
+    path = export_policy(tmp_path / "body.npz", norm, params, cfg, seed=0)
+    policy = Policy.load(path)
+    assert (policy.frame, policy.goal_horizon) == ("body", 0.4)
+    act_jax, _ = parts.make_policy((norm, params), deterministic=True)(obs, jax.random.PRNGKey(0))
+    np.testing.assert_allclose(policy.act(obs), np.asarray(act_jax), atol=1e-5)
+    np.testing.assert_allclose(np.asarray(_jax_policy(policy)(jax.numpy.asarray(obs), 0)), np.asarray(act_jax), atol=1e-5)
+    as_world = Policy(policy.weights, policy.biases, policy.obs_mean, policy.obs_std, {**policy.header, "policy_input": None})
+    assert as_world.frame == "world" and not np.allclose(as_world.act(obs), policy.act(obs), atol=1e-3)
+
+
 def test_bad_policy_files_are_refused_with_a_reason(tiny_parts, tmp_path):
     from train.export import export_policy
 
@@ -136,7 +160,8 @@ def test_bad_policy_files_are_refused_with_a_reason(tiny_parts, tmp_path):
         arrays = {k: z[k] for k in z.files}
     header = json.loads(str(arrays["header"]))
     for change, words in ((dict(version=99), "version"), (dict(format="other"), "format"),
-                          (dict(obs_layout=[["goal", 3, "m"]]), "observation layout")):
+                          (dict(obs_layout=[["goal", 3, "m"]]), "observation layout"),
+                          (dict(policy_input={"frame": "robot"}), "frame")):
         bad = tmp_path / "bad.npz"
         np.savez(bad, **{**arrays, "header": np.array(json.dumps({**header, **change}))})
         with pytest.raises(PolicyFileError, match=words):

@@ -8,6 +8,7 @@ import math
 from pathlib import Path
 
 from jaxstep.cli import ArgumentParser, fail, parse_bool
+from jaxstep.task import POLICY_FRAMES
 from models.stairs import FRICTION_LIMITS, MAX_FLIGHT, MAX_TREAD, MIN_TREAD, PAYLOAD_LIMITS, Physics
 
 
@@ -40,6 +41,8 @@ class TrainConfig:
     resume: bool = dataclasses.field(default=False, metadata={"help": "continue from the latest checkpoint in --out"})
     hidden: int = dataclasses.field(default=512, metadata={"help": "width of each hidden layer (paper: 512)"})
     layers: int = dataclasses.field(default=4, metadata={"help": "hidden layers of actor and critic (paper: 4)"})
+    obs_frame: str = dataclasses.field(default="world", metadata={"help": "frame the policy and critic read the observation in (jaxstep.task.policy_input): 'world' (the paper) or 'body' (goal, CoM and feet relative to the CoM, goal clipped to --goal-horizon: every stair of a flight looks alike)"})
+    goal_horizon: float = dataclasses.field(default=0.5, metadata={"help": "--obs-frame body: each component of goal - CoM is clipped to +-this [m]"})
     learning_rate: float = dataclasses.field(default=3e-4, metadata={"help": "Adam learning rate of actor and critic"})
     discounting: float = dataclasses.field(default=0.97, metadata={"help": "discount factor"})
     batch_size: int = dataclasses.field(default=512, metadata={"help": "transitions per gradient update"})
@@ -75,6 +78,10 @@ class TrainConfig:
                      "init_alpha", "demo_ratio", "r_fall", "checkpoint_minutes"):
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"--{name.replace('_', '-')} must be a finite number")
+        if self.obs_frame not in POLICY_FRAMES:
+            raise ValueError(f"--obs-frame must be one of {', '.join(POLICY_FRAMES)}, got {self.obs_frame!r}")
+        if not (math.isfinite(self.goal_horizon) and self.goal_horizon > 0):
+            raise ValueError(f"--goal-horizon must be > 0 m, got {self.goal_horizon}")
         if self.backend not in BACKENDS:
             raise ValueError(f"--backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
         if not 0 <= self.workers <= self.num_envs:

@@ -75,12 +75,26 @@ def make_env(cfg: TrainConfig) -> StairClimbEnv:
     return StairClimbEnv(env_config(cfg))
 
 
+def policy_input(cfg: TrainConfig, obs):
+    """The observation in the frame the networks read (`task.policy_input` with `cfg.obs_frame`)."""
+    return task.policy_input(obs, cfg.obs_frame, cfg.goal_horizon)
+
+
+def update_normalizer(cfg: TrainConfig, normalizer_params, obs):
+    """Brax's running statistics, over the networks' input (`policy_input`)."""
+    return running_statistics.update(normalizer_params, policy_input(cfg, obs))
+
+
 def make_networks(cfg: TrainConfig, obs_size: int, action_size: int) -> sac_networks.SACNetworks:
     """Actor and critic: `cfg.layers` hidden layers of `cfg.hidden`, ReLU (paper section 3.5); LayerNorm
-    in the critic with `cfg.critic_layer_norm`."""
+    in the critic with `cfg.critic_layer_norm`. Both read the observation in `cfg.obs_frame`, normalised."""
+
+    def preprocess(obs, normalizer_params):
+        return running_statistics.normalize(policy_input(cfg, obs), normalizer_params)
+
     return sac_networks.make_sac_networks(
         observation_size=obs_size, action_size=action_size,
-        preprocess_observations_fn=running_statistics.normalize,
+        preprocess_observations_fn=preprocess,
         hidden_layer_sizes=(cfg.hidden,) * cfg.layers, activation=linen.relu,
         q_network_layer_norm=cfg.critic_layer_norm)
 
@@ -172,8 +186,8 @@ def init_state(parts: SacParts, seed: int, env_state=None) -> RunState:
 def store_demonstrations(parts: SacParts, rs: RunState, transitions) -> RunState:
     """Demonstration transitions into the normaliser and into the demo buffer (or, without one, the
     online replay buffer)."""
-    ts = rs.training.replace(normalizer_params=running_statistics.update(rs.training.normalizer_params,
-                                                                         transitions.observation))
+    ts = rs.training.replace(normalizer_params=update_normalizer(parts.cfg, rs.training.normalizer_params,
+                                                                 transitions.observation))
     if parts.demo_replay is not None:
         return rs._replace(training=ts, demo=parts.demo_replay.insert(rs.demo, transitions))
     return rs._replace(training=ts, buffer=parts.replay.insert(rs.buffer, transitions))
@@ -231,7 +245,7 @@ def update(parts: SacParts, ts: TrainingState, buffer, demo, key):
 def observe(parts: SacParts, rs: RunState, transitions) -> RunState:
     """One batched env step's transitions into the normaliser and the replay buffer."""
     ts = rs.training.replace(
-        normalizer_params=running_statistics.update(rs.training.normalizer_params, transitions.observation),
+        normalizer_params=update_normalizer(parts.cfg, rs.training.normalizer_params, transitions.observation),
         env_steps=rs.training.env_steps + parts.cfg.num_envs)
     return rs._replace(training=ts, buffer=parts.replay.insert(rs.buffer, transitions))
 
