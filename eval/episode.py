@@ -24,6 +24,21 @@ class EpisodeConfig:
     task: task.TaskConfig = task.TaskConfig()
     start_xy_noise: float = 0.02  # [m] uniform perturbation of the start position
     start_yaw_noise: float = 0.03  # [rad] uniform perturbation of the start heading
+    friction: float | None = None  # sliding friction of feet, stairs and floor (None: the model's, 1.0)
+    payload: float = 0.0  # [kg] point mass on the trunk (`stairs.Physics`)
+
+    def __post_init__(self):
+        (f_lo, f_hi), (p_lo, p_hi) = stairs.FRICTION_LIMITS, stairs.PAYLOAD_LIMITS
+        if self.friction is not None and not f_lo <= self.friction <= f_hi:
+            raise ValueError(f"friction must be in [{f_lo}, {f_hi}], got {self.friction}")
+        if not p_lo <= self.payload <= p_hi:
+            raise ValueError(f"payload must be in [{p_lo}, {p_hi}] kg, got {self.payload}")
+
+    def physics(self, nominal_friction: float) -> tuple[float, float] | None:
+        """(friction, payload [kg]) of the episode, or None where both are the model's own."""
+        if self.friction is None and self.payload == 0.0:
+            return None
+        return (nominal_friction if self.friction is None else self.friction), self.payload
 
     @property
     def episode_steps(self) -> int:
@@ -238,6 +253,7 @@ def run_episodes(policy, scene: Scene, cfg: EpisodeConfig, seeds, batch: int = 1
     seeds = list(seeds)
     n = max(1, min(batch, len(seeds)))
     env = CpuTasks(scene, cfg, n)
+    nominal_friction = float(env.friction[0])
     records: dict[int, dict] = {}
     slots: list[tuple[int, _Episode] | None] = [None] * n
     obs = np.zeros((n, task.OBS_SIZE))
@@ -249,7 +265,7 @@ def run_episodes(policy, scene: Scene, cfg: EpisodeConfig, seeds, batch: int = 1
         if nxt is not None:
             k, seed = nxt
             xy, yaw = start_noise(cfg, seed)
-            obs[i] = env.reset(i, cfg.height, xy, yaw)
+            obs[i] = env.reset(i, cfg.height, xy, yaw, physics=cfg.physics(nominal_friction))
             slots[i] = (k, _Episode(seed, float(env.com[i, 0])))
 
     for i in range(n):

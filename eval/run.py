@@ -29,11 +29,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--stairs", type=int, default=1, help=f"number of steps of the flight (1 to {stairs.MAX_FLIGHT})")
     p.add_argument("--tread", type=float, default=0.3,
                    help=f"tread of the flight [m] ({stairs.MIN_TREAD} to {stairs.MAX_TREAD}); the target is 1 m past the last riser")
+    add_physics_flags(p)
     p.add_argument("--episodes", type=int, default=100, help="number of episodes")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode")
     p.add_argument("--json", dest="json_out", default=None, help="write the results to this JSON file")
     add_worker_flags(p)
     return p
+
+
+def add_physics_flags(p: argparse.ArgumentParser, frictions: bool = False) -> None:
+    """--friction (or, `frictions`, a comma list --frictions) and --payload, shared by the evaluation tools."""
+    lo, hi = stairs.FRICTION_LIMITS
+    if frictions:
+        p.add_argument("--frictions", default="", help=f"comma list of sliding frictions of feet, stairs and floor "
+                       f"({lo} to {hi}; '': the model's, 1.0); several give a heat map over (height x friction)")
+    else:
+        p.add_argument("--friction", type=float, default=None,
+                       help=f"sliding friction of feet, stairs and floor ({lo} to {hi}; default: the model's, 1.0)")
+    p.add_argument("--payload", type=float, default=0.0,
+                   help=f"point mass on the trunk [kg] ({stairs.PAYLOAD_LIMITS[0]:g} to {stairs.PAYLOAD_LIMITS[1]:g}; the robot is 12.5 kg)")
 
 
 def add_worker_flags(p: argparse.ArgumentParser) -> None:
@@ -99,12 +113,13 @@ def main(argv=None) -> int:
         scfg = stairs.StairsConfig(n_steps=args.stairs, tread=args.tread)
         if not 0.0 <= args.height <= scfg.max_height:
             raise ValueError(f"--height must be in [0, {scfg.max_height}] m, got {args.height}")
+        cfg = episode.EpisodeConfig(height=args.height, stairs=scfg, friction=args.friction, payload=args.payload)
         policy = load_policy(args.policy, scfg)
     except (ValueError, OSError) as e:
         return fail(e)
-    cfg = episode.EpisodeConfig(height=args.height, stairs=scfg)
     result = evaluate(policy, cfg, args.episodes, args.seed, args.workers, args.progress)
     summary = {"policy": args.policy, "height": args.height, "stairs": args.stairs, "tread": args.tread,
+               "friction": args.friction, "payload": args.payload,
                **{k: result[k] for k in ("episodes", "success_rate", "falls", "mean_steps")}}
     print(json.dumps(summary))
     if args.json_out:

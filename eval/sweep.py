@@ -17,13 +17,15 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from eval import baseline, episode, parallel
-from eval.run import POLICY_HELP, SCRIPTED, add_worker_flags, load_policy, scripted, scripted_policies
+from eval.run import (POLICY_HELP, SCRIPTED, add_physics_flags, add_worker_flags, load_policy, scripted,
+                      scripted_policies)
 from jaxstep.cli import ArgumentParser, fail, require_positive
 from models import stairs
 
@@ -56,19 +58,35 @@ def parse_flights(text: str) -> list[int]:
     return flights
 
 
-def _row(name, height, layout: stairs.StairsConfig, records):
-    s = episode.summarize(records)
+def parse_frictions(text: str) -> list[float | None]:
+    """'' -> [None] (the model's friction); '0.5,1' -> [0.5, 1.0] (sliding frictions swept)."""
+    if not text:
+        return [None]
+    try:
+        frictions = [float(x) for x in text.split(",")]
+    except ValueError:
+        raise ValueError(f"--frictions: expected a comma list of frictions, got {text!r}") from None
+    lo, hi = stairs.FRICTION_LIMITS
+    if not all(lo <= f <= hi for f in frictions):
+        raise ValueError(f"--frictions: each friction lies in [{lo}, {hi}], got {text!r}")
+    return frictions
+
+
+def _row(name, height, cfg: episode.EpisodeConfig, records):
+    s, layout = episode.summarize(records), cfg.stairs
     return {"policy": name, "height": float(height), "stairs": layout.n_steps, "tread": layout.tread,
+            "friction": stairs.NOMINAL_FRICTION if cfg.friction is None else cfg.friction, "payload": cfg.payload,
             "episodes": s["episodes"], "success_rate": s["success_rate"], "falls": s["falls"],
             "mean_steps": s["mean_steps"]}
 
 
-def sweep_cpu(policy, heights, episodes: int, seed: int, layout: stairs.StairsConfig, workers: int = 1,
+def sweep_cpu(policy, heights, episodes: int, seed: int, base: episode.EpisodeConfig, workers: int = 1,
               progress: bool = False) -> list[dict]:
-    jobs = [(policy, episode.EpisodeConfig(height=float(h), stairs=layout), range(seed, seed + episodes))
-            for h in heights]
+    """Each height of `heights` on the course and physics of `base`, on the batched CPU twin."""
+    cfgs = [dataclasses.replace(base, height=float(h)) for h in heights]
+    jobs = [(policy, c, range(seed, seed + episodes)) for c in cfgs]
     results = parallel.run_jobs(jobs, workers, progress, desc=f"sweep {policy.name}")
-    return [_row(policy.name, h, layout, records) for h, records in zip(heights, results)]
+    return [_row(policy.name, h, c, records) for h, c, records in zip(heights, cfgs, results)]
 
 
 def _jax_policy(policy):
@@ -93,22 +111,29 @@ def _jax_policy(policy):
     return act
 
 
-def sweep_mjx(policy, heights, episodes: int, seed: int, layout: stairs.StairsConfig, workers: int = 1,
+def sweep_mjx(policy, heights, episodes: int, seed: int, base: episode.EpisodeConfig, workers: int = 1,
               progress: bool = False) -> list[dict]:
-    """All (height, episode) pairs as one vmapped MJX batch (`workers` and `progress` are for the CPU backend)."""
+    """All (height, episode) pairs on the course and physics of `base` as one vmapped MJX batch
+    (`workers` and `progress` are for the CPU backend)."""
     import jax
     import jax.numpy as jnp
 
     from jaxstep.env import EnvConfig, StairClimbEnv
 
-    env = StairClimbEnv(EnvConfig(height_min=0.0, height_max=float(max(heights)), stairs=layout))
-    cfgs = [episode.EpisodeConfig(height=float(h), stairs=layout) for h in heights]
+    layout = base.stairs
+    fixed = base.physics(stairs.NOMINAL_FRICTION)
+    physics = stairs.Physics() if fixed is None else stairs.Physics(friction=(fixed[0],) * 2, payload=(fixed[1],) * 2)
+    env = StairClimbEnv(EnvConfig(height_min=0.0, height_max=float(max(heights)), stairs=layout, physics=physics))
+    ph = env.nominal_physics() if fixed is None else {"friction": jnp.float32(fixed[0]), "payload": jnp.float32(fixed[1])}
+    model = env.episode_model(ph)
+    cfgs = [dataclasses.replace(base, height=float(h)) for h in heights]
     noise = [episode.start_noise(c, seed + i) for c in cfgs for i in range(episodes)]
     xy = jnp.asarray(np.array([n[0] for n in noise]), jnp.float32)
     yaw = jnp.asarray(np.array([n[1] for n in noise]), jnp.float32)
     hs = jnp.asarray(np.repeat(heights, episodes), jnp.float32)
     keys = jax.random.split(jax.random.PRNGKey(seed), len(noise))
-    state = jax.jit(jax.vmap(lambda a, b, h, k: env.state_from(env.start_data_at(a, b, h), h, k)))(xy, yaw, hs, keys)
+    state = jax.jit(jax.vmap(lambda a, b, h, k: env.state_from(env.start_data_at(a, b, h, model=model), h, k,
+                                                                physics=ph)))(xy, yaw, hs, keys)
     act = _jax_policy(policy)
     step_fn = jax.jit(lambda s, k: jax.vmap(env.step)(s, act(s.obs, k)))
     n = len(noise)
@@ -128,7 +153,7 @@ def sweep_mjx(policy, heights, episodes: int, seed: int, layout: stairs.StairsCo
         sl = slice(j * episodes, (j + 1) * episodes)
         records = [{"success": bool(a), "fell": bool(b), "steps": int(c)} for a, b, c in
                    zip(success[sl], fell[sl], steps[sl])]
-        rows.append(_row(policy.name, h, layout, records))
+        rows.append(_row(policy.name, h, cfgs[j], records))
     return rows
 
 
@@ -139,7 +164,7 @@ def plot(rows: list[dict], path: Path, train_range=(0.05, 0.15)) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    if len({r["stairs"] for r in rows}) > 1:
+    if len({(r["stairs"], r["friction"]) for r in rows}) > 1:
         return heat_map(rows, path, plt)
     fig, ax = plt.subplots(figsize=(7, 3.8))
     ax.axvspan(100 * train_range[0], 100 * train_range[1], color="0.9", label="training heights")
@@ -156,26 +181,34 @@ def plot(rows: list[dict], path: Path, train_range=(0.05, 0.15)) -> None:
     plt.close(fig)
 
 
+def grid_axis(rows: list[dict]) -> str:
+    """The row field besides the height that the sweep varies: 'stairs' or 'friction' ('stairs' if neither)."""
+    return "friction" if len({r["friction"] for r in rows}) > 1 else "stairs"
+
+
 def heat_map(rows: list[dict], path: Path, plt) -> None:
-    """Success [%] over (height x number of steps), one panel per policy, each cell labelled."""
+    """Success [%] over (height x number of steps, or x friction), one panel per policy, each cell labelled."""
     names = list(dict.fromkeys(r["policy"] for r in rows))
     heights = sorted({r["height"] for r in rows})
-    flights = sorted({r["stairs"] for r in rows})
+    axis = grid_axis(rows)
+    flights = sorted({r[axis] for r in rows})
     fig, axes = plt.subplots(1, len(names), figsize=(1.5 + 0.7 * len(heights) * len(names), 1.6 + 0.5 * len(flights)),
                              squeeze=False, sharey=True)
     for ax, name in zip(axes[0], names):
         grid = np.full((len(flights), len(heights)), np.nan)
         for r in rows:
             if r["policy"] == name:
-                grid[flights.index(r["stairs"]), heights.index(r["height"])] = 100 * r["success_rate"]
+                grid[flights.index(r[axis]), heights.index(r["height"])] = 100 * r["success_rate"]
         im = ax.imshow(grid, origin="lower", cmap="RdYlGn", vmin=0, vmax=100, aspect="auto")
         for (i, j), v in np.ndenumerate(grid):
             if np.isfinite(v):
                 ax.text(j, i, f"{v:.0f}", ha="center", va="center", fontsize=7)
         ax.set_xticks(range(len(heights)), [f"{100 * h:g}" for h in heights], fontsize=7)
-        ax.set_yticks(range(len(flights)), [str(n) for n in flights])
+        ax.set_yticks(range(len(flights)), [f"{n:g}" for n in flights])
         ax.set(xlabel="stair height [cm]", title=f"{name}: success [%]")
-    axes[0][0].set_ylabel(f"steps of the flight (tread {rows[0]['tread']:g} m)")
+    r0 = rows[0]
+    axes[0][0].set_ylabel(f"steps of the flight (tread {r0['tread']:g} m)" if axis == "stairs" else
+                          f"sliding friction ({r0['stairs']} step(s), payload {r0['payload']:g} kg)")
     fig.colorbar(im, ax=axes[0].tolist(), label="success [%]", shrink=0.9)
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
@@ -190,6 +223,7 @@ def main(argv=None) -> int:
     p.add_argument("--stairs", default="1", help=f"comma list of flight lengths (1 to {stairs.MAX_FLIGHT} steps); "
                    "several give a heat map over (height x steps)")
     p.add_argument("--tread", type=float, default=0.3, help=f"tread of the flights [m] ({stairs.MIN_TREAD} to {stairs.MAX_TREAD})")
+    add_physics_flags(p, frictions=True)
     p.add_argument("--episodes", type=int, default=20, help="episodes per height (per cell)")
     p.add_argument("--backend", choices=("mjx", "cpu"), default="mjx")
     p.add_argument("--seed", type=int, default=0)
@@ -199,6 +233,11 @@ def main(argv=None) -> int:
     try:
         heights = parse_heights(args.heights)
         layouts = [stairs.StairsConfig(n_steps=n, tread=args.tread) for n in parse_flights(args.stairs)]
+        frictions = parse_frictions(args.frictions)
+        if len(layouts) > 1 and len(frictions) > 1:
+            raise ValueError("--stairs and --frictions: a heat map varies one of them, give the other one value")
+        bases = [episode.EpisodeConfig(stairs=layout, friction=f, payload=args.payload)
+                 for layout in layouts for f in frictions]
         require_positive("--episodes", args.episodes)
         require_positive("--workers", args.workers)
         policy = load_policy(args.policy, layouts[0])
@@ -207,13 +246,13 @@ def main(argv=None) -> int:
         return fail(e)
     run = sweep_mjx if args.backend == "mjx" else sweep_cpu
     rows = []
-    for layout in layouts:  # the scripted crawls are told each flight's risers; a learnt policy is blind
-        own = scripted(args.policy, layout) if args.policy in SCRIPTED else policy  # a policy file is read once
-        pols = [own] + scripted_policies(args.compare, args.policy, layout)
-        rows += [r for pol in pols for r in run(pol, heights, args.episodes, args.seed, layout, args.workers,
+    for base in bases:  # the scripted crawls are told each flight's risers; a learnt policy is blind
+        own = scripted(args.policy, base.stairs) if args.policy in SCRIPTED else policy  # a policy file is read once
+        pols = [own] + scripted_policies(args.compare, args.policy, base.stairs)
+        rows += [r for pol in pols for r in run(pol, heights, args.episodes, args.seed, base, args.workers,
                                                  args.progress)]
     order = list(dict.fromkeys(r["policy"] for r in rows))  # the policy first, then the crawls
-    rows.sort(key=lambda r: (order.index(r["policy"]), r["stairs"], r["height"]))
+    rows.sort(key=lambda r: (order.index(r["policy"]), r["stairs"], r["friction"], r["height"]))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "sweep.csv", "w", newline="") as f:
@@ -223,7 +262,8 @@ def main(argv=None) -> int:
     tc = getattr(policy, "header", {}).get("train_config", {})
     plot(rows, out / "sweep.png", (tc.get("height_min", 0.05), tc.get("height_max", 0.15)))
     for r in rows:
-        print(f"{r['policy']:>10} {100 * r['height']:5.1f} cm x {r['stairs']:2d}  success {100 * r['success_rate']:5.1f} %  "
+        print(f"{r['policy']:>10} {100 * r['height']:5.1f} cm x {r['stairs']:2d}  mu {r['friction']:4.2f}  "
+              f"+{r['payload']:g} kg  success {100 * r['success_rate']:5.1f} %  "
               f"falls {r['falls']}/{r['episodes']}")
     print(f"wrote {out / 'sweep.csv'} and {out / 'sweep.png'}")
     return 0

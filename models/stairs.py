@@ -34,6 +34,7 @@ PARK_DEPTH = 1.0  # [m] how far under the floor the top of a box unused by the e
 MAX_FLIGHT = 10  # most steps a flight may have (the range tested)
 MIN_TREAD, MAX_TREAD = 0.2, 0.6  # [m] treads a flight may have (the robot's stance is ~0.4 m long)
 FRICTION_LIMITS = (0.05, 3.0)  # sliding friction a randomised episode may draw
+NOMINAL_FRICTION = 1.0  # sliding friction of feet, stairs and floor in the model as built (quadruped.xml)
 PAYLOAD_LIMITS = (0.0, 10.0)  # [kg] trunk payload a randomised episode may draw
 
 

@@ -149,8 +149,10 @@ def test_bad_course_ranges_exit_2_with_one_line(args, words, tmp_path, capsys):
 @pytest.mark.parametrize("tool, args", [
     ("eval.run", ["--stairs", "11"]), ("eval.run", ["--tread", "0.1"]),
     ("eval.sweep", ["--stairs", "1,0"]), ("eval.sweep", ["--stairs", "two"]),
+    ("eval.run", ["--friction", "0"]), ("eval.run", ["--payload", "11"]), ("eval.sweep", ["--frictions", "0.5,4"]),
+    ("eval.sweep", ["--frictions", "slippery"]), ("eval.sweep", ["--stairs", "1,2", "--frictions", "0.5,1"]),
 ])
-def test_eval_tools_refuse_bad_flights_with_one_line(tool, args):
+def test_eval_tools_refuse_bad_flights_and_physics_with_one_line(tool, args):
     res = subprocess.run([sys.executable, "-m", tool, "--policy", "baseline", *args], cwd=ROOT,
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
@@ -160,8 +162,8 @@ def test_a_flight_runs_the_same_in_the_cpu_twin_and_mjx():
     layout = stairs.StairsConfig(n_steps=3, tread=0.3)
     pol = baseline.EdgeAwareCrawl(stairs_cfg=layout)  # told where the three risers are
     heights = np.array([0.10])
-    cpu = sweep.sweep_cpu(pol, heights, episodes=2, seed=1, layout=layout)
-    mjx = sweep.sweep_mjx(pol, heights, episodes=2, seed=1, layout=layout)
+    cpu = sweep.sweep_cpu(pol, heights, episodes=2, seed=1, base=episode.EpisodeConfig(stairs=layout))
+    mjx = sweep.sweep_mjx(pol, heights, episodes=2, seed=1, base=episode.EpisodeConfig(stairs=layout))
     assert cpu[0]["success_rate"] == mjx[0]["success_rate"] == 1.0  # all three steps, to a target at x = 2.1 m
     assert mjx[0]["mean_steps"] == pytest.approx(cpu[0]["mean_steps"], abs=2)
 
@@ -173,7 +175,7 @@ def test_the_sweep_draws_a_heat_map_over_height_and_flight_length(tmp_path):
                          timeout=600)
     assert res.returncode == 0, res.stderr
     lines = (tmp_path / "sweep.csv").read_text().splitlines()
-    assert lines[0] == "policy,height,stairs,tread,episodes,success_rate,falls,mean_steps"
+    assert lines[0] == "policy,height,stairs,tread,friction,payload,episodes,success_rate,falls,mean_steps"
     assert [tuple(r.split(",")[1:3]) for r in lines[1:]] == [("0.06", "1"), ("0.12", "1"), ("0.06", "2"), ("0.12", "2")]
     assert (tmp_path / "sweep.png").stat().st_size > 0
 

@@ -13,15 +13,26 @@ from models import stairs
 from tests.test_train import ROOT
 
 
-def test_sweep_backends_agree_for_the_scripted_baseline():
+def test_sweep_backends_agree_for_the_scripted_baseline_on_set_physics():
     heights = np.array([0.07, 0.15])
     pol = baseline.BaselinePolicy()
-    layout = stairs.StairsConfig()
-    cpu = sweep.sweep_cpu(pol, heights, episodes=2, seed=3, layout=layout)
-    mjx = sweep.sweep_mjx(pol, heights, episodes=2, seed=3, layout=layout)
-    key = [(r["height"], r["success_rate"], r["falls"]) for r in cpu]
-    assert key == [(r["height"], r["success_rate"], r["falls"]) for r in mjx]
+    base = episode.EpisodeConfig(friction=0.7, payload=3.0)  # less grip, a heavier trunk: slower than nominal
+    cpu = sweep.sweep_cpu(pol, heights, episodes=2, seed=3, base=base)
+    mjx = sweep.sweep_mjx(pol, heights, episodes=2, seed=3, base=base)
+    key = [(r["height"], r["friction"], r["payload"], r["success_rate"], r["falls"]) for r in cpu]
+    assert key == [(r["height"], r["friction"], r["payload"], r["success_rate"], r["falls"]) for r in mjx]
     assert cpu[0]["success_rate"] == 1.0 and cpu[1]["success_rate"] == 0.0  # both outcomes are exercised
+    assert mjx[0]["mean_steps"] == pytest.approx(cpu[0]["mean_steps"], abs=2)
+    nominal = sweep.sweep_cpu(pol, heights[:1], episodes=2, seed=3, base=episode.EpisodeConfig())
+    assert nominal[0]["mean_steps"] < cpu[0]["mean_steps"] - 4  # the set physics are in the episodes
+
+
+def test_a_slippery_stair_makes_the_crawl_fall_where_it_climbs_on_the_nominal_one():
+    pol, h = baseline.BaselinePolicy(), np.array([0.07])
+    slippery = sweep.sweep_cpu(pol, h, episodes=2, seed=0, base=episode.EpisodeConfig(friction=0.3))
+    nominal = sweep.sweep_cpu(pol, h, episodes=2, seed=0, base=episode.EpisodeConfig())
+    assert (slippery[0]["friction"], slippery[0]["falls"]) == (0.3, 2)
+    assert (nominal[0]["friction"], nominal[0]["success_rate"]) == (stairs.NOMINAL_FRICTION, 1.0)
 
 
 def test_edge_aware_crawl_acts_the_same_in_numpy_and_in_jit():
@@ -66,9 +77,21 @@ def test_sweep_cli_writes_csv_and_plot(tmp_path):
                          cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     lines = (tmp_path / "sweep.csv").read_text().splitlines()
-    assert lines[0] == "policy,height,stairs,tread,episodes,success_rate,falls,mean_steps"
-    assert [row.split(",")[:5] for row in lines[1:]] == [["baseline", "0.07", "1", "0.3", "1"],
-                                                         ["edge-aware", "0.07", "1", "0.3", "1"]]
+    assert lines[0] == "policy,height,stairs,tread,friction,payload,episodes,success_rate,falls,mean_steps"
+    assert [row.split(",")[:7] for row in lines[1:]] == [["baseline", "0.07", "1", "0.3", "1.0", "0.0", "1"],
+                                                         ["edge-aware", "0.07", "1", "0.3", "1.0", "0.0", "1"]]
+    assert (tmp_path / "sweep.png").stat().st_size > 0
+
+
+def test_the_sweep_draws_a_heat_map_over_height_and_friction(tmp_path):
+    res = subprocess.run([sys.executable, "-m", "eval.sweep", "--policy", "baseline", "--compare", "",
+                          "--heights", "0.07", "--frictions", "0.3,1.0", "--payload", "1", "--episodes", "1",
+                          "--backend", "cpu", "--out", str(tmp_path)], cwd=ROOT, capture_output=True, text=True,
+                         timeout=300)
+    assert res.returncode == 0, res.stderr
+    lines = (tmp_path / "sweep.csv").read_text().splitlines()
+    assert [r.split(",")[:6] for r in lines[1:]] == [["baseline", "0.07", "1", "0.3", "0.3", "1.0"],
+                                                     ["baseline", "0.07", "1", "0.3", "1.0", "1.0"]]
     assert (tmp_path / "sweep.png").stat().st_size > 0
 
 

@@ -22,6 +22,13 @@ def test_robot_is_go1_sized():
     assert all(m.geom_contype[m.geom(n).id] == 0 for n in colliding)
 
 
+def test_feet_stairs_and_floor_have_the_nominal_friction():
+    m = stairs.build_model(stairs.StairsConfig(n_steps=2))
+    ids = stairs.SceneIds.from_model(m, 2)
+    geoms = np.concatenate([ids.foot_geoms, ids.stair_geoms, [ids.floor_geom]])
+    np.testing.assert_array_equal(m.geom_friction[geoms, 0], stairs.NOMINAL_FRICTION)
+
+
 def test_keyframe_targets_are_the_ik_stance():
     m = stairs.build_model()
     key = m.key("stand")
