@@ -42,11 +42,11 @@ def policy_input(obs, frame: str = "world", goal_horizon: float = 0.5):
     """obs (..., OBS_SIZE) world-frame observation -> (..., OBS_SIZE) what the policy reads, same layout.
 
     "world": the observation itself (the paper's section 3.6). "body": free of the position on the
-    course, so that every stair of a flight looks alike: the goal's horizontal offset from the CoM, each
-    component clipped to [-goal_horizon, goal_horizon] [m] (a far goal reads the same on any course),
-    and 0 for its height (the height still to climb would tell a flight from a single stair before the
-    first riser); CoM - mean foot tip [m] (the CoM over its support, and the trunk's height above the
-    feet); foot tips - CoM [m]; forces as they are. `frame` and `goal_horizon` are static."""
+    course, so that every stair of a flight looks alike: goal - CoM with each component clipped to
+    [-goal_horizon, goal_horizon] [m] (a far goal reads the same on any course; its height, the climb
+    still ahead, stays: without it a CPU run learnt neither stairs nor flights, docs/RESULTS.md);
+    CoM - mean foot tip [m] (the CoM over its support, and the trunk's height above the feet); foot
+    tips - CoM [m]; forces as they are. `frame` and `goal_horizon` are static."""
     if frame == "world":
         return obs
     if frame != "body":
@@ -54,7 +54,7 @@ def policy_input(obs, frame: str = "world", goal_horizon: float = 0.5):
     xp = xp_of(obs)
     goal, com = obs[..., obs_slice("goal")], obs[..., obs_slice("com")]
     feet = xp.reshape(obs[..., obs_slice("feet")], obs.shape[:-1] + (4, 3))
-    rel_goal = xp.clip(goal - com, -goal_horizon, goal_horizon) * xp.asarray([1.0, 1.0, 0.0])
+    rel_goal = xp.clip(goal - com, -goal_horizon, goal_horizon)
     rel_feet = xp.reshape(feet - com[..., None, :], obs.shape[:-1] + (12,))
     return xp.concatenate([rel_goal, com - feet.mean(axis=-2), rel_feet, obs[..., obs_slice("foot_forces")]], axis=-1)
 

@@ -111,11 +111,11 @@ def test_the_body_frame_is_the_same_anywhere_on_the_course_and_the_world_frame_i
     body, body_moved = task.policy_input(obs, "body", 0.5), task.policy_input(moved, "body", 0.5)
     assert body.shape == obs.shape
     np.testing.assert_allclose(body[3:], body_moved[3:], atol=1e-12)  # CoM over the feet, feet, forces
-    np.testing.assert_allclose(body[:3], [0.5, 0.0, 0.0])  # goal - CoM, x clipped to the horizon, no height
+    np.testing.assert_allclose(body[:3], [0.5, 0.0, 0.35])  # goal - CoM, x clipped to the horizon
     np.testing.assert_allclose(body[3:6], com - feet.mean(axis=0))
     np.testing.assert_allclose(body[6:18], (feet - com).ravel())
     near = task.observation(com + np.array([0.2, -0.7, 0.05]), com, feet, forces)
-    np.testing.assert_allclose(task.policy_input(near, "body", 0.5)[:3], [0.2, -0.5, 0.0])
+    np.testing.assert_allclose(task.policy_input(near, "body", 0.5)[:3], [0.2, -0.5, 0.05])
     assert task.policy_input(obs, "world") is obs
     with pytest.raises(ValueError, match="frame"):
         task.policy_input(obs, "robot")
