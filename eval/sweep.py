@@ -192,7 +192,7 @@ def heat_map(rows: list[dict], path: Path, plt) -> None:
     heights = sorted({r["height"] for r in rows})
     axis = grid_axis(rows)
     flights = sorted({r[axis] for r in rows})
-    fig, axes = plt.subplots(1, len(names), figsize=(1.5 + 0.7 * len(heights) * len(names), 1.6 + 0.5 * len(flights)),
+    fig, axes = plt.subplots(1, len(names), figsize=(1.5 + max(0.7 * len(heights), 2.6) * len(names), 1.6 + 0.5 * len(flights)),
                              squeeze=False, sharey=True)
     for ax, name in zip(axes[0], names):
         grid = np.full((len(flights), len(heights)), np.nan)
