@@ -12,6 +12,7 @@ from eval import baseline, episode, sweep
 from jaxstep import task
 from jaxstep.env import EnvConfig, StairClimbEnv, wrap_for_training
 from models import stairs
+from tests.test_eval_tools import run_sweep_cli
 from tests.test_train import ROOT, expect_one_line_exit_2
 from train.config import TrainConfig
 
@@ -169,15 +170,9 @@ def test_a_flight_runs_the_same_in_the_cpu_twin_and_mjx():
 
 
 def test_the_sweep_draws_a_heat_map_over_height_and_flight_length(tmp_path):
-    res = subprocess.run([sys.executable, "-m", "eval.sweep", "--policy", "baseline", "--compare", "",
-                          "--heights", "0.06,0.12", "--stairs", "1,2", "--episodes", "1", "--backend", "cpu",
-                          "--workers", "2", "--out", str(tmp_path)], cwd=ROOT, capture_output=True, text=True,
-                         timeout=600)
-    assert res.returncode == 0, res.stderr
-    lines = (tmp_path / "sweep.csv").read_text().splitlines()
-    assert lines[0] == "policy,height,stairs,tread,friction,payload,episodes,success_rate,falls,mean_steps"
-    assert [tuple(r.split(",")[1:3]) for r in lines[1:]] == [("0.06", "1"), ("0.12", "1"), ("0.06", "2"), ("0.12", "2")]
-    assert (tmp_path / "sweep.png").stat().st_size > 0
+    rows = run_sweep_cli(tmp_path, "--compare", "", "--heights", "0.06,0.12", "--stairs", "1,2", "--episodes", "1",
+                         "--workers", "2", timeout=600)
+    assert [tuple(r[1:3]) for r in rows] == [("0.06", "1"), ("0.12", "1"), ("0.06", "2"), ("0.12", "2")]
 
 
 # --- physics drawn per episode ------------------------------------------------------------------

@@ -71,28 +71,29 @@ def test_sweep_rejects_an_unknown_compare_policy(capsys):
     assert "--compare" in capsys.readouterr().err
 
 
-def test_sweep_cli_writes_csv_and_plot(tmp_path):
-    res = subprocess.run([sys.executable, "-m", "eval.sweep", "--policy", "baseline", "--heights", "0.07",
-                          "--episodes", "1", "--backend", "cpu", "--out", str(tmp_path)],
-                         cwd=ROOT, capture_output=True, text=True, timeout=300)
+def run_sweep_cli(out, *args, timeout=300) -> list[list[str]]:
+    """`python -m eval.sweep --policy baseline --backend cpu --out OUT ARGS...`: checks its exit status,
+    header and plot; returns the rows of sweep.csv, split at the commas."""
+    res = subprocess.run([sys.executable, "-m", "eval.sweep", "--policy", "baseline", "--backend", "cpu",
+                          "--out", str(out), *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout)
     assert res.returncode == 0, res.stderr
-    lines = (tmp_path / "sweep.csv").read_text().splitlines()
+    lines = (out / "sweep.csv").read_text().splitlines()
     assert lines[0] == "policy,height,stairs,tread,friction,payload,episodes,success_rate,falls,mean_steps"
-    assert [row.split(",")[:7] for row in lines[1:]] == [["baseline", "0.07", "1", "0.3", "1.0", "0.0", "1"],
-                                                         ["edge-aware", "0.07", "1", "0.3", "1.0", "0.0", "1"]]
-    assert (tmp_path / "sweep.png").stat().st_size > 0
+    assert (out / "sweep.png").stat().st_size > 0
+    return [r.split(",") for r in lines[1:]]
+
+
+def test_sweep_cli_writes_csv_and_plot(tmp_path):
+    rows = run_sweep_cli(tmp_path, "--heights", "0.07", "--episodes", "1")
+    assert [r[:7] for r in rows] == [["baseline", "0.07", "1", "0.3", "1.0", "0.0", "1"],
+                                     ["edge-aware", "0.07", "1", "0.3", "1.0", "0.0", "1"]]
 
 
 def test_the_sweep_draws_a_heat_map_over_height_and_friction(tmp_path):
-    res = subprocess.run([sys.executable, "-m", "eval.sweep", "--policy", "baseline", "--compare", "",
-                          "--heights", "0.07", "--frictions", "0.3,1.0", "--payload", "1", "--episodes", "1",
-                          "--backend", "cpu", "--out", str(tmp_path)], cwd=ROOT, capture_output=True, text=True,
-                         timeout=300)
-    assert res.returncode == 0, res.stderr
-    lines = (tmp_path / "sweep.csv").read_text().splitlines()
-    assert [r.split(",")[:6] for r in lines[1:]] == [["baseline", "0.07", "1", "0.3", "0.3", "1.0"],
-                                                     ["baseline", "0.07", "1", "0.3", "1.0", "1.0"]]
-    assert (tmp_path / "sweep.png").stat().st_size > 0
+    rows = run_sweep_cli(tmp_path, "--compare", "", "--heights", "0.07", "--frictions", "0.3,1.0", "--payload", "1",
+                         "--episodes", "1")
+    assert [r[:6] for r in rows] == [["baseline", "0.07", "1", "0.3", "0.3", "1.0"],
+                                     ["baseline", "0.07", "1", "0.3", "1.0", "1.0"]]
 
 
 @pytest.mark.parametrize("text", ["0.2:0.1:0.01", "a,b", "0.1:0.3:0.1", "-0.1"])
