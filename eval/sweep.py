@@ -1,16 +1,18 @@
-"""Generalisation sweep: success and falls against stair height, or over a grid of (height x steps).
+"""Generalisation sweep: success and falls against stair height, or over a grid of (height x steps) or
+(height x friction).
 
     python -m eval.sweep --heights 0.03:0.20:0.01 --episodes 20 --backend cpu    # the shipped policy and both crawls
     python -m eval.sweep --policy runs/sac/policy.npz --heights 0.03:0.20:0.01 --episodes 20 --backend mjx
     python -m eval.sweep --policy baseline --heights 0.05:0.15:0.02 --episodes 10 --backend cpu
     python -m eval.sweep --heights 0.05:0.15:0.02 --stairs 1,2,3,4 --tread 0.3 --backend cpu   # heat map
+    python -m eval.sweep --heights 0.05,0.10,0.15 --frictions 0.4,0.6,0.8,1.0 --payload 2 --backend cpu
 
 `--backend mjx` runs every (height, episode) pair as one vmapped batch (GPU if present, else CPU);
 `--backend cpu` runs the batched CPU MuJoCo twin on --workers processes. Episode i of every height uses seed
 (seed + i), with the same start perturbation on both backends. The scripted policies named by
 --compare (default: both crawls) are swept beside it. Writes OUT/sweep.csv and OUT/sweep.png: success rate and falls
-against height with the policy's training height range shaded or, for several --stairs, a heat map of success
-over (height x number of steps) per policy.
+against height with the policy's training height range shaded or, for several --stairs (or --frictions), a heat
+map of success over (height x number of steps) (or x sliding friction) per policy.
 """
 
 from __future__ import annotations
