@@ -34,11 +34,12 @@ class EpisodeConfig:
         if not p_lo <= self.payload <= p_hi:
             raise ValueError(f"payload must be in [{p_lo}, {p_hi}] kg, got {self.payload}")
 
-    def physics(self, nominal_friction: float) -> tuple[float, float] | None:
+    @property
+    def physics(self) -> tuple[float, float] | None:
         """(friction, payload [kg]) of the episode, or None where both are the model's own."""
         if self.friction is None and self.payload == 0.0:
             return None
-        return (nominal_friction if self.friction is None else self.friction), self.payload
+        return (stairs.NOMINAL_FRICTION if self.friction is None else self.friction), self.payload
 
     @property
     def episode_steps(self) -> int:
@@ -253,7 +254,6 @@ def run_episodes(policy, scene: Scene, cfg: EpisodeConfig, seeds, batch: int = 1
     seeds = list(seeds)
     n = max(1, min(batch, len(seeds)))
     env = CpuTasks(scene, cfg, n)
-    nominal_friction = float(env.friction[0])
     records: dict[int, dict] = {}
     slots: list[tuple[int, _Episode] | None] = [None] * n
     obs = np.zeros((n, task.OBS_SIZE))
@@ -265,7 +265,7 @@ def run_episodes(policy, scene: Scene, cfg: EpisodeConfig, seeds, batch: int = 1
         if nxt is not None:
             k, seed = nxt
             xy, yaw = start_noise(cfg, seed)
-            obs[i] = env.reset(i, cfg.height, xy, yaw, physics=cfg.physics(nominal_friction))
+            obs[i] = env.reset(i, cfg.height, xy, yaw, physics=cfg.physics)
             slots[i] = (k, _Episode(seed, float(env.com[i, 0])))
 
     for i in range(n):

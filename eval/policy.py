@@ -22,6 +22,13 @@ FORMAT = "jaxstep-policy"
 VERSION = 1
 
 
+def input_frame(header: dict) -> tuple[object, float]:
+    """(frame, goal_horizon [m]) the actor of a policy-file header reads the observation in
+    (`jaxstep.task.policy_input`); a header without `policy_input` (older files): the world frame."""
+    spec = header.get("policy_input") or {"frame": "world"}
+    return spec.get("frame"), float(spec.get("goal_horizon", 0.5))
+
+
 class PolicyFileError(ValueError):
     """The file is not a policy this version can run (missing, corrupt, or of another layout)."""
 
@@ -35,8 +42,7 @@ class Policy:
         self.header = header
         self.action_size = int(header["action_size"])
         self.name = header.get("name", "sac")
-        spec = header.get("policy_input") or {"frame": "world"}
-        self.frame, self.goal_horizon = spec["frame"], float(spec.get("goal_horizon", 0.5))
+        self.frame, self.goal_horizon = input_frame(header)
 
     @classmethod
     def load(cls, path: str | Path, expect_obs_layout=None, expect_action_size=None) -> "Policy":
@@ -65,7 +71,7 @@ class Policy:
                                   f"this jaxstep's {expect_obs_layout}")
         if header.get("action_size") != expect_action_size:
             raise PolicyFileError(f"{path}: action size {header.get('action_size')}, expected {expect_action_size}")
-        frame = (header.get("policy_input") or {"frame": "world"}).get("frame")
+        frame, _ = input_frame(header)
         if frame not in task.POLICY_FRAMES:
             raise PolicyFileError(f"{path}: policy input frame {frame!r}, this jaxstep reads {task.POLICY_FRAMES}")
         n = int(header.get("n_layers", -1))

@@ -123,7 +123,7 @@ def sweep_mjx(policy, heights, episodes: int, seed: int, base: episode.EpisodeCo
     from jaxstep.env import EnvConfig, StairClimbEnv
 
     layout = base.stairs
-    fixed = base.physics(stairs.NOMINAL_FRICTION)
+    fixed = base.physics
     physics = stairs.Physics() if fixed is None else stairs.Physics(friction=(fixed[0],) * 2, payload=(fixed[1],) * 2)
     env = StairClimbEnv(EnvConfig(height_min=0.0, height_max=float(max(heights)), stairs=layout, physics=physics))
     ph = env.nominal_physics() if fixed is None else {"friction": jnp.float32(fixed[0]), "payload": jnp.float32(fixed[1])}
