@@ -245,13 +245,21 @@ class _Episode:
                 "reward_terms": dict(self.terms), "outcomes": dict(zip(gait.OUTCOME_NAMES, self.outcomes))}
 
 
+def on_own_gait(policy, cfg: EpisodeConfig) -> EpisodeConfig:
+    """`cfg` with the stable step that `policy` acts for: its `step_cfg` (an exported policy's recorded
+    gait, `eval.policy.step_config`; a scripted crawl's own), else `cfg.step`."""
+    return dataclasses.replace(cfg, step=getattr(policy, "step_cfg", cfg.step))
+
+
 def run_episodes(policy, scene: Scene, cfg: EpisodeConfig, seeds, batch: int = 16, on_tick=None,
                  progress=None) -> list[dict]:
     """One episode per seed (in order of `seeds`), `batch` at a time on the batched twin: a finished
     episode's slot takes the next seed. Returns their records (as `run_episode`). The policy acts on
     each env's observation alone, so a record does not depend on the batch it ran in.
-    `on_tick(i, data)` after every control tick of slot i; `progress(n)` after n more episodes ended."""
+    `on_tick(i, data)` after every control tick of slot i; `progress(n)` after n more episodes ended.
+    The episodes run on the policy's own stable step (`on_own_gait`)."""
     seeds = list(seeds)
+    cfg = on_own_gait(policy, cfg)
     n = max(1, min(batch, len(seeds)))
     env = CpuTasks(scene, cfg, n)
     records: dict[int, dict] = {}

@@ -4,7 +4,8 @@ File layout (written by `train.export.export_policy`): arrays `w0, b0, ..., wK, 
 ReLU between layers), `obs_mean`, `obs_std` (Brax's running observation normaliser) and `header`,
 a JSON string: format name and version, observation/action layouts and sizes, the stable-step
 action ranges, the frame the actor reads the observation in (`policy_input`: `jaxstep.task.policy_input`;
-absent in older files: the world frame), the training configuration, seed and package versions. The deterministic action is
+absent in older files: the world frame), the stable step's trunk pitch it was trained with (`gait`:
+`GAIT_FIELDS` of `jaxstep.gait.StableStepConfig`; absent in older files: a level trunk), the training configuration, seed and package versions. The deterministic action is
 tanh of the first `action_size` outputs (the mode of Brax's tanh-normal).
 """
 
@@ -16,10 +17,18 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxstep import task  # NumPy array functions: jaxstep.task imports no JAX
+from jaxstep import gait, task  # NumPy array functions: neither imports JAX
 
 FORMAT = "jaxstep-policy"
 VERSION = 1
+GAIT_FIELDS = ("pitch_gain", "max_pitch")  # the stable step's settings a policy file records
+
+
+def step_config(header: dict) -> gait.StableStepConfig:
+    """The stable step a policy-file header was trained with (`GAIT_FIELDS`; older files: the defaults,
+    a level trunk)."""
+    spec = header.get("gait") or {}
+    return gait.StableStepConfig(**{k: float(spec[k]) for k in GAIT_FIELDS if k in spec})
 
 
 def input_frame(header: dict) -> tuple[object, float]:
@@ -43,6 +52,7 @@ class Policy:
         self.action_size = int(header["action_size"])
         self.name = header.get("name", "sac")
         self.frame, self.goal_horizon = input_frame(header)
+        self.step_cfg = step_config(header)  # the gait it runs on, as the scripted crawls' `step_cfg`
 
     @classmethod
     def load(cls, path: str | Path, expect_obs_layout=None, expect_action_size=None) -> "Policy":

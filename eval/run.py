@@ -11,12 +11,14 @@ falls, mean_steps, records: [...]}. Episode i uses seed (seed + i).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
 from pathlib import Path
 
 from eval import baseline, episode, parallel
+from jaxstep import gait
 from jaxstep.cli import ArgumentParser, fail, parse_bool, require_positive
 from models import stairs
 
@@ -30,6 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tread", type=float, default=0.3,
                    help=f"tread of the flight [m] ({stairs.MIN_TREAD} to {stairs.MAX_TREAD}); the target is 1 m past the last riser")
     add_physics_flags(p)
+    add_gait_flags(p)
     p.add_argument("--episodes", type=int, default=100, help="number of episodes")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode")
     p.add_argument("--json", dest="json_out", default=None, help="write the results to this JSON file")
@@ -50,6 +53,30 @@ def add_physics_flags(p: argparse.ArgumentParser, frictions: bool = False) -> No
                    help=f"point mass on the trunk [kg] ({stairs.PAYLOAD_LIMITS[0]:g} to {stairs.PAYLOAD_LIMITS[1]:g}; the robot is 12.5 kg)")
 
 
+def add_gait_flags(p: argparse.ArgumentParser) -> None:
+    """--pitch-gain and --max-pitch: the stable step of the scripted crawls, shared by the evaluation tools."""
+    d = gait.StableStepConfig()
+    p.add_argument("--pitch-gain", type=float, default=None,
+                   help="scripted crawls: trunk pitch per unit of the feet's slope (jaxstep.gait.feet_pitch; 0 to 1; "
+                        f"default: {d.pitch_gain}, a level trunk, or beside a policy file the gait it records). "
+                        "A policy file always runs on the gait it was trained with")
+    p.add_argument("--max-pitch", type=float, default=None,
+                   help=f"scripted crawls: largest trunk pitch [rad] (0 to 0.5; default: {d.max_pitch}, or the policy file's)")
+
+
+def crawl_gait(pitch_gain: float | None, max_pitch: float | None, policy=None) -> gait.StableStepConfig:
+    """The stable step of the scripted crawls: that of `policy` (a policy file beside them) or the default,
+    with --pitch-gain / --max-pitch where given; ValueError out of range."""
+    base = getattr(policy, "step_cfg", gait.StableStepConfig())
+    cfg = dataclasses.replace(base, **{k: float(v) for k, v in (("pitch_gain", pitch_gain), ("max_pitch", max_pitch))
+                                       if v is not None})
+    if not (math.isfinite(cfg.pitch_gain) and 0.0 <= cfg.pitch_gain <= 1.0):
+        raise ValueError(f"--pitch-gain must be in [0, 1], got {cfg.pitch_gain}")
+    if not (math.isfinite(cfg.max_pitch) and 0.0 <= cfg.max_pitch <= 0.5):
+        raise ValueError(f"--max-pitch must be in [0, 0.5] rad, got {cfg.max_pitch}")
+    return cfg
+
+
 def add_worker_flags(p: argparse.ArgumentParser) -> None:
     """--workers and --progress, shared by the evaluation tools."""
     p.add_argument("--workers", type=int, default=parallel.default_workers(),
@@ -66,28 +93,31 @@ POLICY_HELP = ("'sac' (the shipped trained policy, models/sac_policy.npz; the de
                "exported policy (.npz)")
 
 
-def scripted(name: str, layout: stairs.StairsConfig | None = None):
-    """The scripted crawl `name`; the edge-aware one is told where the risers of `layout` are."""
+def scripted(name: str, layout: stairs.StairsConfig | None = None, step_cfg: gait.StableStepConfig | None = None):
+    """The scripted crawl `name` on the stable step `step_cfg` (None: the default); the edge-aware one
+    is told where the risers of `layout` are."""
+    kw = {} if step_cfg is None else {"step_cfg": step_cfg}
     if name == "edge-aware" and layout is not None:
-        return baseline.EdgeAwareCrawl(stairs_cfg=layout)
-    return SCRIPTED[name]()
+        kw["stairs_cfg"] = layout
+    return SCRIPTED[name](**kw)
 
 
-def scripted_policies(names: str, exclude: str = "", layout: stairs.StairsConfig | None = None) -> list:
+def scripted_policies(names: str, exclude: str = "", layout: stairs.StairsConfig | None = None,
+                      step_cfg: gait.StableStepConfig | None = None) -> list:
     """The scripted crawls of a comma list ('baseline', 'edge-aware'), less `exclude`, for the stairs of
-    `layout`; ValueError on others."""
+    `layout`, on the stable step `step_cfg`; ValueError on others."""
     wanted = [n for n in names.split(",") if n and n != exclude]
     unknown = [n for n in wanted if n not in SCRIPTED]
     if unknown:
         raise ValueError(f"--compare takes {', '.join(SCRIPTED)}; got {', '.join(unknown)}")
-    return [scripted(n, layout) for n in wanted]
+    return [scripted(n, layout, step_cfg) for n in wanted]
 
 
-def load_policy(spec: str, layout: stairs.StairsConfig | None = None):
-    """'sac' (the shipped policy), 'baseline', 'edge-aware' (for the stairs of `layout`) or the path of
-    an exported policy file."""
+def load_policy(spec: str, layout: stairs.StairsConfig | None = None, step_cfg: gait.StableStepConfig | None = None):
+    """'sac' (the shipped policy), 'baseline', 'edge-aware' (for the stairs of `layout`, on the stable
+    step `step_cfg`) or the path of an exported policy file (on the gait it records)."""
     if spec in SCRIPTED:
-        return scripted(spec, layout)
+        return scripted(spec, layout, step_cfg)
     path = SHIPPED if spec == "sac" else Path(spec)
     if not path.is_file():
         raise ValueError(f"policy file not found: {path}")
@@ -114,7 +144,10 @@ def main(argv=None) -> int:
         if not 0.0 <= args.height <= scfg.max_height:
             raise ValueError(f"--height must be in [0, {scfg.max_height}] m, got {args.height}")
         cfg = episode.EpisodeConfig(height=args.height, stairs=scfg, friction=args.friction, payload=args.payload)
-        policy = load_policy(args.policy, scfg)
+        policy = load_policy(args.policy, scfg, crawl_gait(args.pitch_gain, args.max_pitch))
+        if args.policy not in SCRIPTED and (args.pitch_gain, args.max_pitch) != (None, None):
+            raise ValueError("--pitch-gain / --max-pitch set the scripted crawls' gait; a policy file runs on the "
+                             "gait it was trained with")
     except (ValueError, OSError) as e:
         return fail(e)
     result = evaluate(policy, cfg, args.episodes, args.seed, args.workers, args.progress)

@@ -26,8 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from eval import baseline, episode, parallel
-from eval.run import (POLICY_HELP, SCRIPTED, add_physics_flags, add_worker_flags, load_policy, scripted,
-                      scripted_policies)
+from eval.run import (POLICY_HELP, SCRIPTED, add_gait_flags, add_physics_flags, add_worker_flags, crawl_gait,
+                      load_policy, scripted, scripted_policies)
 from jaxstep.cli import ArgumentParser, fail, require_positive
 from models import stairs
 
@@ -125,7 +125,9 @@ def sweep_mjx(policy, heights, episodes: int, seed: int, base: episode.EpisodeCo
     layout = base.stairs
     fixed = base.physics
     physics = stairs.Physics() if fixed is None else stairs.Physics(friction=(fixed[0],) * 2, payload=(fixed[1],) * 2)
-    env = StairClimbEnv(EnvConfig(height_min=0.0, height_max=float(max(heights)), stairs=layout, physics=physics))
+    step = episode.on_own_gait(policy, base).step
+    env = StairClimbEnv(EnvConfig(height_min=0.0, height_max=float(max(heights)), stairs=layout, physics=physics,
+                                  step=step))
     ph = env.nominal_physics() if fixed is None else {"friction": jnp.float32(fixed[0]), "payload": jnp.float32(fixed[1])}
     model = env.episode_model(ph)
     cfgs = [dataclasses.replace(base, height=float(h)) for h in heights]
@@ -226,6 +228,7 @@ def main(argv=None) -> int:
                    "several give a heat map over (height x steps)")
     p.add_argument("--tread", type=float, default=0.3, help=f"tread of the flights [m] ({stairs.MIN_TREAD} to {stairs.MAX_TREAD})")
     add_physics_flags(p, frictions=True)
+    add_gait_flags(p)
     p.add_argument("--episodes", type=int, default=20, help="episodes per height (per cell)")
     p.add_argument("--backend", choices=("mjx", "cpu"), default="mjx")
     p.add_argument("--seed", type=int, default=0)
@@ -242,15 +245,16 @@ def main(argv=None) -> int:
                  for layout in layouts for f in frictions]
         require_positive("--episodes", args.episodes)
         require_positive("--workers", args.workers)
-        policy = load_policy(args.policy, layouts[0])
+        policy = load_policy(args.policy, layouts[0], crawl_gait(args.pitch_gain, args.max_pitch))
+        crawl_step = crawl_gait(args.pitch_gain, args.max_pitch, policy)  # beside a policy file: its gait
         scripted_policies(args.compare, exclude=args.policy)  # names checked before any work
     except (ValueError, OSError) as e:
         return fail(e)
     run = sweep_mjx if args.backend == "mjx" else sweep_cpu
     rows = []
     for base in bases:  # the scripted crawls are told each flight's risers; a learnt policy is blind
-        own = scripted(args.policy, base.stairs) if args.policy in SCRIPTED else policy  # a policy file is read once
-        pols = [own] + scripted_policies(args.compare, args.policy, base.stairs)
+        own = scripted(args.policy, base.stairs, crawl_step) if args.policy in SCRIPTED else policy  # a file is read once
+        pols = [own] + scripted_policies(args.compare, args.policy, base.stairs, crawl_step)
         rows += [r for pol in pols for r in run(pol, heights, args.episodes, args.seed, base, args.workers,
                                                  args.progress)]
     order = list(dict.fromkeys(r["policy"] for r in rows))  # the policy first, then the crawls

@@ -33,6 +33,7 @@ from jaxstep.kinematics import xp_of
 TOUCHDOWN, NO_CONTACT, FELL, COM_OUTSIDE = 0, 1, 2, 3
 OUTCOME_NAMES = ("touchdown", "no_contact", "fell", "com_outside")
 
+FRONT_LEGS, REAR_LEGS = np.array([0, 1]), np.array([2, 3])  # FR, FL and RR, RL (kinematics.LEG_NAMES)
 STANCE_LEGS = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])  # (4, 3) stance legs per swing leg
 
 
@@ -51,6 +52,8 @@ class StableStepConfig:
     com_gain: float = 1.0  # trunk displacement per unit of required CoM displacement
     max_shift: float = 0.15  # [m] largest trunk shift in one step
     max_yaw_correction: float = 0.05  # [rad] heading correction towards +x per step
+    pitch_gain: float = 0.0  # trunk pitch per unit of the stance feet's slope (front pair vs rear pair); 0: level
+    max_pitch: float = 0.35  # [rad] largest trunk pitch the shift commands
     fall_tilt: float = 0.6  # [rad] trunk tilt that counts as a fall
     fall_height: float = 0.12  # [m] trunk height above the lowest foot that counts as a fall
     unroll_substeps: bool = False  # MJX only: unroll the substep loop (faster on GPU, slower to compile)
@@ -222,6 +225,23 @@ def commanded_feet(meas: Measurement):
     return K.trunk_to_world(feet_trunk, meas.trunk_pos, K.quat_to_mat(meas.trunk_quat))
 
 
+def feet_pitch(feet, cfg: StableStepConfig):
+    """feet: (..., 4, 3) [m] -> (...) nose-up trunk pitch [rad] that follows the slope from the rear feet
+    to the front feet (`pitch_gain` of it, clipped to +-`max_pitch`): on a flight, a level trunk would
+    ask the rear legs for more than their reach."""
+    xp = xp_of(feet)
+    front, rear = feet[..., FRONT_LEGS, :].mean(axis=-2), feet[..., REAR_LEGS, :].mean(axis=-2)
+    slope = xp.arctan2(front[..., 2] - rear[..., 2], xp.maximum(front[..., 0] - rear[..., 0], 1e-3))
+    return xp.clip(cfg.pitch_gain * slope, -cfg.max_pitch, cfg.max_pitch)
+
+
+def trunk_quat(half_yaw, half_pitch):
+    """Heading then nose-up pitch (half angles (...) [rad]) -> (..., 4) unit quaternion (w, x, y, z)."""
+    xp = xp_of(half_yaw, half_pitch)
+    cy, sy, cp, sp = xp.cos(half_yaw), xp.sin(half_yaw), xp.cos(half_pitch), -xp.sin(half_pitch)
+    return xp.stack([cy * cp, -sy * sp, cy * sp, sy * cp], axis=-1)
+
+
 def plan_step(meas: Measurement, leg, dx, dy, h, cfg: StableStepConfig) -> StepPlan:
     """The step's constants from the measurement at its start; (leg, dx, dy, h) already clipped."""
     xp = xp_of(meas.feet, dx)
@@ -234,7 +254,7 @@ def plan_step(meas: Measurement, leg, dx, dy, h, cfg: StableStepConfig) -> StepP
     trunk1 = xp.stack([meas.trunk_pos[..., 0] + shift[..., 0], meas.trunk_pos[..., 1] + shift[..., 1], z1], axis=-1)
     yaw0 = yaw_of(meas.trunk_quat)
     half_yaw1 = 0.5 * (yaw0 - xp.clip(yaw0, -cfg.max_yaw_correction, cfg.max_yaw_correction))
-    quat1 = xp.stack([xp.cos(half_yaw1), 0.0 * half_yaw1, 0.0 * half_yaw1, xp.sin(half_yaw1)], axis=-1)
+    quat1 = trunk_quat(half_yaw1, 0.5 * feet_pitch(feet_cmd, cfg))
     swing_end = pick_leg(feet_cmd, leg) + xp.stack([dx, dy, 0.0 * dx], axis=-1)
     return StepPlan(leg=leg, feet0=feet_cmd, trunk0=meas.trunk_pos, trunk1=trunk1, quat0=meas.trunk_quat,
                     quat1=quat1, swing_end=swing_end, apex=h)

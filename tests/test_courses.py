@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from eval import baseline, episode, sweep
-from jaxstep import task
+from jaxstep import gait, task
 from jaxstep.env import EnvConfig, StairClimbEnv, wrap_for_training
 from models import stairs
 from tests.test_eval_tools import run_sweep_cli
@@ -152,21 +152,38 @@ def test_bad_course_ranges_exit_2_with_one_line(args, words, tmp_path, capsys):
     ("eval.sweep", ["--stairs", "1,0"]), ("eval.sweep", ["--stairs", "two"]),
     ("eval.run", ["--friction", "0"]), ("eval.run", ["--payload", "11"]), ("eval.sweep", ["--frictions", "0.5,4"]),
     ("eval.sweep", ["--frictions", "slippery"]), ("eval.sweep", ["--stairs", "1,2", "--frictions", "0.5,1"]),
+    ("eval.run", ["--pitch-gain", "2"]), ("eval.sweep", ["--max-pitch", "-0.1"]),
+    ("eval.run", ["--policy", "sac", "--pitch-gain", "0.5"]),  # a policy file runs on the gait it records
 ])
-def test_eval_tools_refuse_bad_flights_and_physics_with_one_line(tool, args):
+def test_eval_tools_refuse_bad_flights_physics_and_gaits_with_one_line(tool, args):
     res = subprocess.run([sys.executable, "-m", tool, "--policy", "baseline", *args], cwd=ROOT,
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
 
 
 def test_a_flight_runs_the_same_in_the_cpu_twin_and_mjx():
+    """3 x 13 cm on the pitched gait (a level trunk falls from such flights), on both backends."""
     layout = stairs.StairsConfig(n_steps=3, tread=0.3)
-    pol = baseline.EdgeAwareCrawl(stairs_cfg=layout)  # told where the three risers are
-    heights = np.array([0.10])
+    pol = baseline.EdgeAwareCrawl(stairs_cfg=layout, step_cfg=gait.StableStepConfig(pitch_gain=0.7))
+    heights = np.array([0.13])
     cpu = sweep.sweep_cpu(pol, heights, episodes=2, seed=1, base=episode.EpisodeConfig(stairs=layout))
     mjx = sweep.sweep_mjx(pol, heights, episodes=2, seed=1, base=episode.EpisodeConfig(stairs=layout))
     assert cpu[0]["success_rate"] == mjx[0]["success_rate"] == 1.0  # all three steps, to a target at x = 2.1 m
     assert mjx[0]["mean_steps"] == pytest.approx(cpu[0]["mean_steps"], abs=2)
+
+
+def test_a_pitched_trunk_climbs_the_flight_a_level_one_falls_from():
+    """2 x 15 cm at a tread of 0.25 m: with the front feet two risers above the rear ones, a level trunk
+    asks the rear legs for more than their reach (the edge-aware crawl falls); pitched with the feet's
+    slope (`gait.feet_pitch`), the same crawl climbs."""
+    layout = stairs.StairsConfig(n_steps=2, tread=0.25)
+    cfg = episode.EpisodeConfig(height=0.15, stairs=layout)
+    results = {}
+    for name, step in (("level", gait.StableStepConfig()), ("pitched", gait.StableStepConfig(pitch_gain=0.7))):
+        crawl = baseline.EdgeAwareCrawl(stairs_cfg=layout, step_cfg=step)  # runs on its own gait
+        results[name] = episode.run_episodes(crawl, episode.Scene(layout), cfg, [0, 1], batch=2)
+    assert all(r["fell"] for r in results["level"]), results["level"]
+    assert all(r["success"] for r in results["pitched"]), results["pitched"]
 
 
 def test_the_sweep_draws_a_heat_map_over_height_and_flight_length(tmp_path):

@@ -97,6 +97,28 @@ def test_vertical_force_ignores_riser_contacts():
     np.testing.assert_allclose(fz, [30.0, 1.5, 0.0, 0.0])
 
 
+def test_the_trunk_pitches_with_the_feet_slope_within_its_bound():
+    feet = np.array([[0.2, -0.1, 0.2], [0.2, 0.1, 0.2], [-0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]])  # front 0.2 m up
+    slope = np.arctan2(0.2, 0.4)
+    assert gait.feet_pitch(feet, gait.StableStepConfig()) == 0.0  # the default trunk stays level
+    pitched = gait.StableStepConfig(pitch_gain=0.5, max_pitch=0.5)
+    assert gait.feet_pitch(feet, pitched) == pytest.approx(0.5 * slope)
+    down = feet.copy()
+    down[:, 2] = [0.0, 0.0, 0.2, 0.2]  # the front feet lower: nose down
+    assert gait.feet_pitch(down, pitched) == pytest.approx(-0.5 * slope)
+    assert gait.feet_pitch(feet, gait.StableStepConfig(pitch_gain=1.0, max_pitch=0.3)) == pytest.approx(0.3)
+    # the orientation: yaw, then nose up in the trunk frame (MuJoCo's quaternion product)
+    q = gait.trunk_quat(np.float64(0.1), np.float64(0.2))
+    want = np.zeros(4)
+    mujoco.mju_mulQuat(want, np.array([np.cos(0.1), 0, 0, np.sin(0.1)]), np.array([np.cos(0.2), 0, -np.sin(0.2), 0]))
+    np.testing.assert_allclose(q, want, atol=1e-12)
+    nose = np.zeros(3)
+    mujoco.mju_rotVecQuat(nose, np.array([1.0, 0, 0]), q)
+    assert nose[2] == pytest.approx(np.sin(0.4))  # the trunk's x axis rises by the pitch of 0.4 rad
+    got = jax.jit(gait.feet_pitch, static_argnums=1)(jnp.asarray(feet), pitched)
+    assert float(got) == pytest.approx(0.5 * slope, abs=1e-6)
+
+
 def test_bad_actions_are_clipped_before_the_physics():
     leg, dx, dy, h = gait.clip_action(np.int64(7), np.float64(np.nan), np.float64(1.0), np.float64(-np.inf), CFG)
     assert leg == 3 and dx == CFG.dx_range[0] and dy == CFG.dy_range[1] and h == CFG.h_range[0]

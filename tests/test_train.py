@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from eval.policy import Policy, PolicyFileError
-from jaxstep import task
+from jaxstep import gait, task
 from train.config import TrainConfig, parse_args
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -143,6 +143,33 @@ def test_a_body_frame_policy_acts_in_numpy_and_in_the_mjx_sweep_as_in_training(t
     np.testing.assert_allclose(np.asarray(_jax_policy(policy)(jax.numpy.asarray(obs), 0)), np.asarray(act_jax), atol=1e-5)
     as_world = Policy(policy.weights, policy.biases, policy.obs_mean, policy.obs_std, {**policy.header, "policy_input": None})
     assert as_world.frame == "world" and not np.allclose(as_world.act(obs), policy.act(obs), atol=1e-3)
+
+
+def test_a_policy_file_records_its_gait_and_its_episodes_run_on_it(tiny_parts, tmp_path):
+    import dataclasses
+
+    from eval import episode
+    from eval.run import crawl_gait, load_policy
+    from train import loop
+    from train.export import export_policy
+
+    cfg, parts, norm, params = tiny_parts
+    cfg = dataclasses.replace(cfg, pitch_gain=0.7, max_pitch=0.4)
+    assert loop.env_config(cfg).step == gait.StableStepConfig(pitch_gain=0.7, max_pitch=0.4)  # what training steps
+    pitched = Policy.load(export_policy(tmp_path / "p.npz", norm, params, cfg, seed=0,
+                                        step_cfg=loop.step_config(cfg)))
+    assert (pitched.step_cfg.pitch_gain, pitched.step_cfg.max_pitch) == (0.7, 0.4)
+    assert load_policy("sac").step_cfg == gait.StableStepConfig()  # older files (no `gait`): a level trunk
+    level = Policy(pitched.weights, pitched.biases, pitched.obs_mean, pitched.obs_std, {**pitched.header, "gait": None})
+    assert level.step_cfg.pitch_gain == 0.0
+    # the crawls beside a policy file take its gait; flags override it
+    assert crawl_gait(None, None, pitched) == pitched.step_cfg
+    assert crawl_gait(0.2, None, pitched).pitch_gain == 0.2 and crawl_gait(None, None).pitch_gain == 0.0
+    with pytest.raises(ValueError, match="pitch-gain"):
+        crawl_gait(1.5, None)
+    # an episode runs on the policy's gait, whatever the config it is given says
+    ecfg = episode.EpisodeConfig(height=0.0)
+    assert episode.on_own_gait(pitched, ecfg).step == pitched.step_cfg
 
 
 def test_bad_policy_files_are_refused_with_a_reason(tiny_parts, tmp_path):

@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 
 import jaxstep
-from eval.policy import FORMAT, VERSION
+from eval.policy import FORMAT, GAIT_FIELDS, VERSION
 from jaxstep import gait, task
 
 
@@ -32,6 +32,7 @@ def export_policy(path: str | Path, normalizer_params, policy_params, train_cfg,
         "obs_layout": [list(x) for x in task.OBS_LAYOUT], "obs_size": task.OBS_SIZE,
         "action_layout": [list(x) for x in task.ACTION_LAYOUT], "action_size": task.ACTION_SIZE,
         "action_ranges": {"dx": list(step_cfg.dx_range), "dy": list(step_cfg.dy_range), "h": list(step_cfg.h_range)},
+        "gait": {name: getattr(step_cfg, name) for name in GAIT_FIELDS},
         "policy_input": {"frame": getattr(train_cfg, "obs_frame", "world"),
                          "goal_horizon": getattr(train_cfg, "goal_horizon", 0.5)},
         "n_layers": len(layers), "activation": "relu", "output": "tanh(first action_size outputs)",
