@@ -5,11 +5,12 @@ through `jaxstep.task` (`action_to_step`, `observation`, `judge_step`), only the
 MuJoCo here, MJX there). One env step is one stable step. Each episode draws its stair height
 uniformly from `height_range` unless `reset(options={"height": h})` fixes it; likewise the tread from
 `tread_range` (default: `tread` always) and the number of steps from `stairs_range` (default: `stairs`
-always), or `options={"tread": t, "stairs": n}`. The target is 1 m past the last riser.
+always), or `options={"tread": t, "stairs": n}`. The target is 1 m past the last riser. `pitch_gain`
+pitches the trunk with the feet's slope (`jaxstep.gait.feet_pitch`; 0: level).
 
     import gymnasium, jaxstep  # importing jaxstep registers the id
     env = gymnasium.make("jaxstep/StairClimb-v0", height_range=(0.05, 0.15), stairs=1, render_mode="rgb_array")
-    env = gymnasium.make("jaxstep/StairClimb-v0", stairs_range=(2, 4), tread_range=(0.25, 0.35))  # flights
+    env = gymnasium.make("jaxstep/StairClimb-v0", stairs_range=(2, 4), tread_range=(0.25, 0.35), pitch_gain=0.7)
 
 `render_mode="rgb_array"` renders the current state offscreen with MuJoCo's renderer (set
 MUJOCO_GL=egl or osmesa before MuJoCo is first imported on a machine without a display).
@@ -23,6 +24,7 @@ from gymnasium import spaces
 
 from eval import episode
 from jaxstep import task
+from jaxstep.gait import StableStepConfig, check_pitch
 from models.stairs import Courses, StairsConfig
 
 
@@ -37,7 +39,7 @@ class StairClimbGymEnv(gymnasium.Env):
     def __init__(self, height_range: tuple[float, float] = (0.05, 0.15), stairs: int = 1, tread: float = 0.3,
                  start_xy_noise: float = 0.02, start_yaw_noise: float = 0.03, render_mode: str | None = None,
                  width: int = 480, height: int = 270, stairs_range: tuple[int, int] | None = None,
-                 tread_range: tuple[float, float] | None = None):
+                 tread_range: tuple[float, float] | None = None, pitch_gain: float = 0.0):
         flights = tuple(int(n) for n in (stairs_range or (stairs, stairs)))
         treads = tuple(float(t) for t in (tread_range or (tread, tread)))
         scfg = StairsConfig(n_steps=max(flights[1], 1), tread=treads[0])
@@ -49,7 +51,9 @@ class StairClimbGymEnv(gymnasium.Env):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.height_range, self.render_mode = self.courses.heights, render_mode
-        self.cfg = episode.EpisodeConfig(stairs=scfg, start_xy_noise=start_xy_noise, start_yaw_noise=start_yaw_noise)
+        check_pitch(pitch_gain, StableStepConfig().max_pitch, names=("pitch_gain", "max_pitch"))
+        self.cfg = episode.EpisodeConfig(stairs=scfg, start_xy_noise=start_xy_noise, start_yaw_noise=start_yaw_noise,
+                                         step=StableStepConfig(pitch_gain=float(pitch_gain)))
         self.max_steps = task.episode_limit(self.cfg.task, self.courses.farthest_target_x(scfg))
         self.scene = episode.Scene(scfg)
         self.task = episode.CpuTask(self.scene, self.cfg)

@@ -70,10 +70,7 @@ def crawl_gait(pitch_gain: float | None, max_pitch: float | None, policy=None) -
     base = getattr(policy, "step_cfg", gait.StableStepConfig())
     cfg = dataclasses.replace(base, **{k: float(v) for k, v in (("pitch_gain", pitch_gain), ("max_pitch", max_pitch))
                                        if v is not None})
-    if not (math.isfinite(cfg.pitch_gain) and 0.0 <= cfg.pitch_gain <= 1.0):
-        raise ValueError(f"--pitch-gain must be in [0, 1], got {cfg.pitch_gain}")
-    if not (math.isfinite(cfg.max_pitch) and 0.0 <= cfg.max_pitch <= 0.5):
-        raise ValueError(f"--max-pitch must be in [0, 0.5] rad, got {cfg.max_pitch}")
+    gait.check_pitch(cfg.pitch_gain, cfg.max_pitch)
     return cfg
 
 

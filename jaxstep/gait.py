@@ -235,6 +235,16 @@ def feet_pitch(feet, cfg: StableStepConfig):
     return xp.clip(cfg.pitch_gain * slope, -cfg.max_pitch, cfg.max_pitch)
 
 
+PITCH_GAIN_LIMITS, MAX_PITCH_LIMITS = (0.0, 1.0), (0.0, 0.5)  # [1], [rad]: the settings that keep the fall test apart
+
+
+def check_pitch(pitch_gain: float, max_pitch: float, names=("--pitch-gain", "--max-pitch")) -> None:
+    """ValueError naming the setting (`names`) if the trunk pitch settings are out of their limits."""
+    for value, name, (lo, hi) in ((pitch_gain, names[0], PITCH_GAIN_LIMITS), (max_pitch, names[1], MAX_PITCH_LIMITS)):
+        if not (np.isfinite(value) and lo <= value <= hi):
+            raise ValueError(f"{name} must be in [{lo:g}, {hi:g}], got {value}")
+
+
 def trunk_quat(half_yaw, half_pitch):
     """Heading then nose-up pitch (half angles (...) [rad]) -> (..., 4) unit quaternion (w, x, y, z)."""
     xp = xp_of(half_yaw, half_pitch)

@@ -32,6 +32,9 @@ def test_bad_arguments_fail_clearly():
         gymnasium.make("jaxstep/StairClimb-v0", height_range=(0.2, 0.1))
     with pytest.raises(ValueError, match="render_mode"):
         StairClimbGymEnv(render_mode="human")
+    with pytest.raises(ValueError, match="pitch_gain"):
+        StairClimbGymEnv(pitch_gain=2.0)
+    assert StairClimbGymEnv(pitch_gain=0.7).task.cfg.step.pitch_gain == 0.7  # the stable step it runs
 
 
 def _rollout(env, seed, actions):

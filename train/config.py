@@ -8,6 +8,7 @@ import math
 from pathlib import Path
 
 from jaxstep.cli import ArgumentParser, fail, parse_bool
+from jaxstep.gait import check_pitch
 from jaxstep.task import POLICY_FRAMES
 from models.stairs import FRICTION_LIMITS, MAX_FLIGHT, MAX_TREAD, MIN_TREAD, PAYLOAD_LIMITS, Physics
 
@@ -84,10 +85,7 @@ class TrainConfig:
             raise ValueError(f"--obs-frame must be one of {', '.join(POLICY_FRAMES)}, got {self.obs_frame!r}")
         if not (math.isfinite(self.goal_horizon) and self.goal_horizon > 0):
             raise ValueError(f"--goal-horizon must be > 0 m, got {self.goal_horizon}")
-        if not (math.isfinite(self.pitch_gain) and 0.0 <= self.pitch_gain <= 1.0):
-            raise ValueError(f"--pitch-gain must be in [0, 1], got {self.pitch_gain}")
-        if not (math.isfinite(self.max_pitch) and 0.0 <= self.max_pitch <= 0.5):
-            raise ValueError(f"--max-pitch must be in [0, 0.5] rad, got {self.max_pitch}")
+        check_pitch(self.pitch_gain, self.max_pitch)
         if self.backend not in BACKENDS:
             raise ValueError(f"--backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
         if not 0 <= self.workers <= self.num_envs:
