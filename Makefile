@@ -11,8 +11,10 @@ HAVE_GPU := $(shell nvidia-smi -L >/dev/null 2>&1 && echo 1)
 EXTRAS := test$(if $(HAVE_GPU),$(comma)cuda)
 STAMP := $(VENV)/.installed-$(subst $(comma),-,$(EXTRAS))
 # GPU: 4096 MJX envs, updates of batch 8192 (see README); CPU: the recipe of the CPU study on the twin
-GPU_TRAIN_ARGS := --num-envs 4096 --batch-size 8192 --grad-updates-per-step 12 --min-replay 32768 --checkpoint-every 1000000 --num-timesteps 20000000 --max-minutes 30
-CPU_TRAIN_ARGS := --backend cpu --num-envs 32 --hidden 256 --layers 2 --batch-size 256 --grad-updates-per-step 8 --min-replay 1024 --steps-per-chunk 4 --num-timesteps 500000
+# both: the course of the shipped policy (flights of 1-4 steps, treads 0.25-0.35 m, 5-15 cm, body frame, pitched trunk)
+COURSE_ARGS := --flight-min 1 --flight-max 4 --tread-min 0.25 --tread-max 0.35 --demo-steps 128 --obs-frame body --pitch-gain 0.7 --max-pitch 0.35
+GPU_TRAIN_ARGS := $(COURSE_ARGS) --num-envs 4096 --batch-size 8192 --grad-updates-per-step 12 --min-replay 32768 --checkpoint-every 1000000 --num-timesteps 20000000 --max-minutes 30
+CPU_TRAIN_ARGS := $(COURSE_ARGS) --backend cpu --num-envs 32 --hidden 256 --layers 2 --batch-size 256 --grad-updates-per-step 8 --min-replay 1024 --steps-per-chunk 4 --num-timesteps 260000
 TRAIN_ARGS ?= $(if $(HAVE_GPU),$(GPU_TRAIN_ARGS),$(CPU_TRAIN_ARGS))
 PYTEST_ARGS ?=
 

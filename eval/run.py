@@ -74,6 +74,13 @@ def crawl_gait(pitch_gain: float | None, max_pitch: float | None, policy=None) -
     return cfg
 
 
+def load_beside_crawls(spec: str, args, layout: stairs.StairsConfig | None = None):
+    """(the policy `spec` names, the stable step of the scripted crawls beside it): a policy file runs
+    on its recorded gait, the crawls on it too unless --pitch-gain / --max-pitch (in `args`) say otherwise."""
+    policy = load_policy(spec, layout, crawl_gait(args.pitch_gain, args.max_pitch))
+    return policy, crawl_gait(args.pitch_gain, args.max_pitch, policy)
+
+
 def add_worker_flags(p: argparse.ArgumentParser) -> None:
     """--workers and --progress, shared by the evaluation tools."""
     p.add_argument("--workers", type=int, default=parallel.default_workers(),

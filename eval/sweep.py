@@ -26,8 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from eval import baseline, episode, parallel
-from eval.run import (POLICY_HELP, SCRIPTED, add_gait_flags, add_physics_flags, add_worker_flags, crawl_gait,
-                      load_policy, scripted, scripted_policies)
+from eval.run import (POLICY_HELP, SCRIPTED, add_gait_flags, add_physics_flags, add_worker_flags, load_beside_crawls,
+                      scripted, scripted_policies)
 from jaxstep.cli import ArgumentParser, fail, require_positive
 from models import stairs
 
@@ -245,8 +245,7 @@ def main(argv=None) -> int:
                  for layout in layouts for f in frictions]
         require_positive("--episodes", args.episodes)
         require_positive("--workers", args.workers)
-        policy = load_policy(args.policy, layouts[0], crawl_gait(args.pitch_gain, args.max_pitch))
-        crawl_step = crawl_gait(args.pitch_gain, args.max_pitch, policy)  # beside a policy file: its gait
+        policy, crawl_step = load_beside_crawls(args.policy, args, layouts[0])
         scripted_policies(args.compare, exclude=args.policy)  # names checked before any work
     except (ValueError, OSError) as e:
         return fail(e)

@@ -5,7 +5,8 @@
     python -m eval.table4 --policy baseline --compare '' --episodes 20
 
 Rows {policy, height, episodes, success_rate, falls, mean_steps} for the given policy and the scripted
-crawls of --compare, in CPU MuJoCo, on --workers processes.
+crawls of --compare, in CPU MuJoCo, on --workers processes. The crawls run on the policy file's gait
+(the paper's "stable gait only" ablation: the same stable step, no learnt policy), or --pitch-gain's.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import sys
 from pathlib import Path
 
 from eval import episode, parallel
-from eval.run import POLICY_HELP, add_worker_flags, load_policy, scripted_policies
+from eval.run import POLICY_HELP, add_gait_flags, add_worker_flags, load_beside_crawls, scripted_policies
 from jaxstep.cli import ArgumentParser, fail, require_positive
 
 PAPER = {0.07: 0.98, 0.10: 0.93, 0.13: 0.65}  # Table 4: CoppeliaSim, SAC trained on a fixed 10 cm stair
@@ -48,12 +49,14 @@ def main(argv=None) -> int:
     p.add_argument("--episodes", type=int, default=100, help="episodes per height (paper: 100)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", dest="json_out", default=None)
+    add_gait_flags(p)
     add_worker_flags(p)
     args = p.parse_args(argv)
     try:
         require_positive("--episodes", args.episodes)
         require_positive("--workers", args.workers)
-        policies = [load_policy(args.policy)] + scripted_policies(args.compare, exclude=args.policy)
+        policy, crawl_step = load_beside_crawls(args.policy, args)
+        policies = [policy] + scripted_policies(args.compare, args.policy, step_cfg=crawl_step)
     except (ValueError, OSError) as e:
         return fail(e)
     rows = table(policies, args.episodes, args.seed, args.workers, args.progress)

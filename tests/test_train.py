@@ -146,10 +146,11 @@ def test_a_body_frame_policy_acts_in_numpy_and_in_the_mjx_sweep_as_in_training(t
 
 
 def test_a_policy_file_records_its_gait_and_its_episodes_run_on_it(tiny_parts, tmp_path):
+    import argparse
     import dataclasses
 
     from eval import episode
-    from eval.run import crawl_gait, load_policy
+    from eval.run import crawl_gait, load_beside_crawls, load_policy
     from train import loop
     from train.export import export_policy
 
@@ -159,14 +160,17 @@ def test_a_policy_file_records_its_gait_and_its_episodes_run_on_it(tiny_parts, t
     pitched = Policy.load(export_policy(tmp_path / "p.npz", norm, params, cfg, seed=0,
                                         step_cfg=loop.step_config(cfg)))
     assert (pitched.step_cfg.pitch_gain, pitched.step_cfg.max_pitch) == (0.7, 0.4)
-    assert load_policy("sac").step_cfg == gait.StableStepConfig()  # older files (no `gait`): a level trunk
+    shipped = load_policy("sac")
+    assert shipped.step_cfg.pitch_gain == shipped.header["train_config"]["pitch_gain"]  # trained and run alike
     level = Policy(pitched.weights, pitched.biases, pitched.obs_mean, pitched.obs_std, {**pitched.header, "gait": None})
-    assert level.step_cfg.pitch_gain == 0.0
+    assert level.step_cfg == gait.StableStepConfig()  # older files (no `gait`): the default, a level trunk
     # the crawls beside a policy file take its gait; flags override it
     assert crawl_gait(None, None, pitched) == pitched.step_cfg
     assert crawl_gait(0.2, None, pitched).pitch_gain == 0.2 and crawl_gait(None, None).pitch_gain == 0.0
     with pytest.raises(ValueError, match="pitch-gain"):
         crawl_gait(1.5, None)
+    _, crawls = load_beside_crawls("sac", argparse.Namespace(pitch_gain=None, max_pitch=None))
+    assert crawls == shipped.step_cfg  # eval.table4 and eval.sweep: the crawls beside the shipped policy
     # an episode runs on the policy's gait, whatever the config it is given says
     ecfg = episode.EpisodeConfig(height=0.0)
     assert episode.on_own_gait(pitched, ecfg).step == pitched.step_cfg
