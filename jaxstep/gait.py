@@ -7,7 +7,8 @@ array namespace follows the inputs (see `kinematics.xp_of`).
 
 A stable step for leg `leg` with (dx, dy, h) runs in control ticks of `substeps` physics steps:
   SHIFT  ticks [0, n_shift): trunk moves (smoothstep) so the CoM goes over the centre of the support
-         triangle of the three stance feet; all four feet held in place (IK of all legs).
+         triangle of the three stance feet, levelled (or, with `pitch_gain`, pitched with the feet's
+         slope: `feet_pitch`); all four feet held in place (IK of all legs).
   SETTLE ticks [n_shift, n_shift + n_settle): hold.
   SWING  then: the foot follows a parabola of apex h from its start to start + (dx, dy) in the world
          frame, then a bounded vertical extension downwards (the ground may be lower). After the apex,
@@ -52,7 +53,7 @@ class StableStepConfig:
     com_gain: float = 1.0  # trunk displacement per unit of required CoM displacement
     max_shift: float = 0.15  # [m] largest trunk shift in one step
     max_yaw_correction: float = 0.05  # [rad] heading correction towards +x per step
-    pitch_gain: float = 0.0  # trunk pitch per unit of the stance feet's slope (front pair vs rear pair); 0: level
+    pitch_gain: float = 0.0  # trunk pitch per unit of the feet's slope (front pair vs rear pair; `feet_pitch`); 0: level
     max_pitch: float = 0.35  # [rad] largest trunk pitch the shift commands
     fall_tilt: float = 0.6  # [rad] trunk tilt that counts as a fall
     fall_height: float = 0.12  # [m] trunk height above the lowest foot that counts as a fall
@@ -235,7 +236,7 @@ def feet_pitch(feet, cfg: StableStepConfig):
     return xp.clip(cfg.pitch_gain * slope, -cfg.max_pitch, cfg.max_pitch)
 
 
-PITCH_GAIN_LIMITS, MAX_PITCH_LIMITS = (0.0, 1.0), (0.0, 0.5)  # [1], [rad]: the settings that keep the fall test apart
+PITCH_GAIN_LIMITS, MAX_PITCH_LIMITS = (0.0, 1.0), (0.0, 0.5)  # [1], [rad]: a commanded pitch stays below fall_tilt
 
 
 def check_pitch(pitch_gain: float, max_pitch: float, names=("--pitch-gain", "--max-pitch")) -> None:

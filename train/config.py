@@ -44,7 +44,7 @@ class TrainConfig:
     layers: int = dataclasses.field(default=4, metadata={"help": "hidden layers of actor and critic (paper: 4)"})
     obs_frame: str = dataclasses.field(default="world", metadata={"help": "frame the policy and critic read the observation in (jaxstep.task.policy_input): 'world' (the paper) or 'body' (goal, CoM and feet relative to the CoM, goal clipped to --goal-horizon: every stair of a flight looks alike)"})
     goal_horizon: float = dataclasses.field(default=0.5, metadata={"help": "--obs-frame body: each component of goal - CoM is clipped to +-this [m]"})
-    pitch_gain: float = dataclasses.field(default=0.0, metadata={"help": "the stable step pitches the trunk by this share of the slope from the rear to the front feet (jaxstep.gait.feet_pitch; 0: level, the gait of the shipped policy); on a flight a level trunk asks the rear legs for more than their reach"})
+    pitch_gain: float = dataclasses.field(default=0.0, metadata={"help": "the stable step pitches the trunk by this share of the slope from the rear to the front feet (jaxstep.gait.feet_pitch; 0: level; the shipped policy and `make train`: 0.7); on a flight a level trunk asks the rear legs for more than their reach"})
     max_pitch: float = dataclasses.field(default=0.35, metadata={"help": "largest trunk pitch the stable step commands [rad] (with --pitch-gain > 0)"})
     learning_rate: float = dataclasses.field(default=3e-4, metadata={"help": "Adam learning rate of actor and critic"})
     discounting: float = dataclasses.field(default=0.97, metadata={"help": "discount factor"})
