@@ -6,11 +6,13 @@ MuJoCo here, MJX there). One env step is one stable step. Each episode draws its
 uniformly from `height_range` unless `reset(options={"height": h})` fixes it; likewise the tread from
 `tread_range` (default: `tread` always) and the number of steps from `stairs_range` (default: `stairs`
 always), or `options={"tread": t, "stairs": n}`. The target is 1 m past the last riser. `pitch_gain`
-pitches the trunk with the feet's slope (`jaxstep.gait.feet_pitch`; 0: level).
+pitches the trunk with the feet's slope (`jaxstep.gait.feet_pitch`; 0: level), at most `max_pitch` [rad];
+`stand_height` [m] is the trunk's height over the feet (the shipped policy's gait: 0.7, 0.35, 0.27).
 
     import gymnasium, jaxstep  # importing jaxstep registers the id
     env = gymnasium.make("jaxstep/StairClimb-v0", height_range=(0.05, 0.15), stairs=1, render_mode="rgb_array")
-    env = gymnasium.make("jaxstep/StairClimb-v0", stairs_range=(2, 4), tread_range=(0.25, 0.35), pitch_gain=0.7)
+    env = gymnasium.make("jaxstep/StairClimb-v0", stairs_range=(2, 4), tread_range=(0.25, 0.35), pitch_gain=0.7,
+                         stand_height=0.25)
 
 `render_mode="rgb_array"` renders the current state offscreen with MuJoCo's renderer (set
 MUJOCO_GL=egl or osmesa before MuJoCo is first imported on a machine without a display).
@@ -24,7 +26,7 @@ from gymnasium import spaces
 
 from eval import episode
 from jaxstep import task
-from jaxstep.gait import StableStepConfig, check_pitch
+from jaxstep.gait import StableStepConfig, check_gait
 from models.stairs import Courses, StairsConfig
 
 
@@ -39,7 +41,8 @@ class StairClimbGymEnv(gymnasium.Env):
     def __init__(self, height_range: tuple[float, float] = (0.05, 0.15), stairs: int = 1, tread: float = 0.3,
                  start_xy_noise: float = 0.02, start_yaw_noise: float = 0.03, render_mode: str | None = None,
                  width: int = 480, height: int = 270, stairs_range: tuple[int, int] | None = None,
-                 tread_range: tuple[float, float] | None = None, pitch_gain: float = 0.0):
+                 tread_range: tuple[float, float] | None = None, pitch_gain: float = 0.0,
+                 max_pitch: float = StableStepConfig().max_pitch, stand_height: float = StableStepConfig().stand_height):
         flights = tuple(int(n) for n in (stairs_range or (stairs, stairs)))
         treads = tuple(float(t) for t in (tread_range or (tread, tread)))
         scfg = StairsConfig(n_steps=max(flights[1], 1), tread=treads[0])
@@ -51,9 +54,10 @@ class StairClimbGymEnv(gymnasium.Env):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.height_range, self.render_mode = self.courses.heights, render_mode
-        check_pitch(pitch_gain, StableStepConfig().max_pitch, names=("pitch_gain", "max_pitch"))
+        step = StableStepConfig(pitch_gain=float(pitch_gain), max_pitch=float(max_pitch), stand_height=float(stand_height))
+        check_gait(step, flags=False)
         self.cfg = episode.EpisodeConfig(stairs=scfg, start_xy_noise=start_xy_noise, start_yaw_noise=start_yaw_noise,
-                                         step=StableStepConfig(pitch_gain=float(pitch_gain)))
+                                         step=step)
         self.max_steps = task.episode_limit(self.cfg.task, self.courses.farthest_target_x(scfg))
         self.scene = episode.Scene(scfg)
         self.task = episode.CpuTask(self.scene, self.cfg)

@@ -4,8 +4,9 @@ File layout (written by `train.export.export_policy`): arrays `w0, b0, ..., wK, 
 ReLU between layers), `obs_mean`, `obs_std` (Brax's running observation normaliser) and `header`,
 a JSON string: format name and version, observation/action layouts and sizes, the stable-step
 action ranges, the frame the actor reads the observation in (`policy_input`: `jaxstep.task.policy_input`;
-absent in older files: the world frame), the stable step's trunk pitch it was trained with (`gait`:
-`GAIT_FIELDS` of `jaxstep.gait.StableStepConfig`; absent in older files: a level trunk), the training configuration, seed and package versions. The deterministic action is
+absent in older files: the world frame), the stable step's trunk pitch and height it was trained with (`gait`:
+`GAIT_FIELDS` of `jaxstep.gait.StableStepConfig`; absent in older files or fields: the defaults, a level trunk
+at 0.27 m), the training configuration, seed and package versions. The deterministic action is
 tanh of the first `action_size` outputs (the mode of Brax's tanh-normal).
 """
 
@@ -21,12 +22,12 @@ from jaxstep import gait, task  # NumPy array functions: neither imports JAX
 
 FORMAT = "jaxstep-policy"
 VERSION = 1
-GAIT_FIELDS = ("pitch_gain", "max_pitch")  # the stable step's settings a policy file records
+GAIT_FIELDS = ("pitch_gain", "max_pitch", "stand_height")  # the stable step's settings a policy file records
 
 
 def step_config(header: dict) -> gait.StableStepConfig:
-    """The stable step a policy-file header was trained with (`GAIT_FIELDS`; older files: the defaults,
-    a level trunk)."""
+    """The stable step a policy-file header was trained with (`GAIT_FIELDS`; a field an older file lacks:
+    its default)."""
     spec = header.get("gait") or {}
     return gait.StableStepConfig(**{k: float(spec[k]) for k in GAIT_FIELDS if k in spec})
 

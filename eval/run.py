@@ -54,31 +54,40 @@ def add_physics_flags(p: argparse.ArgumentParser, frictions: bool = False) -> No
 
 
 def add_gait_flags(p: argparse.ArgumentParser) -> None:
-    """--pitch-gain and --max-pitch: the stable step of the scripted crawls, shared by the evaluation tools."""
-    d = gait.StableStepConfig()
+    """--pitch-gain, --max-pitch and --stand-height (`gait.GAIT_LIMITS`): the stable step of the scripted
+    crawls, shared by the evaluation tools."""
+    d, lim = gait.StableStepConfig(), gait.GAIT_LIMITS
     p.add_argument("--pitch-gain", type=float, default=None,
-                   help="scripted crawls: trunk pitch per unit of the feet's slope (jaxstep.gait.feet_pitch; 0 to 1; "
-                        f"default: {d.pitch_gain}, a level trunk, or beside a policy file the gait it records). "
-                        "A policy file always runs on the gait it was trained with")
+                   help="scripted crawls: trunk pitch per unit of the feet's slope (jaxstep.gait.feet_pitch; "
+                        f"{lim['pitch_gain'][0]:g} to {lim['pitch_gain'][1]:g}; default: {d.pitch_gain}, a level "
+                        "trunk, or beside a policy file the gait it records). A policy file always runs on the gait "
+                        "it was trained with")
     p.add_argument("--max-pitch", type=float, default=None,
-                   help=f"scripted crawls: largest trunk pitch [rad] (0 to 0.5; default: {d.max_pitch}, or the policy file's)")
+                   help=f"scripted crawls: largest trunk pitch [rad] ({lim['max_pitch'][0]:g} to "
+                        f"{lim['max_pitch'][1]:g}; default: {d.max_pitch}, or the policy file's)")
+    p.add_argument("--stand-height", type=float, default=None,
+                   help=f"scripted crawls: trunk height over the feet [m] ({lim['stand_height'][0]:g} to "
+                        f"{lim['stand_height'][1]:g}; default: {d.stand_height}, or the policy file's)")
 
 
-def crawl_gait(pitch_gain: float | None, max_pitch: float | None, policy=None) -> gait.StableStepConfig:
+def gait_flags(args) -> dict:
+    """The gait flags of `add_gait_flags` that `args` sets: {StableStepConfig field: value}."""
+    return {k: float(getattr(args, k)) for k in gait.GAIT_LIMITS if getattr(args, k, None) is not None}
+
+
+def crawl_gait(args, policy=None) -> gait.StableStepConfig:
     """The stable step of the scripted crawls: that of `policy` (a policy file beside them) or the default,
-    with --pitch-gain / --max-pitch where given; ValueError out of range."""
-    base = getattr(policy, "step_cfg", gait.StableStepConfig())
-    cfg = dataclasses.replace(base, **{k: float(v) for k, v in (("pitch_gain", pitch_gain), ("max_pitch", max_pitch))
-                                       if v is not None})
-    gait.check_pitch(cfg.pitch_gain, cfg.max_pitch)
+    with the gait flags `args` sets (`gait_flags`); ValueError out of range."""
+    cfg = dataclasses.replace(getattr(policy, "step_cfg", gait.StableStepConfig()), **gait_flags(args))
+    gait.check_gait(cfg)
     return cfg
 
 
 def load_beside_crawls(spec: str, args, layout: stairs.StairsConfig | None = None):
     """(the policy `spec` names, the stable step of the scripted crawls beside it): a policy file runs
-    on its recorded gait, the crawls on it too unless --pitch-gain / --max-pitch (in `args`) say otherwise."""
-    policy = load_policy(spec, layout, crawl_gait(args.pitch_gain, args.max_pitch))
-    return policy, crawl_gait(args.pitch_gain, args.max_pitch, policy)
+    on its recorded gait, the crawls on it too unless the gait flags (in `args`) say otherwise."""
+    policy = load_policy(spec, layout, crawl_gait(args))
+    return policy, crawl_gait(args, policy)
 
 
 def add_worker_flags(p: argparse.ArgumentParser) -> None:
@@ -148,10 +157,10 @@ def main(argv=None) -> int:
         if not 0.0 <= args.height <= scfg.max_height:
             raise ValueError(f"--height must be in [0, {scfg.max_height}] m, got {args.height}")
         cfg = episode.EpisodeConfig(height=args.height, stairs=scfg, friction=args.friction, payload=args.payload)
-        policy = load_policy(args.policy, scfg, crawl_gait(args.pitch_gain, args.max_pitch))
-        if args.policy not in SCRIPTED and (args.pitch_gain, args.max_pitch) != (None, None):
-            raise ValueError("--pitch-gain / --max-pitch set the scripted crawls' gait; a policy file runs on the "
-                             "gait it was trained with")
+        policy = load_policy(args.policy, scfg, crawl_gait(args))
+        if args.policy not in SCRIPTED and gait_flags(args):
+            raise ValueError("--pitch-gain / --max-pitch / --stand-height set the scripted crawls' gait; a policy "
+                             "file runs on the gait it was trained with")
     except (ValueError, OSError) as e:
         return fail(e)
     result = evaluate(policy, cfg, args.episodes, args.seed, args.workers, args.progress)

@@ -7,8 +7,9 @@ array namespace follows the inputs (see `kinematics.xp_of`).
 
 A stable step for leg `leg` with (dx, dy, h) runs in control ticks of `substeps` physics steps:
   SHIFT  ticks [0, n_shift): trunk moves (smoothstep) so the CoM goes over the centre of the support
-         triangle of the three stance feet, levelled (or, with `pitch_gain`, pitched with the feet's
-         slope: `feet_pitch`); all four feet held in place (IK of all legs).
+         triangle of the three stance feet, `stand_height` over the feet's mean height, levelled (or,
+         with `pitch_gain`, pitched with the feet's slope: `feet_pitch`); all four feet held in place
+         (IK of all legs).
   SETTLE ticks [n_shift, n_shift + n_settle): hold.
   SWING  then: the foot follows a parabola of apex h from its start to start + (dx, dy) in the world
          frame, then a bounded vertical extension downwards (the ground may be lower). After the apex,
@@ -53,6 +54,7 @@ class StableStepConfig:
     com_gain: float = 1.0  # trunk displacement per unit of required CoM displacement
     max_shift: float = 0.15  # [m] largest trunk shift in one step
     max_yaw_correction: float = 0.05  # [rad] heading correction towards +x per step
+    stand_height: float = K.STAND_HEIGHT  # [m] trunk height over the feet's mean height after the shift (lower: more reach on a flight)
     pitch_gain: float = 0.0  # trunk pitch per unit of the feet's slope (front pair vs rear pair; `feet_pitch`); 0: level
     max_pitch: float = 0.35  # [rad] largest trunk pitch the shift commands
     fall_tilt: float = 0.6  # [rad] trunk tilt that counts as a fall
@@ -236,14 +238,20 @@ def feet_pitch(feet, cfg: StableStepConfig):
     return xp.clip(cfg.pitch_gain * slope, -cfg.max_pitch, cfg.max_pitch)
 
 
-PITCH_GAIN_LIMITS, MAX_PITCH_LIMITS = (0.0, 1.0), (0.0, 0.5)  # [1], [rad]: a commanded pitch stays below fall_tilt
+# Limits of the gait settings a user may set (train.sac, the eval tools, the Gymnasium env): a commanded
+# pitch stays below `fall_tilt`; a trunk under 0.20 m folds the knees near their limit, one over 0.30 m leaves a
+# leg on the lower steps of a flight no reach to spare.
+GAIT_LIMITS = {"pitch_gain": (0.0, 1.0), "max_pitch": (0.0, 0.5), "stand_height": (0.20, 0.30)}  # [1], [rad], [m]
 
 
-def check_pitch(pitch_gain: float, max_pitch: float, names=("--pitch-gain", "--max-pitch")) -> None:
-    """ValueError naming the setting (`names`) if the trunk pitch settings are out of their limits."""
-    for value, name, (lo, hi) in ((pitch_gain, names[0], PITCH_GAIN_LIMITS), (max_pitch, names[1], MAX_PITCH_LIMITS)):
+def check_gait(cfg: StableStepConfig, flags: bool = True) -> None:
+    """ValueError naming the setting (as a `--flag`, or as the field where `flags` is False) if one of
+    `GAIT_LIMITS`'s settings of `cfg` is out of its limits."""
+    for name, (lo, hi) in GAIT_LIMITS.items():
+        value = getattr(cfg, name)
         if not (np.isfinite(value) and lo <= value <= hi):
-            raise ValueError(f"{name} must be in [{lo:g}, {hi:g}], got {value}")
+            shown = "--" + name.replace("_", "-") if flags else name
+            raise ValueError(f"{shown} must be in [{lo:g}, {hi:g}], got {value}")
 
 
 def trunk_quat(half_yaw, half_pitch):
@@ -261,7 +269,7 @@ def plan_step(meas: Measurement, leg, dx, dy, h, cfg: StableStepConfig) -> StepP
     shift = cfg.com_gain * (polygon_centre(tri) - meas.com[..., :2])
     norm = xp.linalg.norm(shift, axis=-1, keepdims=True)
     shift = shift * xp.minimum(1.0, cfg.max_shift / xp.maximum(norm, 1e-9))
-    z1 = feet_cmd[..., 2].mean(axis=-1) + K.STAND_HEIGHT
+    z1 = feet_cmd[..., 2].mean(axis=-1) + cfg.stand_height
     trunk1 = xp.stack([meas.trunk_pos[..., 0] + shift[..., 0], meas.trunk_pos[..., 1] + shift[..., 1], z1], axis=-1)
     yaw0 = yaw_of(meas.trunk_quat)
     half_yaw1 = 0.5 * (yaw0 - xp.clip(yaw0, -cfg.max_yaw_correction, cfg.max_yaw_correction))

@@ -153,7 +153,8 @@ def test_bad_course_ranges_exit_2_with_one_line(args, words, tmp_path, capsys):
     ("eval.run", ["--friction", "0"]), ("eval.run", ["--payload", "11"]), ("eval.sweep", ["--frictions", "0.5,4"]),
     ("eval.sweep", ["--frictions", "slippery"]), ("eval.sweep", ["--stairs", "1,2", "--frictions", "0.5,1"]),
     ("eval.run", ["--pitch-gain", "2"]), ("eval.sweep", ["--max-pitch", "-0.1"]),
-    ("eval.run", ["--policy", "sac", "--pitch-gain", "0.5"]),  # a policy file runs on the gait it records
+    ("eval.run", ["--policy", "sac", "--pitch-gain", "0.5"]), ("eval.table4", ["--stand-height", "0.1"]),
+    ("eval.run", ["--policy", "sac", "--stand-height", "0.25"]),  # a policy file runs on the gait it records
 ])
 def test_eval_tools_refuse_bad_flights_physics_and_gaits_with_one_line(tool, args):
     res = subprocess.run([sys.executable, "-m", tool, "--policy", "baseline", *args], cwd=ROOT,
@@ -184,6 +185,21 @@ def test_a_pitched_trunk_climbs_the_flight_a_level_one_falls_from():
         results[name] = episode.run_episodes(crawl, episode.Scene(layout), cfg, [0, 1], batch=2)
     assert all(r["fell"] for r in results["level"]), results["level"]
     assert all(r["success"] for r in results["pitched"]), results["pitched"]
+
+
+def test_a_lower_trunk_climbs_the_tall_flight_the_nominal_one_falls_from():
+    """3 x 15 cm at a tread of 0.3 m, pitched: at the nominal 0.27 m the rear legs still run out of reach
+    on the lower steps (the edge-aware crawl falls); with the trunk at 0.23 m over the feet
+    (`StableStepConfig.stand_height`) the same crawl climbs."""
+    layout = stairs.StairsConfig(n_steps=3, tread=0.3)
+    cfg = episode.EpisodeConfig(height=0.15, stairs=layout)
+    results = {}
+    for stand in (0.27, 0.23):
+        step = gait.StableStepConfig(pitch_gain=0.7, stand_height=stand)
+        crawl = baseline.EdgeAwareCrawl(stairs_cfg=layout, step_cfg=step)
+        results[stand] = episode.run_episodes(crawl, episode.Scene(layout), cfg, [0, 2], batch=2)
+    assert all(r["fell"] for r in results[0.27]), results[0.27]
+    assert all(r["success"] for r in results[0.23]), results[0.23]
 
 
 def test_the_sweep_draws_a_heat_map_over_height_and_flight_length(tmp_path):

@@ -34,7 +34,10 @@ def test_bad_arguments_fail_clearly():
         StairClimbGymEnv(render_mode="human")
     with pytest.raises(ValueError, match="pitch_gain"):
         StairClimbGymEnv(pitch_gain=2.0)
-    assert StairClimbGymEnv(pitch_gain=0.7).task.cfg.step.pitch_gain == 0.7  # the stable step it runs
+    with pytest.raises(ValueError, match="stand_height"):
+        StairClimbGymEnv(stand_height=0.5)
+    step = StairClimbGymEnv(pitch_gain=0.7, max_pitch=0.3, stand_height=0.23).task.cfg.step  # the stable step it runs
+    assert (step.pitch_gain, step.max_pitch, step.stand_height) == (0.7, 0.3, 0.23)
 
 
 def _rollout(env, seed, actions):

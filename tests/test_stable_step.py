@@ -251,3 +251,14 @@ def test_baseline_walks_and_climbs_in_mjx(scene, step_batch):
             break
     assert not fell.any()
     assert reached.all(), com[:, 0]
+
+
+def test_the_shift_holds_the_trunk_at_the_stand_height_over_the_feet(scene):
+    m, ids, _ = scene
+    meas = cpu_step.measure(ids, m, cpu_start(scene, 0.10))
+    args = (np.int64(2), np.float64(0.1), np.float64(0.0), np.float64(0.1))
+    mean_z = gait.commanded_feet(meas)[:, 2].mean()
+    for stand in (0.27, 0.23):
+        plan = gait.plan_step(meas, *args, gait.StableStepConfig(stand_height=stand))
+        assert plan.trunk1[2] == pytest.approx(mean_z + stand)
+    assert CFG.stand_height == 0.27  # the default: the nominal stance (`kinematics.STAND_HEIGHT`)

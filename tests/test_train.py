@@ -155,21 +155,30 @@ def test_a_policy_file_records_its_gait_and_its_episodes_run_on_it(tiny_parts, t
     from train.export import export_policy
 
     cfg, parts, norm, params = tiny_parts
-    cfg = dataclasses.replace(cfg, pitch_gain=0.7, max_pitch=0.4)
-    assert loop.env_config(cfg).step == gait.StableStepConfig(pitch_gain=0.7, max_pitch=0.4)  # what training steps
+    cfg = dataclasses.replace(cfg, pitch_gain=0.7, max_pitch=0.4, stand_height=0.24)
+    trained = gait.StableStepConfig(pitch_gain=0.7, max_pitch=0.4, stand_height=0.24)
+    assert loop.env_config(cfg).step == trained  # what training steps
     pitched = Policy.load(export_policy(tmp_path / "p.npz", norm, params, cfg, seed=0,
                                         step_cfg=loop.step_config(cfg)))
-    assert (pitched.step_cfg.pitch_gain, pitched.step_cfg.max_pitch) == (0.7, 0.4)
+    assert pitched.step_cfg == trained
     shipped = load_policy("sac")
-    assert shipped.step_cfg.pitch_gain == shipped.header["train_config"]["pitch_gain"]  # trained and run alike
+    for name in gait.GAIT_LIMITS:  # trained and run alike
+        assert getattr(shipped.step_cfg, name) == shipped.header["train_config"].get(name, getattr(gait.StableStepConfig(), name))
     level = Policy(pitched.weights, pitched.biases, pitched.obs_mean, pitched.obs_std, {**pitched.header, "gait": None})
     assert level.step_cfg == gait.StableStepConfig()  # older files (no `gait`): the default, a level trunk
+    no_height = {**pitched.header, "gait": {"pitch_gain": 0.7, "max_pitch": 0.4}}  # files of before --stand-height
+    assert Policy(pitched.weights, pitched.biases, pitched.obs_mean, pitched.obs_std, no_height).step_cfg == \
+        gait.StableStepConfig(pitch_gain=0.7, max_pitch=0.4)
     # the crawls beside a policy file take its gait; flags override it
-    assert crawl_gait(None, None, pitched) == pitched.step_cfg
-    assert crawl_gait(0.2, None, pitched).pitch_gain == 0.2 and crawl_gait(None, None).pitch_gain == 0.0
-    with pytest.raises(ValueError, match="pitch-gain"):
-        crawl_gait(1.5, None)
-    _, crawls = load_beside_crawls("sac", argparse.Namespace(pitch_gain=None, max_pitch=None))
+    flags = argparse.Namespace(pitch_gain=None, max_pitch=None, stand_height=None)
+    assert crawl_gait(flags, pitched) == pitched.step_cfg
+    assert crawl_gait(argparse.Namespace(**{**vars(flags), "pitch_gain": 0.2}), pitched) == \
+        dataclasses.replace(pitched.step_cfg, pitch_gain=0.2)
+    assert crawl_gait(flags) == gait.StableStepConfig()
+    for name, bad in (("pitch-gain", 1.5), ("stand-height", 0.1)):
+        with pytest.raises(ValueError, match=name):
+            crawl_gait(argparse.Namespace(**{**vars(flags), name.replace("-", "_"): bad}))
+    _, crawls = load_beside_crawls("sac", flags)
     assert crawls == shipped.step_cfg  # eval.table4 and eval.sweep: the crawls beside the shipped policy
     # an episode runs on the policy's gait, whatever the config it is given says
     ecfg = episode.EpisodeConfig(height=0.0)

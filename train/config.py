@@ -8,7 +8,7 @@ import math
 from pathlib import Path
 
 from jaxstep.cli import ArgumentParser, fail, parse_bool
-from jaxstep.gait import check_pitch
+from jaxstep.gait import StableStepConfig, check_gait
 from jaxstep.task import POLICY_FRAMES
 from models.stairs import FRICTION_LIMITS, MAX_FLIGHT, MAX_TREAD, MIN_TREAD, PAYLOAD_LIMITS, Physics
 
@@ -46,6 +46,7 @@ class TrainConfig:
     goal_horizon: float = dataclasses.field(default=0.5, metadata={"help": "--obs-frame body: each component of goal - CoM is clipped to +-this [m]"})
     pitch_gain: float = dataclasses.field(default=0.0, metadata={"help": "the stable step pitches the trunk by this share of the slope from the rear to the front feet (jaxstep.gait.feet_pitch; 0: level; the shipped policy and `make train`: 0.7); on a flight a level trunk asks the rear legs for more than their reach"})
     max_pitch: float = dataclasses.field(default=0.35, metadata={"help": "largest trunk pitch the stable step commands [rad] (with --pitch-gain > 0)"})
+    stand_height: float = dataclasses.field(default=StableStepConfig().stand_height, metadata={"help": "trunk height the stable step holds over the feet's mean height [m] (the shipped policy: 0.27); lower leaves the rear legs more reach on a flight (the edge-aware crawl climbs 15 cm flights at 0.23, docs/RESULTS.md), but a policy trained at one height falls at another"})
     learning_rate: float = dataclasses.field(default=3e-4, metadata={"help": "Adam learning rate of actor and critic"})
     discounting: float = dataclasses.field(default=0.97, metadata={"help": "discount factor"})
     batch_size: int = dataclasses.field(default=512, metadata={"help": "transitions per gradient update"})
@@ -70,6 +71,11 @@ class TrainConfig:
     max_minutes: float = dataclasses.field(default=0.0, metadata={"help": "stop (with a checkpoint) after this wall time; 0: no limit"})
     progress: bool = dataclasses.field(default=True, metadata={"help": "show a progress bar"})
 
+    @property
+    def step(self) -> StableStepConfig:
+        """The stable step these flags set (trunk pitch and height; the rest as `StableStepConfig`)."""
+        return StableStepConfig(pitch_gain=self.pitch_gain, max_pitch=self.max_pitch, stand_height=self.stand_height)
+
     def validate(self) -> None:
         """Raises ValueError naming the first invalid field."""
         positive = ("num_envs", "num_timesteps", "hidden", "layers", "batch_size", "grad_updates_per_step",
@@ -85,7 +91,7 @@ class TrainConfig:
             raise ValueError(f"--obs-frame must be one of {', '.join(POLICY_FRAMES)}, got {self.obs_frame!r}")
         if not (math.isfinite(self.goal_horizon) and self.goal_horizon > 0):
             raise ValueError(f"--goal-horizon must be > 0 m, got {self.goal_horizon}")
-        check_pitch(self.pitch_gain, self.max_pitch)
+        check_gait(self.step)
         if self.backend not in BACKENDS:
             raise ValueError(f"--backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
         if not 0 <= self.workers <= self.num_envs:

@@ -72,8 +72,8 @@ def env_config(cfg: TrainConfig) -> EnvConfig:
 
 
 def step_config(cfg: TrainConfig) -> gait.StableStepConfig:
-    """The stable step of `cfg` (the trunk pitch; the rest as `gait.StableStepConfig`)."""
-    return gait.StableStepConfig(pitch_gain=cfg.pitch_gain, max_pitch=cfg.max_pitch)
+    """The stable step of `cfg` (`TrainConfig.step`: trunk pitch and height; the rest as `gait.StableStepConfig`)."""
+    return cfg.step
 
 
 def make_env(cfg: TrainConfig) -> StairClimbEnv:
