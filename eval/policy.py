@@ -22,7 +22,7 @@ from jaxstep import gait, task  # NumPy array functions: neither imports JAX
 
 FORMAT = "jaxstep-policy"
 VERSION = 1
-GAIT_FIELDS = ("pitch_gain", "max_pitch", "stand_height")  # the stable step's settings a policy file records
+GAIT_FIELDS = tuple(gait.GAIT_LIMITS)  # the stable step's settings a policy file records: those a user may set
 
 
 def step_config(header: dict) -> gait.StableStepConfig:

@@ -159,7 +159,7 @@ def test_a_policy_file_records_its_gait_and_its_episodes_run_on_it(tiny_parts, t
     trained = gait.StableStepConfig(pitch_gain=0.7, max_pitch=0.4, stand_height=0.24)
     assert loop.env_config(cfg).step == trained  # what training steps
     pitched = Policy.load(export_policy(tmp_path / "p.npz", norm, params, cfg, seed=0,
-                                        step_cfg=loop.step_config(cfg)))
+                                        step_cfg=cfg.step))
     assert pitched.step_cfg == trained
     shipped = load_policy("sac")
     for name in gait.GAIT_LIMITS:  # trained and run alike

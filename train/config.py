@@ -8,7 +8,7 @@ import math
 from pathlib import Path
 
 from jaxstep.cli import ArgumentParser, fail, parse_bool
-from jaxstep.gait import StableStepConfig, check_gait
+from jaxstep.gait import GAIT_LIMITS, StableStepConfig, check_gait
 from jaxstep.task import POLICY_FRAMES
 from models.stairs import FRICTION_LIMITS, MAX_FLIGHT, MAX_TREAD, MIN_TREAD, PAYLOAD_LIMITS, Physics
 
@@ -73,8 +73,9 @@ class TrainConfig:
 
     @property
     def step(self) -> StableStepConfig:
-        """The stable step these flags set (trunk pitch and height; the rest as `StableStepConfig`)."""
-        return StableStepConfig(pitch_gain=self.pitch_gain, max_pitch=self.max_pitch, stand_height=self.stand_height)
+        """The stable step these flags set (its `GAIT_LIMITS` settings: trunk pitch and height; the rest as
+        `StableStepConfig`)."""
+        return StableStepConfig(**{name: getattr(self, name) for name in GAIT_LIMITS})
 
     def validate(self) -> None:
         """Raises ValueError naming the first invalid field."""

@@ -28,7 +28,7 @@ from flax import linen
 
 from jaxstep import compat
 from jaxstep.env import EnvConfig, StairClimbEnv, wrap_for_training
-from jaxstep import gait, task
+from jaxstep import task
 from jaxstep.task import TaskConfig
 from models.stairs import StairsConfig
 from train.config import TrainConfig
@@ -68,12 +68,7 @@ def env_config(cfg: TrainConfig) -> EnvConfig:
                      stairs=StairsConfig(n_steps=cfg.flight_max, tread=cfg.tread_min),
                      tread_range=(cfg.tread_min, cfg.tread_max), steps_range=(cfg.flight_min, cfg.flight_max),
                      physics=cfg.physics, start_xy_noise=cfg.start_xy_noise, start_yaw_noise=cfg.start_yaw_noise,
-                     step=step_config(cfg), task=dataclasses.replace(TaskConfig(), r_fall=cfg.r_fall))
-
-
-def step_config(cfg: TrainConfig) -> gait.StableStepConfig:
-    """The stable step of `cfg` (`TrainConfig.step`: trunk pitch and height; the rest as `gait.StableStepConfig`)."""
-    return cfg.step
+                     step=cfg.step, task=dataclasses.replace(TaskConfig(), r_fall=cfg.r_fall))
 
 
 def make_env(cfg: TrainConfig) -> StairClimbEnv:

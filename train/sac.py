@@ -192,7 +192,7 @@ def _train(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path, t0: flo
         ckpt.save(mngr, step, rs, meta, with_buffer)
         ckpt.dump_json(out / "episodes.json", episodes)
         export_policy(out / "policy.npz", rs.training.normalizer_params, rs.training.policy_params, cfg, cfg.seed,
-                      loop.step_config(cfg), extra={"env_steps": step, "complete": complete})
+                      cfg.step, extra={"env_steps": step, "complete": complete})
         plot_curves(episodes, out)
 
     marks = learning_marks(episodes)  # landmarks reached before a resume are not announced again
