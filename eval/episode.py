@@ -251,6 +251,13 @@ def on_own_gait(policy, cfg: EpisodeConfig) -> EpisodeConfig:
     return dataclasses.replace(cfg, step=getattr(policy, "step_cfg", cfg.step))
 
 
+def gait_record(policy, cfg: EpisodeConfig | None = None) -> dict:
+    """The gait settings (`gait.GAIT_LIMITS` fields) that `policy`'s episodes run on (`on_own_gait`), for
+    an evaluation's records: {pitch_gain, max_pitch, stand_height}."""
+    step = on_own_gait(policy, cfg or EpisodeConfig()).step
+    return {k: float(getattr(step, k)) for k in gait.GAIT_LIMITS}
+
+
 def run_episodes(policy, scene: Scene, cfg: EpisodeConfig, seeds, batch: int = 16, on_tick=None,
                  progress=None) -> list[dict]:
     """One episode per seed (in order of `seeds`), `batch` at a time on the batched twin: a finished

@@ -4,8 +4,8 @@
     python -m eval.run --policy baseline --height 0.10 --episodes 100 --seed 0 --json out.json
     python -m eval.run --policy baseline --height 0.07 --stairs 3 --tread 0.3 --episodes 20
 
-Prints a one-line summary; --json writes {policy, height, stairs, tread, episodes, success_rate,
-falls, mean_steps, records: [...]}. Episode i uses seed (seed + i).
+Prints a one-line summary; --json writes {policy, height, stairs, tread, friction, payload, gait (the
+stable step's settings the episodes ran on), episodes, success_rate, falls, mean_steps, records: [...]}. Episode i uses seed (seed + i).
 """
 
 from __future__ import annotations
@@ -165,7 +165,7 @@ def main(argv=None) -> int:
         return fail(e)
     result = evaluate(policy, cfg, args.episodes, args.seed, args.workers, args.progress)
     summary = {"policy": args.policy, "height": args.height, "stairs": args.stairs, "tread": args.tread,
-               "friction": args.friction, "payload": args.payload,
+               "friction": args.friction, "payload": args.payload, "gait": episode.gait_record(policy, cfg),
                **{k: result[k] for k in ("episodes", "success_rate", "falls", "mean_steps")}}
     print(json.dumps(summary))
     if args.json_out:

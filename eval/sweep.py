@@ -10,7 +10,7 @@
 `--backend mjx` runs every (height, episode) pair as one vmapped batch (GPU if present, else CPU);
 `--backend cpu` runs the batched CPU MuJoCo twin on --workers processes. Episode i of every height uses seed
 (seed + i), with the same start perturbation on both backends. The scripted policies named by
---compare (default: both crawls) are swept beside it. Writes OUT/sweep.csv and OUT/sweep.png: success rate and falls
+--compare (default: both crawls) are swept beside it. Writes OUT/sweep.csv (a row per policy and cell, with the gait it ran on) and OUT/sweep.png: success rate and falls
 against height with the policy's training height range shaded or, for several --stairs (or --frictions), a heat
 map of success over (height x number of steps) (or x sliding friction) per policy.
 """
@@ -74,12 +74,12 @@ def parse_frictions(text: str) -> list[float | None]:
     return frictions
 
 
-def _row(name, height, cfg: episode.EpisodeConfig, records):
+def _row(policy, height, cfg: episode.EpisodeConfig, records):
     s, layout = episode.summarize(records), cfg.stairs
-    return {"policy": name, "height": float(height), "stairs": layout.n_steps, "tread": layout.tread,
+    return {"policy": policy.name, "height": float(height), "stairs": layout.n_steps, "tread": layout.tread,
             "friction": stairs.NOMINAL_FRICTION if cfg.friction is None else cfg.friction, "payload": cfg.payload,
-            "episodes": s["episodes"], "success_rate": s["success_rate"], "falls": s["falls"],
-            "mean_steps": s["mean_steps"]}
+            **episode.gait_record(policy, cfg), "episodes": s["episodes"], "success_rate": s["success_rate"],
+            "falls": s["falls"], "mean_steps": s["mean_steps"]}
 
 
 def sweep_cpu(policy, heights, episodes: int, seed: int, base: episode.EpisodeConfig, workers: int = 1,
@@ -88,7 +88,7 @@ def sweep_cpu(policy, heights, episodes: int, seed: int, base: episode.EpisodeCo
     cfgs = [dataclasses.replace(base, height=float(h)) for h in heights]
     jobs = [(policy, c, range(seed, seed + episodes)) for c in cfgs]
     results = parallel.run_jobs(jobs, workers, progress, desc=f"sweep {policy.name}")
-    return [_row(policy.name, h, c, records) for h, c, records in zip(heights, cfgs, results)]
+    return [_row(policy, h, c, records) for h, c, records in zip(heights, cfgs, results)]
 
 
 def _jax_policy(policy):
@@ -157,7 +157,7 @@ def sweep_mjx(policy, heights, episodes: int, seed: int, base: episode.EpisodeCo
         sl = slice(j * episodes, (j + 1) * episodes)
         records = [{"success": bool(a), "fell": bool(b), "steps": int(c)} for a, b, c in
                    zip(success[sl], fell[sl], steps[sl])]
-        rows.append(_row(policy.name, h, cfgs[j], records))
+        rows.append(_row(policy, h, cfgs[j], records))
     return rows
 
 
