@@ -13,7 +13,8 @@
 #
 # On return, copies into $OUT the job's log, the exported policy (runs/RUN/policy.npz or
 # runs/RUN/jaxstep/policy.npz) and RUN.tgz: every small file of runs/RUN (json, png, logs, the exported
-# policy; no checkpoints).
+# policy; no checkpoints) and RUN_policies.tgz: the newest checkpoints' policies (runs/RUN/policies/) that
+# fit in 15 MB (a returned file's limit is 16 MiB).
 set -u
 cmd=$1 run=$2 follow_s=$3
 shift 3
@@ -38,5 +39,10 @@ for p in "$dir/policy.npz" "$dir/jaxstep/policy.npz"; do
   [ -f "$p" ] && [ ! -f "$OUT/policy.npz" ] && cp "$p" "$OUT/"
 done
 (cd runs && find "$run" -path '*/checkpoints' -prune -o -path '*/tb' -prune -o -type f \
-   \( -name '*.json' -o -name '*.png' -o -name '*.log' -o -name '*.txt' -o -name policy.npz \) -print | tar czf "$OUT/$run.tgz" -T -)
+   -path '*/policies' -prune -o \( -name '*.json' -o -name '*.png' -o -name '*.log' -o -name '*.txt' -o -name policy.npz \) \
+   -print | tar czf "$OUT/$run.tgz" -T -)
+if [ -d "$dir/policies" ]; then
+  (cd runs && ls -t "$run"/policies/policy_*.npz | awk -v lim=15000000 '{cmd = "stat -c %s " $0; cmd | getline n; close(cmd);
+     total += n; if (total > lim) exit; print}' | tar czf "$OUT/${run}_policies.tgz" -T -)
+fi
 if kill -0 "$(cat "runs/$run.pid")" 2>/dev/null; then echo "STILL RUNNING"; else echo "FINISHED"; fi

@@ -85,6 +85,9 @@ def test_tiny_training_run_writes_everything_and_resumes(tmp_path):
     assert json.loads(second.stdout.strip().splitlines()[-1])["env_steps"] == 32
     steps = sorted(int(p.name) for p in (run / "checkpoints").iterdir() if p.name.isdigit())
     assert steps[-1] == 32 and 16 in steps
+    kept = sorted((run / "policies").glob("policy_*.npz"))  # every checkpoint's policy (--checkpoint-every 8)
+    assert [p.name for p in kept] == [f"policy_{s:010d}.npz" for s in (8, 16, 24, 32)]
+    assert [Policy.load(p).header["env_steps"] for p in kept] == [8, 16, 24, 32]
 
 
 @pytest.fixture(scope="module")

@@ -3,8 +3,9 @@
 Writes into --out: `checkpoints/` (orbax, every --checkpoint-every env steps and at the end: networks,
 optimiser states, alpha, step counters, the environments' states, the PRNG key and, when it fits,
 the replay buffer), `tb/` (TensorBoard events), `episodes.json` (every finished episode) and
-`policy.npz` (the exported actor for `eval.run`; both rewritten at every checkpoint), `success_rate.png` and `return.png` (the paper's
-Figs. 8-9), `config.json` and `summary.json`. `--resume` continues from the latest complete checkpoint.
+`policy.npz` (the exported actor for `eval.run`; both rewritten at every checkpoint; a copy of each
+checkpoint's policy stays in `policies/policy_STEP.npz`, to pick among them later), `success_rate.png`
+and `return.png` (the paper's Figs. 8-9), `config.json` and `summary.json`. `--resume` continues from the latest complete checkpoint.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import shutil
 import signal
 import sys
 import threading
@@ -193,6 +195,8 @@ def _train(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path, t0: flo
         ckpt.dump_json(out / "episodes.json", episodes)
         export_policy(out / "policy.npz", rs.training.normalizer_params, rs.training.policy_params, cfg, cfg.seed,
                       cfg.step, extra={"env_steps": step, "complete": complete})
+        (out / "policies").mkdir(exist_ok=True)
+        shutil.copyfile(out / "policy.npz", out / "policies" / f"policy_{step:010d}.npz")
         plot_curves(episodes, out)
 
     marks = learning_marks(episodes)  # landmarks reached before a resume are not announced again
