@@ -68,6 +68,9 @@ ACTION_LAYOUT = (
 ACTION_SIZE = len(ACTION_LAYOUT)
 
 
+STAIR_BONUSES = ("each", "top", "rate")  # how eq. 6 pays on a flight (`TaskConfig.stair_bonus`)
+
+
 @dataclasses.dataclass(frozen=True)
 class TaskConfig:
     """Rewards (eqs. 2-6), termination and episode limits."""
@@ -87,9 +90,12 @@ class TaskConfig:
     progress_from: str = "best"  # "best" | "previous"
     forward_needs_progress: bool = True
     r_stair: float = 200.0  # eq. 6: r_stair / steps when all four feet have passed the stair
-    # On a flight, eq. 6 is paid for each stair the four feet pass ("each"), or once, for the top
-    # platform ("top"); on the paper's single stair the two are the same.
-    stair_bonus: str = "each"  # "each" | "top"
+    # On a flight, eq. 6 is paid for each stair the four feet pass ("each": r_stair / steps), once, for
+    # the top platform ("top"), or for each stair at the rate of the climb so far ("rate": the k-th stair,
+    # passed at macro-step s, pays r_stair / (s / k), so that a later stair pays as the first one does
+    # for the same steps per stair, where "each" pays it less and less); on the paper's single stair the
+    # three are the same.
+    stair_bonus: str = "each"  # "each" | "top" | "rate"
     max_steps: int = 120  # macro-steps per episode on the paper's course (target `course_m` ahead)
     course_m: float = 1.5  # [m] the paper's course: a longer one gets max_steps per course_m (`episode_limit`)
     success_tolerance: float = 0.0  # [m] CoM x >= target_x - tolerance counts as reaching it
@@ -97,8 +103,8 @@ class TaskConfig:
     def __post_init__(self):
         if self.progress_from not in ("best", "previous"):
             raise ValueError(f"progress_from must be 'best' or 'previous', got {self.progress_from!r}")
-        if self.stair_bonus not in ("each", "top"):
-            raise ValueError(f"stair_bonus must be 'each' or 'top', got {self.stair_bonus!r}")
+        if self.stair_bonus not in STAIR_BONUSES:
+            raise ValueError(f"stair_bonus must be one of {', '.join(STAIR_BONUSES)}, got {self.stair_bonus!r}")
 
 
 def episode_limit(cfg: TaskConfig, target_x: float) -> int:
@@ -168,8 +174,8 @@ def risers_passed(feet, edges):
 def step_reward(ref_x, com_after, goal, fell, passed_now, steps, cfg: TaskConfig) -> StepReward:
     """Reward terms of one macro-step, each (...). ref_x: (...) the x [m] progress counts from
     (`progress_reference`); com_after (..., 3), goal (..., 3) [m]; `passed_now` (...): the stairs eq. 6
-    pays for in this step (bool or count); steps (...): macro-steps taken in the episode so far, this
-    one included."""
+    pays for in this step (bool or count; for "rate", the sum of their 1-based indices in the flight);
+    steps (...): macro-steps taken in the episode so far, this one included."""
     xp = xp_of(com_after)
     zero = 0.0 * com_after[..., 0]
     lateral = xp.where(xp.abs(com_after[..., 1] - goal[..., 1]) > cfg.y_tolerance, cfg.r_y, zero)
@@ -229,6 +235,9 @@ def judge_step(com_before, com_after, feet, goal, step_fell, finite, passed_befo
     on_top = count >= flight  # past the last riser, on the top platform
     if cfg.stair_bonus == "each":
         passed_now = xp.maximum(count - passed_before, 0)
+    elif cfg.stair_bonus == "rate":  # stairs passed_before + 1 .. count, each weighted by its index
+        total = xp.maximum(count, passed_before)
+        passed_now = (total * (total + 1) - passed_before * (passed_before + 1)) // 2
     else:
         passed_now = on_top & (passed_before < flight)
     terms = step_reward(progress_reference(com_before, best_x, cfg), com, goal, fell, passed_now, steps, cfg)

@@ -307,10 +307,10 @@ def test_a_flight_in_a_scene_with_more_boxes_runs_as_in_a_scene_of_its_own_lengt
     np.testing.assert_allclose(runs[0], runs[1], atol=1e-9)
 
 
-@pytest.mark.parametrize("bonus", ["each", "top"])
+@pytest.mark.parametrize("bonus", task.STAIR_BONUSES)
 def test_eq6_pays_each_stair_of_a_flight_once_or_only_the_top(bonus):
     """Feet placed on a 3-step flight (tread 0.3, 10 cm): flat ground, on step 1, on step 2, back on
-    step 1, on the top platform."""
+    step 1, on the top platform (steps 10, 20, 30, 40, 50)."""
     cfg = task.TaskConfig(stair_bonus=bonus)
     layout = stairs.StairsConfig(n_steps=4, tread=0.3)
     edges = stairs.flight_edges(0.1, 0.3, layout, 3)
@@ -330,7 +330,16 @@ def test_eq6_pays_each_stair_of_a_flight_once_or_only_the_top(bonus):
     assert tops == [0, 1, 2, 2, 3]
     if bonus == "each":
         np.testing.assert_allclose(paid, [0.0, 200 / 20, 200 / 30, 0.0, 200 / 50], atol=1e-5)
+    elif bonus == "rate":  # stair k at step s pays 200 k / s
+        np.testing.assert_allclose(paid, [0.0, 200 / 20, 2 * 200 / 30, 0.0, 3 * 200 / 50], atol=1e-5)
     else:
         np.testing.assert_allclose(paid, [0.0, 0.0, 0.0, 0.0, 200 / 50], atol=1e-5)
     with pytest.raises(ValueError, match="stair_bonus"):
         task.TaskConfig(stair_bonus="all")
+
+
+def test_the_stair_bonus_flag_reaches_the_training_task():
+    from train import loop
+
+    assert loop.env_config(TrainConfig()).task.stair_bonus == "each"
+    assert loop.env_config(TrainConfig(stair_bonus="rate")).task.stair_bonus == "rate"

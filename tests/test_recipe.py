@@ -37,6 +37,7 @@ from train.curves import learning_marks
     (["--pitch-gain", "1.5"], "pitch-gain"),
     (["--max-pitch", "nan"], "max-pitch"),
     (["--stand-height", "0.35"], "stand-height"),
+    (["--stair-bonus", "all"], "stair-bonus"),
 ])
 def test_bad_recipe_flags_exit_2_with_one_line(args, words, tmp_path, capsys):
     expect_one_line_exit_2([*args, "--out", str(tmp_path / "run")], words, capsys)

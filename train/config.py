@@ -9,7 +9,7 @@ from pathlib import Path
 
 from jaxstep.cli import ArgumentParser, fail, parse_bool
 from jaxstep.gait import GAIT_LIMITS, StableStepConfig, check_gait
-from jaxstep.task import POLICY_FRAMES
+from jaxstep.task import POLICY_FRAMES, STAIR_BONUSES
 from models.stairs import FRICTION_LIMITS, MAX_FLIGHT, MAX_TREAD, MIN_TREAD, PAYLOAD_LIMITS, Physics
 
 
@@ -67,6 +67,7 @@ class TrainConfig:
     demo_policies: str = dataclasses.field(default="edge-aware", metadata={"help": "comma list of the scripted crawls that demonstrate (eval.run names: baseline, edge-aware); the envs are split evenly between them"})
     demo_ratio: float = dataclasses.field(default=0.0, metadata={"help": "share of every gradient batch drawn from a separate demo buffer that is never overwritten (RLPD: 0.5); 0: the demonstrations go into the FIFO replay buffer, where online data overwrites them"})
     r_fall: float = dataclasses.field(default=-3.0, metadata={"help": "eq. 2's reward for a fall (paper: -0.3, which makes falling cheaper than 3 steps without progress)"})
+    stair_bonus: str = dataclasses.field(default="each", metadata={"help": "how eq. 6 pays on a flight: each (r_stair / steps for every stair passed), top (once, for the top platform), rate (the k-th stair, at step s, pays r_stair k / s: the steps per stair so far); the same on a single stair"})
     checkpoint_minutes: float = dataclasses.field(default=5.0, metadata={"help": "wall time between checkpoints [min], besides --checkpoint-every; 0: off"})
     max_minutes: float = dataclasses.field(default=0.0, metadata={"help": "stop (with a checkpoint) after this wall time; 0: no limit"})
     progress: bool = dataclasses.field(default=True, metadata={"help": "show a progress bar"})
@@ -101,6 +102,8 @@ class TrainConfig:
             raise ValueError(f"--init-alpha must be > 0, got {self.init_alpha}")
         if self.max_minutes < 0 or self.checkpoint_minutes < 0:
             raise ValueError("--max-minutes and --checkpoint-minutes must be >= 0")
+        if self.stair_bonus not in STAIR_BONUSES:
+            raise ValueError(f"--stair-bonus must be one of {', '.join(STAIR_BONUSES)}, got {self.stair_bonus!r}")
         if self.r_fall > 0:
             raise ValueError(f"--r-fall is a penalty and must be <= 0, got {self.r_fall}")
         if not 0.0 <= self.demo_ratio < 1.0:

@@ -63,12 +63,14 @@ class SacParts:
 
 
 def env_config(cfg: TrainConfig) -> EnvConfig:
-    """The training task of `cfg` (stair heights, treads, flights, physics and start noise; eq. 2's fall reward)."""
+    """The training task of `cfg` (stair heights, treads, flights, physics and start noise; eq. 2's fall reward
+    and how eq. 6 pays on a flight)."""
     return EnvConfig(height_min=cfg.height_min, height_max=cfg.height_max,
                      stairs=StairsConfig(n_steps=cfg.flight_max, tread=cfg.tread_min),
                      tread_range=(cfg.tread_min, cfg.tread_max), steps_range=(cfg.flight_min, cfg.flight_max),
                      physics=cfg.physics, start_xy_noise=cfg.start_xy_noise, start_yaw_noise=cfg.start_yaw_noise,
-                     step=cfg.step, task=dataclasses.replace(TaskConfig(), r_fall=cfg.r_fall))
+                     step=cfg.step,
+                     task=dataclasses.replace(TaskConfig(), r_fall=cfg.r_fall, stair_bonus=cfg.stair_bonus))
 
 
 def make_env(cfg: TrainConfig) -> StairClimbEnv:
