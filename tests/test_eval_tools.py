@@ -156,3 +156,36 @@ def test_render_refuses_bad_sizes_and_speeds_with_one_line(args):
     res = subprocess.run([sys.executable, "-m", "eval.render", *args, "--out", "unused.gif"], cwd=ROOT,
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
+
+
+def test_select_compares_policy_files_over_a_grid_and_names_the_best(tmp_path):
+    from eval import select
+
+    files = [str(ROOT / "models" / "sac_policy.npz"),
+             str(ROOT / "docs" / "results" / "flights_pitch_2026-12-15" / "policy_370k.npz")]
+    out = tmp_path / "select.json"
+    assert select.main(["--policies", *files, "--out", str(out), "--heights", "0.05,0.10", "--stairs", "1,2",
+                        "--treads", "0.3", "--episodes", "1", "--workers", "1", "--progress", "false"]) == 0
+    data = json.loads(out.read_text())
+    rows = data["policies"]
+    assert [r["policy"] for r in rows] == files
+    assert all(len(r["cells"]) == 4 and set(r["by_steps"]) == {"1", "2"} for r in rows)
+    means = [r["mean_success"] for r in rows]
+    assert means == [np.mean([c["success_rate"] for c in r["cells"]]) for r in rows]
+    assert data["best"] == (files[0] if means[0] > means[1] else files[1])  # ties go to the later checkpoint
+
+
+SHIPPED_FILE = str(ROOT / "models" / "sac_policy.npz")
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--policies", SHIPPED_FILE, "--treads", "0.1"], "--treads"),
+    (["--policies", SHIPPED_FILE, "--episodes", "0"], "--episodes"),
+    (["--policies", SHIPPED_FILE], "--out"),
+    (["--run", "nowhere"], "no policy files"),
+])
+def test_select_refuses_bad_arguments_with_one_line(args, words):
+    res = subprocess.run([sys.executable, "-m", "eval.select", *args], cwd=ROOT, capture_output=True, text=True,
+                         timeout=120)
+    lines = res.stderr.strip().splitlines()
+    assert res.returncode == 2 and len(lines) == 1 and words in lines[0], res.stderr

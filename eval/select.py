@@ -1,0 +1,115 @@
+"""Choose among a run's checkpoints: every policy file of `train.sac`'s `policies/` over one grid of courses.
+
+    python -m eval.select --run runs/fl --heights 0.05,0.10,0.15 --stairs 1,2,3,4 --treads 0.25,0.3,0.35 --episodes 10
+
+Each policy file (RUN/policies/policy_STEP.npz, or the files --policies names) runs deterministically in CPU
+MuJoCo on every (height x steps x tread) cell, episodes seed .. seed + episodes - 1 per cell, all on one pool
+of --workers processes. Prints a row per policy (success over all cells, over each flight length and its
+worst cell) and writes OUT (default RUN/select.json): every cell of every policy and the best policy, the
+one with the highest mean success (ties: the later one). The training success of a checkpoint counts the
+stochastic actor on the drawn courses; this is the deterministic policy a user would ship.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from eval import episode, parallel
+from eval.run import add_worker_flags, load_policy
+from eval.sweep import parse_flights, parse_heights
+from jaxstep.cli import ArgumentParser, fail, require_positive
+from models import stairs
+
+
+def parse_treads(text: str) -> list[float]:
+    """'0.25,0.3' -> [0.25, 0.3] [m], each within the flights' tread limits."""
+    try:
+        treads = [float(x) for x in text.split(",")]
+    except ValueError:
+        raise ValueError(f"--treads: expected a comma list of treads in m, got {text!r}") from None
+    if not treads or not all(math.isfinite(t) and stairs.MIN_TREAD <= t <= stairs.MAX_TREAD for t in treads):
+        raise ValueError(f"--treads: each tread is {stairs.MIN_TREAD} to {stairs.MAX_TREAD} m, got {text!r}")
+    return treads
+
+
+def policy_files(run: Path | None, paths: list[str]) -> list[Path]:
+    """The policy files to compare: `paths`, else RUN/policies/policy_*.npz in order of their step."""
+    files = [Path(p) for p in paths] if paths else sorted((run / "policies").glob("policy_*.npz")) if run else []
+    if not files:
+        raise ValueError(f"no policy files in {run / 'policies'}" if run and not paths else "give --run or --policies")
+    missing = [str(p) for p in files if not p.is_file()]
+    if missing:
+        raise ValueError(f"policy file not found: {missing[0]}")
+    return files
+
+
+def cells(heights, flights, treads) -> list[episode.EpisodeConfig]:
+    """The grid's episode configs, heights fastest."""
+    return [episode.EpisodeConfig(height=float(h), stairs=stairs.StairsConfig(n_steps=n, tread=t))
+            for n, t, h in itertools.product(flights, treads, heights)]
+
+
+def summarize(name: str, cfgs, results) -> dict:
+    """A policy's row: mean success over all cells, per flight length, its worst cell, and the cells."""
+    rates = [episode.summarize(r)["success_rate"] for r in results]
+    by_steps = {}
+    for c, rate in zip(cfgs, rates):
+        by_steps.setdefault(c.stairs.n_steps, []).append(rate)
+    worst = int(np.argmin(rates))
+    return {"policy": name, "mean_success": float(np.mean(rates)),
+            "by_steps": {str(n): float(np.mean(v)) for n, v in by_steps.items()},
+            "worst": {"height": cfgs[worst].height, "stairs": cfgs[worst].stairs.n_steps,
+                      "tread": cfgs[worst].stairs.tread, "success_rate": rates[worst]},
+            "cells": [{"height": c.height, "stairs": c.stairs.n_steps, "tread": c.stairs.tread, "success_rate": r}
+                      for c, r in zip(cfgs, rates)]}
+
+
+def main(argv=None) -> int:
+    p = ArgumentParser(prog="python -m eval.select", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--run", default=None, help="a train.sac --out directory: compares its policies/policy_*.npz")
+    p.add_argument("--policies", nargs="*", default=[], help="policy files to compare instead")
+    p.add_argument("--heights", default="0.05,0.10,0.15", help="lo:hi:step or a comma list [m]")
+    p.add_argument("--stairs", default="1,2,3,4", help="comma list of flight lengths")
+    p.add_argument("--treads", default="0.25,0.3,0.35", help="comma list of treads [m]")
+    p.add_argument("--episodes", type=int, default=10, help="episodes per cell")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=None, help="JSON file (default: RUN/select.json)")
+    add_worker_flags(p)
+    args = p.parse_args(argv)
+    try:
+        require_positive("--episodes", args.episodes)
+        require_positive("--workers", args.workers)
+        run = Path(args.run) if args.run else None
+        files = policy_files(run, args.policies)
+        cfgs = cells(parse_heights(args.heights), parse_flights(args.stairs), parse_treads(args.treads))
+        policies = [load_policy(str(f)) for f in files]
+        out = Path(args.out) if args.out else (run / "select.json" if run else None)
+        if out is None:
+            raise ValueError("give --out with --policies")
+    except (ValueError, OSError) as e:
+        return fail(e)
+    jobs = [(pol, c, range(args.seed, args.seed + args.episodes)) for pol in policies for c in cfgs]
+    results = parallel.run_jobs(jobs, args.workers, args.progress, desc="select")
+    rows = [summarize(str(f), cfgs, results[i * len(cfgs):(i + 1) * len(cfgs)]) for i, f in enumerate(files)]
+    best = max(range(len(rows)), key=lambda i: (rows[i]["mean_success"], i))
+    for r in rows:
+        steps = " ".join(f"{n}:{100 * v:3.0f}%" for n, v in r["by_steps"].items())
+        w = r["worst"]
+        print(f"{Path(r['policy']).name:>24}  mean {100 * r['mean_success']:5.1f} %  {steps}  worst "
+              f"{100 * w['success_rate']:.0f} % ({w['stairs']} x {100 * w['height']:g} cm, tread {w['tread']:g})")
+    print(f"best: {rows[best]['policy']}")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({"episodes": args.episodes, "seed": args.seed, "best": rows[best]["policy"],
+                               "policies": rows}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
