@@ -3,7 +3,7 @@
     python -m eval.select --run runs/fl --heights 0.05,0.10,0.15 --stairs 1,2,3,4 --treads 0.25,0.3,0.35 --episodes 10
 
 Each policy file (RUN/policies/policy_STEP.npz, or the files --policies names) runs deterministically in CPU
-MuJoCo on every (height x steps x tread) cell, episodes seed .. seed + episodes - 1 per cell, all on one pool
+MuJoCo on every (height x steps x tread) cell (a single stair, which has no tread, once), episodes seed .. seed + episodes - 1 per cell, all on one pool
 of --workers processes. Prints a row per policy (success over all cells, over each flight length and its
 worst cell) and writes OUT (default RUN/select.json): every cell of every policy and the best policy, the
 one with the highest mean success (ties: the later one). The training success of a checkpoint counts the
@@ -51,9 +51,9 @@ def policy_files(run: Path | None, paths: list[str]) -> list[Path]:
 
 
 def cells(heights, flights, treads) -> list[episode.EpisodeConfig]:
-    """The grid's episode configs, heights fastest."""
+    """The grid's episode configs, heights fastest; a single stair (no tread) once, at the first tread."""
     return [episode.EpisodeConfig(height=float(h), stairs=stairs.StairsConfig(n_steps=n, tread=t))
-            for n, t, h in itertools.product(flights, treads, heights)]
+            for n, t, h in itertools.product(flights, treads, heights) if n > 1 or t == treads[0]]
 
 
 def summarize(name: str, cfgs, results) -> dict:

@@ -165,11 +165,13 @@ def test_select_compares_policy_files_over_a_grid_and_names_the_best(tmp_path):
              str(ROOT / "docs" / "results" / "flights_pitch_2026-12-15" / "policy_370k.npz")]
     out = tmp_path / "select.json"
     assert select.main(["--policies", *files, "--out", str(out), "--heights", "0.05,0.10", "--stairs", "1,2",
-                        "--treads", "0.3", "--episodes", "1", "--workers", "1", "--progress", "false"]) == 0
+                        "--treads", "0.3,0.35", "--episodes", "1", "--workers", "1", "--progress", "false"]) == 0
     data = json.loads(out.read_text())
     rows = data["policies"]
     assert [r["policy"] for r in rows] == files
-    assert all(len(r["cells"]) == 4 and set(r["by_steps"]) == {"1", "2"} for r in rows)
+    assert all(set(r["by_steps"]) == {"1", "2"} for r in rows)
+    assert [(c["stairs"], c["tread"], c["height"]) for c in rows[0]["cells"]] == [  # a single stair has no tread
+        (1, 0.3, 0.05), (1, 0.3, 0.10), (2, 0.3, 0.05), (2, 0.3, 0.10), (2, 0.35, 0.05), (2, 0.35, 0.10)]
     means = [r["mean_success"] for r in rows]
     assert means == [np.mean([c["success_rate"] for c in r["cells"]]) for r in rows]
     assert data["best"] == (files[0] if means[0] > means[1] else files[1])  # ties go to the later checkpoint
