@@ -5,7 +5,8 @@
     python -m eval.run --policy baseline --height 0.07 --stairs 3 --tread 0.3 --episodes 20
 
 Prints a one-line summary; --json writes {policy, height, stairs, tread, friction, payload, gait (the
-stable step's settings the episodes ran on), episodes, success_rate, falls, mean_steps, records: [...]}. Episode i uses seed (seed + i).
+stable step's settings the episodes ran on), episodes, success_rate, falls, mean_steps, records: [...]}.
+Episode i uses seed (seed + i).
 """
 
 from __future__ import annotations

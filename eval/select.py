@@ -3,8 +3,8 @@
     python -m eval.select --run runs/fl --heights 0.05,0.10,0.15 --stairs 1,2,3,4 --treads 0.25,0.3,0.35 --episodes 10
 
 Each policy file (RUN/policies/policy_STEP.npz, or the files --policies names) runs deterministically in CPU
-MuJoCo on every (height x steps x tread) cell (a single stair, which has no tread, once), episodes seed .. seed + episodes - 1 per cell, all on one pool
-of --workers processes. Prints a row per policy (success over all cells, over each flight length and its
+MuJoCo on every (height x steps x tread) cell (a single stair, which has no tread, once), episodes seed ..
+seed + episodes - 1 per cell, all on one pool of --workers processes. Prints a row per policy (success over all cells, over each flight length and its
 worst cell) and writes OUT (default RUN/select.json): every cell of every policy and the best policy, the
 one with the highest mean success (ties: the later one). The training success of a checkpoint counts the
 stochastic actor on the drawn courses; this is the deterministic policy a user would ship.
@@ -41,9 +41,14 @@ def parse_treads(text: str) -> list[float]:
 
 def policy_files(run: Path | None, paths: list[str]) -> list[Path]:
     """The policy files to compare: `paths`, else RUN/policies/policy_*.npz in order of their step."""
-    files = [Path(p) for p in paths] if paths else sorted((run / "policies").glob("policy_*.npz")) if run else []
-    if not files:
-        raise ValueError(f"no policy files in {run / 'policies'}" if run and not paths else "give --run or --policies")
+    if paths:
+        files = [Path(p) for p in paths]
+    elif run is not None:
+        files = sorted((run / "policies").glob("policy_*.npz"))
+        if not files:
+            raise ValueError(f"no policy files in {run / 'policies'}")
+    else:
+        raise ValueError("give --run or --policies")
     missing = [str(p) for p in files if not p.is_file()]
     if missing:
         raise ValueError(f"policy file not found: {missing[0]}")

@@ -10,9 +10,10 @@
 `--backend mjx` runs every (height, episode) pair as one vmapped batch (GPU if present, else CPU);
 `--backend cpu` runs the batched CPU MuJoCo twin on --workers processes. Episode i of every height uses seed
 (seed + i), with the same start perturbation on both backends. The scripted policies named by
---compare (default: both crawls) are swept beside it. Writes OUT/sweep.csv (a row per policy and cell, with the gait it ran on) and OUT/sweep.png: success rate and falls
-against height with the policy's training height range shaded or, for several --stairs (or --frictions), a heat
-map of success over (height x number of steps) (or x sliding friction) per policy.
+--compare (default: both crawls) are swept beside it. Writes OUT/sweep.csv (a row per policy and cell, with the
+gait it ran on) and OUT/sweep.png: success rate and falls against height with the policy's training height
+range shaded or, for several --stairs (or --frictions), a heat map of success over (height x number of steps)
+(or x sliding friction) per policy.
 """
 
 from __future__ import annotations
