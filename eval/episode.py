@@ -251,10 +251,10 @@ def on_own_gait(policy, cfg: EpisodeConfig) -> EpisodeConfig:
     return dataclasses.replace(cfg, step=getattr(policy, "step_cfg", cfg.step))
 
 
-def gait_record(policy, cfg: EpisodeConfig | None = None) -> dict:
-    """The gait settings (`gait.GAIT_LIMITS` fields) that `policy`'s episodes run on (`on_own_gait`), for
-    an evaluation's records: {pitch_gain, max_pitch, stand_height}."""
-    step = on_own_gait(policy, cfg or EpisodeConfig()).step
+def gait_record(policy, cfg: EpisodeConfig) -> dict:
+    """The gait settings (`gait.GAIT_LIMITS` fields) that `policy`'s episodes of `cfg` run on
+    (`on_own_gait`), for an evaluation's records: {pitch_gain, max_pitch, stand_height}."""
+    step = on_own_gait(policy, cfg).step
     return {k: float(getattr(step, k)) for k in gait.GAIT_LIMITS}
 
 

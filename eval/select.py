@@ -4,10 +4,11 @@
 
 Each policy file (RUN/policies/policy_STEP.npz, or the files --policies names) runs deterministically in CPU
 MuJoCo on every (height x steps x tread) cell (a single stair, which has no tread, once), episodes seed ..
-seed + episodes - 1 per cell, all on one pool of --workers processes. Prints a row per policy (success over all cells, over each flight length and its
-worst cell) and writes OUT (default RUN/select.json): every cell of every policy and the best policy, the
-one with the highest mean success (ties: the later one). The training success of a checkpoint counts the
-stochastic actor on the drawn courses; this is the deterministic policy a user would ship.
+seed + episodes - 1 per cell, all on one pool of --workers processes. Prints a row per policy (success over
+all cells, over each flight length and its worst cell) and writes OUT (default RUN/select.json): every cell of
+every policy and the best policy, the one with the highest mean success (ties: the later one). The training
+success of a checkpoint counts the stochastic actor on the drawn courses; this is the deterministic policy a
+user would ship.
 """
 
 from __future__ import annotations

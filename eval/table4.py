@@ -29,7 +29,8 @@ def table(policies, episodes: int, seed: int, workers: int = 1, progress: bool =
     jobs = [(pol, episode.EpisodeConfig(height=height), range(seed, seed + episodes))
             for pol in policies for height in PAPER]
     results = parallel.run_jobs(jobs, workers, progress, desc="table 4")
-    return [{"policy": pol.name, "height": cfg.height, **episode.gait_record(pol, cfg), **episode.summarize(records)}
+    return [{"policy": pol.name, "height": cfg.height, **episode.gait_record(pol, cfg),
+             **episode.summarize(records)}
             for (pol, cfg, _), records in zip(jobs, results)]
 
 

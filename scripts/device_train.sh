@@ -42,7 +42,12 @@ done
    -path '*/policies' -prune -o \( -name '*.json' -o -name '*.png' -o -name '*.log' -o -name '*.txt' -o -name policy.npz \) \
    -print | tar czf "$OUT/$run.tgz" -T -)
 if [ -d "$dir/policies" ]; then
-  (cd runs && ls -t "$run"/policies/policy_*.npz | awk -v lim=15000000 '{cmd = "stat -c %s " $0; cmd | getline n; close(cmd);
-     total += n; if (total > lim) exit; print}' | tar czf "$OUT/${run}_policies.tgz" -T -)
+  kept=() total=0
+  for f in $(cd runs && ls -t "$run"/policies/policy_*.npz); do  # newest first, while they fit
+    total=$(( total + $(stat -c %s "runs/$f") ))
+    [ "$total" -gt 15000000 ] && break
+    kept+=("$f")
+  done
+  [ ${#kept[@]} -gt 0 ] && tar czf "$OUT/${run}_policies.tgz" -C runs "${kept[@]}"
 fi
 if kill -0 "$(cat "runs/$run.pid")" 2>/dev/null; then echo "STILL RUNNING"; else echo "FINISHED"; fi

@@ -5,7 +5,8 @@ optimiser states, alpha, step counters, the environments' states, the PRNG key a
 the replay buffer), `tb/` (TensorBoard events), `episodes.json` (every finished episode) and
 `policy.npz` (the exported actor for `eval.run`; both rewritten at every checkpoint; a copy of each
 checkpoint's policy stays in `policies/policy_STEP.npz`, to pick among them later), `success_rate.png`
-and `return.png` (the paper's Figs. 8-9), `config.json` and `summary.json`. `--resume` continues from the latest complete checkpoint.
+and `return.png` (the paper's Figs. 8-9), `config.json` and `summary.json`. `--resume` continues from the
+latest complete checkpoint.
 """
 
 from __future__ import annotations
