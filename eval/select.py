@@ -6,9 +6,11 @@ Each policy file (RUN/policies/policy_STEP.npz, or the files --policies names) r
 MuJoCo on every (height x steps x tread) cell (a single stair, which has no tread, once), episodes seed ..
 seed + episodes - 1 per cell, all on one pool of --workers processes. Prints a row per policy (success over
 all cells, over each flight length and its worst cell) and writes OUT (default RUN/select.json): every cell of
-every policy and the best policy, the one with the highest mean success (ties: the later one). The training
-success of a checkpoint counts the stochastic actor on the drawn courses; this is the deterministic policy a
-user would ship.
+every policy and the best policy, the one with the highest mean success (ties: the later one). With
+--single-floor F the best is chosen among the policies that climb every single stair of the grid at >= F (the
+issue's shipping rule keeps single stairs at >= 95 %), and only if none does among all. The training success
+of a checkpoint counts the stochastic actor on the drawn courses; this is the deterministic policy a user
+would ship.
 """
 
 from __future__ import annotations
@@ -77,6 +79,18 @@ def summarize(name: str, cfgs, results) -> dict:
                       for c, r in zip(cfgs, rates)]}
 
 
+def single_stair_low(row: dict) -> float:
+    """A row's lowest single-stair success (1.0 when the grid has no single stair)."""
+    return min((c["success_rate"] for c in row["cells"] if c["stairs"] == 1), default=1.0)
+
+
+def pick(rows: list[dict], single_floor: float = 0.0) -> int:
+    """Index of the best row: the highest mean success among the rows whose every single stair reaches
+    `single_floor` (all rows when none does); ties go to the later row (the later checkpoint)."""
+    eligible = [i for i, r in enumerate(rows) if single_stair_low(r) >= single_floor] or list(range(len(rows)))
+    return max(eligible, key=lambda i: (rows[i]["mean_success"], i))
+
+
 def main(argv=None) -> int:
     p = ArgumentParser(prog="python -m eval.select", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--run", default=None, help="a train.sac --out directory: compares its policies/policy_*.npz")
@@ -86,12 +100,16 @@ def main(argv=None) -> int:
     p.add_argument("--treads", default="0.25,0.3,0.35", help="comma list of treads [m]")
     p.add_argument("--episodes", type=int, default=10, help="episodes per cell")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--single-floor", type=float, default=0.0,
+                   help="choose the best among the policies whose every single stair reaches this success (0-1)")
     p.add_argument("--out", default=None, help="JSON file (default: RUN/select.json)")
     add_worker_flags(p)
     args = p.parse_args(argv)
     try:
         require_positive("--episodes", args.episodes)
         require_positive("--workers", args.workers)
+        if not 0.0 <= args.single_floor <= 1.0:
+            raise ValueError(f"--single-floor: a success rate from 0 to 1, got {args.single_floor}")
         run = Path(args.run) if args.run else None
         files = policy_files(run, args.policies)
         cfgs = cells(parse_heights(args.heights), parse_flights(args.stairs), parse_treads(args.treads))
@@ -104,16 +122,17 @@ def main(argv=None) -> int:
     jobs = [(pol, c, range(args.seed, args.seed + args.episodes)) for pol in policies for c in cfgs]
     results = parallel.run_jobs(jobs, args.workers, args.progress, desc="select")
     rows = [summarize(str(f), cfgs, results[i * len(cfgs):(i + 1) * len(cfgs)]) for i, f in enumerate(files)]
-    best = max(range(len(rows)), key=lambda i: (rows[i]["mean_success"], i))
+    best = pick(rows, args.single_floor)
     for r in rows:
         steps = " ".join(f"{n}:{100 * v:3.0f}%" for n, v in r["by_steps"].items())
         w = r["worst"]
         print(f"{Path(r['policy']).name:>24}  mean {100 * r['mean_success']:5.1f} %  {steps}  worst "
-              f"{100 * w['success_rate']:.0f} % ({w['stairs']} x {100 * w['height']:g} cm, tread {w['tread']:g})")
+              f"{100 * w['success_rate']:.0f} % ({w['stairs']} x {100 * w['height']:g} cm, tread {w['tread']:g})"
+              f"  single >= {100 * single_stair_low(r):.0f} %")
     print(f"best: {rows[best]['policy']}")
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"episodes": args.episodes, "seed": args.seed, "best": rows[best]["policy"],
-                               "policies": rows}, indent=1))
+    out.write_text(json.dumps({"episodes": args.episodes, "seed": args.seed, "single_floor": args.single_floor,
+                               "best": rows[best]["policy"], "policies": rows}, indent=1))
     return 0
 
 

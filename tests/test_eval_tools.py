@@ -175,6 +175,24 @@ def test_select_compares_policy_files_over_a_grid_and_names_the_best(tmp_path):
     means = [r["mean_success"] for r in rows]
     assert means == [np.mean([c["success_rate"] for c in r["cells"]]) for r in rows]
     assert data["best"] == (files[0] if means[0] > means[1] else files[1])  # ties go to the later checkpoint
+    assert data["single_floor"] == 0.0
+
+
+def _row(mean, singles):
+    cells = [{"stairs": 1, "height": 0.05 * (i + 1), "tread": 0.3, "success_rate": r} for i, r in enumerate(singles)]
+    return {"mean_success": mean, "cells": cells + [{"stairs": 2, "height": 0.1, "tread": 0.3, "success_rate": 0.0}]}
+
+
+def test_select_single_floor_passes_over_a_better_mean_that_drops_a_single_stair():
+    from eval import select
+
+    rows = [_row(0.5, [1.0, 0.96]), _row(0.7, [0.89, 1.0]), _row(0.6, [0.95, 0.97]), _row(0.6, [1.0, 1.0])]
+    assert select.pick(rows) == 1  # no floor: the highest mean
+    assert select.pick(rows, 0.95) == 3  # rows 2 and 3 tie above the floor: the later one
+    assert select.pick(rows, 0.97) == 3
+    assert select.pick(rows, 1.0) == 3
+    assert select.pick(rows[:3], 0.99) == 1  # none reaches the floor: the highest mean of all
+    assert select.single_stair_low({"cells": [{"stairs": 3, "success_rate": 0.2}]}) == 1.0  # no single stair
 
 
 SHIPPED_FILE = str(ROOT / "models" / "sac_policy.npz")
@@ -183,6 +201,7 @@ SHIPPED_FILE = str(ROOT / "models" / "sac_policy.npz")
 @pytest.mark.parametrize("args, words", [
     (["--policies", SHIPPED_FILE, "--treads", "0.1"], "--treads"),
     (["--policies", SHIPPED_FILE, "--episodes", "0"], "--episodes"),
+    (["--policies", SHIPPED_FILE, "--single-floor", "95", "--out", "unused.json"], "--single-floor"),
     (["--policies", SHIPPED_FILE], "--out"),
     (["--run", "nowhere"], "no policy files"),
 ])
