@@ -7,7 +7,8 @@ uniformly from `height_range` unless `reset(options={"height": h})` fixes it; li
 `tread_range` (default: `tread` always) and the number of steps from `stairs_range` (default: `stairs`
 always), or `options={"tread": t, "stairs": n}`. The target is 1 m past the last riser. `pitch_gain`
 pitches the trunk with the feet's slope (`jaxstep.gait.feet_pitch`; 0: level), at most `max_pitch` [rad];
-`stand_height` [m] is the trunk's height over the feet (the shipped policy's gait: 0.7, 0.35, 0.27).
+`stand_height` [m] is the trunk's height over the feet, lowered by `stand_drop` x the front feet's rise over
+the rear ones (`jaxstep.gait.stand_z`) (the shipped policy's gait: 0.7, 0.35, 0.27, 0).
 
     import gymnasium, jaxstep  # importing jaxstep registers the id
     env = gymnasium.make("jaxstep/StairClimb-v0", height_range=(0.05, 0.15), stairs=1, render_mode="rgb_array")
@@ -42,7 +43,8 @@ class StairClimbGymEnv(gymnasium.Env):
                  start_xy_noise: float = 0.02, start_yaw_noise: float = 0.03, render_mode: str | None = None,
                  width: int = 480, height: int = 270, stairs_range: tuple[int, int] | None = None,
                  tread_range: tuple[float, float] | None = None, pitch_gain: float = 0.0,
-                 max_pitch: float = StableStepConfig().max_pitch, stand_height: float = StableStepConfig().stand_height):
+                 max_pitch: float = StableStepConfig().max_pitch, stand_height: float = StableStepConfig().stand_height,
+                 stand_drop: float = StableStepConfig().stand_drop):
         flights = tuple(int(n) for n in (stairs_range or (stairs, stairs)))
         treads = tuple(float(t) for t in (tread_range or (tread, tread)))
         scfg = StairsConfig(n_steps=max(flights[1], 1), tread=treads[0])
@@ -54,7 +56,8 @@ class StairClimbGymEnv(gymnasium.Env):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.height_range, self.render_mode = self.courses.heights, render_mode
-        step = StableStepConfig(pitch_gain=float(pitch_gain), max_pitch=float(max_pitch), stand_height=float(stand_height))
+        step = StableStepConfig(pitch_gain=float(pitch_gain), max_pitch=float(max_pitch), stand_height=float(stand_height),
+                                stand_drop=float(stand_drop))
         check_gait(step, flags=False)
         self.cfg = episode.EpisodeConfig(stairs=scfg, start_xy_noise=start_xy_noise, start_yaw_noise=start_yaw_noise,
                                          step=step)

@@ -55,7 +55,7 @@ def add_physics_flags(p: argparse.ArgumentParser, frictions: bool = False) -> No
 
 
 def add_gait_flags(p: argparse.ArgumentParser) -> None:
-    """--pitch-gain, --max-pitch and --stand-height (`gait.GAIT_LIMITS`): the stable step of the scripted
+    """--pitch-gain, --max-pitch, --stand-height and --stand-drop (`gait.GAIT_LIMITS`): the stable step of the scripted
     crawls, shared by the evaluation tools."""
     d, lim = gait.StableStepConfig(), gait.GAIT_LIMITS
     p.add_argument("--pitch-gain", type=float, default=None,
@@ -69,6 +69,10 @@ def add_gait_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--stand-height", type=float, default=None,
                    help=f"scripted crawls: trunk height over the feet [m] ({lim['stand_height'][0]:g} to "
                         f"{lim['stand_height'][1]:g}; default: {d.stand_height}, or the policy file's)")
+    p.add_argument("--stand-drop", type=float, default=None,
+                   help="scripted crawls: the trunk is lowered by this share of the front feet's rise over the rear "
+                        f"feet (jaxstep.gait.stand_z; {lim['stand_drop'][0]:g} to {lim['stand_drop'][1]:g}; default: "
+                        f"{d.stand_drop}, or the policy file's)")
 
 
 def gait_flags(args) -> dict:
@@ -160,7 +164,7 @@ def main(argv=None) -> int:
         cfg = episode.EpisodeConfig(height=args.height, stairs=scfg, friction=args.friction, payload=args.payload)
         policy = load_policy(args.policy, scfg, crawl_gait(args))
         if args.policy not in SCRIPTED and gait_flags(args):
-            raise ValueError("--pitch-gain / --max-pitch / --stand-height set the scripted crawls' gait; a policy "
+            raise ValueError("--pitch-gain / --max-pitch / --stand-height / --stand-drop set the scripted crawls' gait; a policy "
                              "file runs on the gait it was trained with")
     except (ValueError, OSError) as e:
         return fail(e)

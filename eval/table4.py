@@ -7,7 +7,7 @@
 Rows {policy, height, episodes, success_rate, falls, mean_steps} for the given policy and the scripted
 crawls of --compare, in CPU MuJoCo, on --workers processes. The crawls run on the policy file's gait
 (the paper's "stable gait only" ablation: the same stable step, no learnt policy), or the one the gait
-flags (--pitch-gain, --max-pitch, --stand-height) set.
+flags (--pitch-gain, --max-pitch, --stand-height, --stand-drop) set.
 """
 
 from __future__ import annotations

@@ -7,8 +7,9 @@ array namespace follows the inputs (see `kinematics.xp_of`).
 
 A stable step for leg `leg` with (dx, dy, h) runs in control ticks of `substeps` physics steps:
   SHIFT  ticks [0, n_shift): trunk moves (smoothstep) so the CoM goes over the centre of the support
-         triangle of the three stance feet, `stand_height` over the feet's mean height, levelled (or,
-         with `pitch_gain`, pitched with the feet's slope: `feet_pitch`); all four feet held in place
+         triangle of the three stance feet, `stand_height` over the feet's mean height (lowered with
+         `stand_drop` where the front feet stand higher: `stand_z`), levelled (or, with `pitch_gain`,
+         pitched with the feet's slope: `feet_pitch`); all four feet held in place
          (IK of all legs).
   SETTLE ticks [n_shift, n_shift + n_settle): hold.
   SWING  then: the foot follows a parabola of apex h from its start to start + (dx, dy) in the world
@@ -55,6 +56,7 @@ class StableStepConfig:
     max_shift: float = 0.15  # [m] largest trunk shift in one step
     max_yaw_correction: float = 0.05  # [rad] heading correction towards +x per step
     stand_height: float = K.STAND_HEIGHT  # [m] trunk height over the feet's mean height after the shift (lower: more reach on a flight)
+    stand_drop: float = 0.0  # trunk lowered by this share of the front feet's rise over the rear feet (`stand_z`); 0: stand_height always
     pitch_gain: float = 0.0  # trunk pitch per unit of the feet's slope (front pair vs rear pair; `feet_pitch`); 0: level
     max_pitch: float = 0.35  # [rad] largest trunk pitch the shift commands
     fall_tilt: float = 0.6  # [rad] trunk tilt that counts as a fall
@@ -228,20 +230,43 @@ def commanded_feet(meas: Measurement):
     return K.trunk_to_world(feet_trunk, meas.trunk_pos, K.quat_to_mat(meas.trunk_quat))
 
 
+def front_over_rear(feet):
+    """feet: (..., 4, 3) [m] -> ((...) rise, (...) run) [m]: the front pair's mean position over the rear
+    pair's, up and forward (the run at least 1 mm)."""
+    xp = xp_of(feet)
+    front, rear = feet[..., FRONT_LEGS, :].mean(axis=-2), feet[..., REAR_LEGS, :].mean(axis=-2)
+    return front[..., 2] - rear[..., 2], xp.maximum(front[..., 0] - rear[..., 0], 1e-3)
+
+
 def feet_pitch(feet, cfg: StableStepConfig):
     """feet: (..., 4, 3) [m] -> (...) nose-up trunk pitch [rad] that follows the slope from the rear feet
     to the front feet (`pitch_gain` of it, clipped to +-`max_pitch`): on a flight, a level trunk would
     ask the rear legs for more than their reach."""
     xp = xp_of(feet)
-    front, rear = feet[..., FRONT_LEGS, :].mean(axis=-2), feet[..., REAR_LEGS, :].mean(axis=-2)
-    slope = xp.arctan2(front[..., 2] - rear[..., 2], xp.maximum(front[..., 0] - rear[..., 0], 1e-3))
-    return xp.clip(cfg.pitch_gain * slope, -cfg.max_pitch, cfg.max_pitch)
+    rise, run = front_over_rear(feet)
+    return xp.clip(cfg.pitch_gain * xp.arctan2(rise, run), -cfg.max_pitch, cfg.max_pitch)
+
+
+MIN_STAND_HEIGHT = 0.22  # [m] `stand_z` lowers the trunk no further (the crawl climbs every 15 cm flight at 0.23)
+
+
+def stand_z(feet, cfg: StableStepConfig):
+    """feet: (..., 4, 3) [m] -> (...) trunk height [m] the shift ends at: `stand_height` over the feet's
+    mean height, less `stand_drop` x the front feet's rise over the rear ones (down to
+    `MIN_STAND_HEIGHT`). On a flight the front feet stand up to two risers above the rear ones, and the
+    rear legs then lack reach at the nominal height; on flat ground the height is `stand_height`."""
+    xp = xp_of(feet)
+    rise, _ = front_over_rear(feet)
+    drop = xp.clip(cfg.stand_drop * rise, 0.0, max(cfg.stand_height - MIN_STAND_HEIGHT, 0.0))
+    return feet[..., 2].mean(axis=-1) + cfg.stand_height - drop
 
 
 # Limits of the gait settings a user may set (train.sac, the eval tools, the Gymnasium env): a commanded
 # pitch stays below `fall_tilt`; a trunk under 0.20 m folds the knees near their limit, one over 0.30 m leaves a
-# leg on the lower steps of a flight no reach to spare.
-GAIT_LIMITS = {"pitch_gain": (0.0, 1.0), "max_pitch": (0.0, 0.5), "stand_height": (0.20, 0.30)}  # [1], [rad], [m]
+# leg on the lower steps of a flight no reach to spare; `stand_drop` past 0.5 takes the trunk to its floor
+# (`MIN_STAND_HEIGHT`) on a single 10 cm stair.
+GAIT_LIMITS = {"pitch_gain": (0.0, 1.0), "max_pitch": (0.0, 0.5), "stand_height": (0.20, 0.30),  # [1], [rad], [m]
+               "stand_drop": (0.0, 0.5)}  # [1]
 
 
 def check_gait(cfg: StableStepConfig, flags: bool = True) -> None:
@@ -269,7 +294,7 @@ def plan_step(meas: Measurement, leg, dx, dy, h, cfg: StableStepConfig) -> StepP
     shift = cfg.com_gain * (polygon_centre(tri) - meas.com[..., :2])
     norm = xp.linalg.norm(shift, axis=-1, keepdims=True)
     shift = shift * xp.minimum(1.0, cfg.max_shift / xp.maximum(norm, 1e-9))
-    z1 = feet_cmd[..., 2].mean(axis=-1) + cfg.stand_height
+    z1 = stand_z(feet_cmd, cfg)
     trunk1 = xp.stack([meas.trunk_pos[..., 0] + shift[..., 0], meas.trunk_pos[..., 1] + shift[..., 1], z1], axis=-1)
     yaw0 = yaw_of(meas.trunk_quat)
     half_yaw1 = 0.5 * (yaw0 - xp.clip(yaw0, -cfg.max_yaw_correction, cfg.max_yaw_correction))

@@ -163,9 +163,10 @@ def test_eval_tools_refuse_bad_flights_physics_and_gaits_with_one_line(tool, arg
 
 
 def test_a_flight_runs_the_same_in_the_cpu_twin_and_mjx():
-    """3 x 13 cm on the pitched gait (a level trunk falls from such flights), on both backends."""
+    """3 x 13 cm on the pitched gait that lowers the trunk on the flight (a level trunk falls from such
+    flights), on both backends."""
     layout = stairs.StairsConfig(n_steps=3, tread=0.3)
-    pol = baseline.EdgeAwareCrawl(stairs_cfg=layout, step_cfg=gait.StableStepConfig(pitch_gain=0.7))
+    pol = baseline.EdgeAwareCrawl(stairs_cfg=layout, step_cfg=gait.StableStepConfig(pitch_gain=0.7, stand_drop=0.3))
     heights = np.array([0.13])
     cpu = sweep.sweep_cpu(pol, heights, episodes=2, seed=1, base=episode.EpisodeConfig(stairs=layout))
     mjx = sweep.sweep_mjx(pol, heights, episodes=2, seed=1, base=episode.EpisodeConfig(stairs=layout))
@@ -190,16 +191,18 @@ def test_a_pitched_trunk_climbs_the_flight_a_level_one_falls_from():
 def test_a_lower_trunk_climbs_the_tall_flight_the_nominal_one_falls_from():
     """3 x 15 cm at a tread of 0.3 m, pitched: at the nominal 0.27 m the rear legs still run out of reach
     on the lower steps (the edge-aware crawl falls); with the trunk at 0.23 m over the feet
-    (`StableStepConfig.stand_height`) the same crawl climbs."""
+    (`StableStepConfig.stand_height`), or lowered only where the front feet stand higher
+    (`stand_drop`, `gait.stand_z`), the same crawl climbs."""
     layout = stairs.StairsConfig(n_steps=3, tread=0.3)
     cfg = episode.EpisodeConfig(height=0.15, stairs=layout)
     results = {}
-    for stand in (0.27, 0.23):
-        step = gait.StableStepConfig(pitch_gain=0.7, stand_height=stand)
+    for name, kw in (("nominal", {}), ("low", {"stand_height": 0.23}), ("dropping", {"stand_drop": 0.3})):
+        step = gait.StableStepConfig(pitch_gain=0.7, **kw)
         crawl = baseline.EdgeAwareCrawl(stairs_cfg=layout, step_cfg=step)
-        results[stand] = episode.run_episodes(crawl, episode.Scene(layout), cfg, [0, 2], batch=2)
-    assert all(r["fell"] for r in results[0.27]), results[0.27]
-    assert all(r["success"] for r in results[0.23]), results[0.23]
+        results[name] = episode.run_episodes(crawl, episode.Scene(layout), cfg, [0, 2], batch=2)
+    assert all(r["fell"] for r in results["nominal"]), results["nominal"]
+    assert all(r["success"] for r in results["low"]), results["low"]
+    assert all(r["success"] for r in results["dropping"]), results["dropping"]
 
 
 def test_the_sweep_draws_a_heat_map_over_height_and_flight_length(tmp_path):

@@ -79,7 +79,7 @@ def run_sweep_cli(out, *args, timeout=300) -> list[list[str]]:
                           "--out", str(out), *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout)
     assert res.returncode == 0, res.stderr
     lines = (out / "sweep.csv").read_text().splitlines()
-    assert lines[0] == ("policy,height,stairs,tread,friction,payload,pitch_gain,max_pitch,stand_height,"
+    assert lines[0] == ("policy,height,stairs,tread,friction,payload,pitch_gain,max_pitch,stand_height,stand_drop,"
                         "episodes,success_rate,falls,mean_steps")
     assert (out / "sweep.png").stat().st_size > 0
     return [r.split(",") for r in lines[1:]]
@@ -87,14 +87,14 @@ def run_sweep_cli(out, *args, timeout=300) -> list[list[str]]:
 
 def test_sweep_cli_writes_csv_and_plot(tmp_path):
     rows = run_sweep_cli(tmp_path, "--heights", "0.07", "--episodes", "1")
-    assert [r[:10] for r in rows] == [["baseline", "0.07", "1", "0.3", "1.0", "0.0", "0.0", "0.35", "0.27", "1"],
-                                      ["edge-aware", "0.07", "1", "0.3", "1.0", "0.0", "0.0", "0.35", "0.27", "1"]]
+    assert [r[:11] for r in rows] == [["baseline", "0.07", "1", "0.3", "1.0", "0.0", "0.0", "0.35", "0.27", "0.0", "1"],
+                                      ["edge-aware", "0.07", "1", "0.3", "1.0", "0.0", "0.0", "0.35", "0.27", "0.0", "1"]]
 
 
 def test_the_sweep_records_the_gait_the_crawls_ran_on(tmp_path):
     rows = run_sweep_cli(tmp_path, "--compare", "", "--heights", "0.07", "--episodes", "1",
-                         "--pitch-gain", "0.5", "--stand-height", "0.25")
-    assert [r[6:9] for r in rows] == [["0.5", "0.35", "0.25"]]
+                         "--pitch-gain", "0.5", "--stand-height", "0.25", "--stand-drop", "0.2")
+    assert [r[6:10] for r in rows] == [["0.5", "0.35", "0.25", "0.2"]]
 
 
 def test_the_sweep_draws_a_heat_map_over_height_and_friction(tmp_path):
@@ -116,11 +116,11 @@ def test_table4_rows_default_to_the_shipped_policy_beside_both_crawls(tmp_path):
     rows = json.loads(out.read_text())
     assert [(r["policy"], r["height"]) for r in rows] == [
         (name, h) for name in ("sac", "baseline", "edge-aware") for h in (0.07, 0.10, 0.13)]
-    assert all(set(r) == {"policy", "height", "pitch_gain", "max_pitch", "stand_height", "episodes", "success_rate",
+    assert all(set(r) == {"policy", "height", "pitch_gain", "max_pitch", "stand_height", "stand_drop", "episodes", "success_rate",
                           "falls", "mean_steps"} for r in rows)
     shipped = load_policy("sac").step_cfg  # the crawls run on the policy's gait beside it, and say so
-    assert all((r["pitch_gain"], r["max_pitch"], r["stand_height"])
-               == (shipped.pitch_gain, shipped.max_pitch, shipped.stand_height) for r in rows)
+    assert all((r["pitch_gain"], r["max_pitch"], r["stand_height"], r["stand_drop"])
+               == (shipped.pitch_gain, shipped.max_pitch, shipped.stand_height, shipped.stand_drop) for r in rows)
 
 
 def test_the_shipped_policy_loads_without_jax_and_records_how_it_was_trained():

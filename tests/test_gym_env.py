@@ -36,8 +36,10 @@ def test_bad_arguments_fail_clearly():
         StairClimbGymEnv(pitch_gain=2.0)
     with pytest.raises(ValueError, match="stand_height"):
         StairClimbGymEnv(stand_height=0.5)
-    step = StairClimbGymEnv(pitch_gain=0.7, max_pitch=0.3, stand_height=0.23).task.cfg.step  # the stable step it runs
-    assert (step.pitch_gain, step.max_pitch, step.stand_height) == (0.7, 0.3, 0.23)
+    with pytest.raises(ValueError, match="stand_drop"):
+        StairClimbGymEnv(stand_drop=-0.1)
+    step = StairClimbGymEnv(pitch_gain=0.7, max_pitch=0.3, stand_height=0.23, stand_drop=0.2).task.cfg.step  # the stable step it runs
+    assert (step.pitch_gain, step.max_pitch, step.stand_height, step.stand_drop) == (0.7, 0.3, 0.23, 0.2)
 
 
 def _rollout(env, seed, actions):

@@ -119,6 +119,26 @@ def test_the_trunk_pitches_with_the_feet_slope_within_its_bound():
     assert float(got) == pytest.approx(0.5 * slope, abs=1e-6)
 
 
+def test_the_trunk_lowers_with_the_front_feet_rise_down_to_its_floor():
+    feet = np.array([[0.2, -0.1, 0.2], [0.2, 0.1, 0.2], [-0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]])  # front 0.2 m up
+    mean_z = 0.1
+    assert gait.stand_z(feet, gait.StableStepConfig()) == pytest.approx(mean_z + 0.27)  # the default: no drop
+    dropping = gait.StableStepConfig(stand_drop=0.2)
+    assert gait.stand_z(feet, dropping) == pytest.approx(mean_z + 0.27 - 0.2 * 0.2)
+    flat = feet.copy()
+    flat[:, 2] = 0.1
+    assert gait.stand_z(flat, dropping) == pytest.approx(0.1 + 0.27)  # flat ground: the nominal height
+    down = feet.copy()
+    down[:, 2] = [0.0, 0.0, 0.2, 0.2]  # the front feet lower (going down): no drop
+    assert gait.stand_z(down, dropping) == pytest.approx(mean_z + 0.27)
+    steep = gait.StableStepConfig(stand_drop=0.5)
+    assert gait.stand_z(feet, steep) == pytest.approx(mean_z + gait.MIN_STAND_HEIGHT)  # 0.1 m down: the floor, 0.22
+    low = gait.StableStepConfig(stand_height=0.21, stand_drop=0.5)
+    assert gait.stand_z(feet, low) == pytest.approx(mean_z + 0.21)  # already under the floor: never raised
+    got = jax.jit(gait.stand_z, static_argnums=1)(jnp.asarray(feet), dropping)
+    assert float(got) == pytest.approx(mean_z + 0.27 - 0.04, abs=1e-6)
+
+
 def test_bad_actions_are_clipped_before_the_physics():
     leg, dx, dy, h = gait.clip_action(np.int64(7), np.float64(np.nan), np.float64(1.0), np.float64(-np.inf), CFG)
     assert leg == 3 and dx == CFG.dx_range[0] and dy == CFG.dy_range[1] and h == CFG.h_range[0]
@@ -261,4 +281,6 @@ def test_the_shift_holds_the_trunk_at_the_stand_height_over_the_feet(scene):
     for stand in (0.27, 0.23):
         plan = gait.plan_step(meas, *args, gait.StableStepConfig(stand_height=stand))
         assert plan.trunk1[2] == pytest.approx(mean_z + stand)
+    plan = gait.plan_step(meas, *args, gait.StableStepConfig(stand_drop=0.5))
+    assert plan.trunk1[2] == pytest.approx(gait.stand_z(gait.commanded_feet(meas), gait.StableStepConfig(stand_drop=0.5)))
     assert CFG.stand_height == 0.27  # the default: the nominal stance (`kinematics.STAND_HEIGHT`)

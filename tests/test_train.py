@@ -158,8 +158,8 @@ def test_a_policy_file_records_its_gait_and_its_episodes_run_on_it(tiny_parts, t
     from train.export import export_policy
 
     cfg, parts, norm, params = tiny_parts
-    cfg = dataclasses.replace(cfg, pitch_gain=0.7, max_pitch=0.4, stand_height=0.24)
-    trained = gait.StableStepConfig(pitch_gain=0.7, max_pitch=0.4, stand_height=0.24)
+    cfg = dataclasses.replace(cfg, pitch_gain=0.7, max_pitch=0.4, stand_height=0.24, stand_drop=0.3)
+    trained = gait.StableStepConfig(pitch_gain=0.7, max_pitch=0.4, stand_height=0.24, stand_drop=0.3)
     assert loop.env_config(cfg).step == trained  # what training steps
     pitched = Policy.load(export_policy(tmp_path / "p.npz", norm, params, cfg, seed=0,
                                         step_cfg=cfg.step))
@@ -173,12 +173,12 @@ def test_a_policy_file_records_its_gait_and_its_episodes_run_on_it(tiny_parts, t
     assert Policy(pitched.weights, pitched.biases, pitched.obs_mean, pitched.obs_std, no_height).step_cfg == \
         gait.StableStepConfig(pitch_gain=0.7, max_pitch=0.4)
     # the crawls beside a policy file take its gait; flags override it
-    flags = argparse.Namespace(pitch_gain=None, max_pitch=None, stand_height=None)
+    flags = argparse.Namespace(pitch_gain=None, max_pitch=None, stand_height=None, stand_drop=None)
     assert crawl_gait(flags, pitched) == pitched.step_cfg
     assert crawl_gait(argparse.Namespace(**{**vars(flags), "pitch_gain": 0.2}), pitched) == \
         dataclasses.replace(pitched.step_cfg, pitch_gain=0.2)
     assert crawl_gait(flags) == gait.StableStepConfig()
-    for name, bad in (("pitch-gain", 1.5), ("stand-height", 0.1)):
+    for name, bad in (("pitch-gain", 1.5), ("stand-height", 0.1), ("stand-drop", 0.9)):
         with pytest.raises(ValueError, match=name):
             crawl_gait(argparse.Namespace(**{**vars(flags), name.replace("-", "_"): bad}))
     _, crawls = load_beside_crawls("sac", flags)
