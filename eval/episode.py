@@ -253,7 +253,8 @@ def on_own_gait(policy, cfg: EpisodeConfig) -> EpisodeConfig:
 
 def gait_record(policy, cfg: EpisodeConfig) -> dict:
     """The gait settings (`gait.GAIT_LIMITS` fields) that `policy`'s episodes of `cfg` run on
-    (`on_own_gait`), for an evaluation's records: {pitch_gain, max_pitch, stand_height}."""
+    (`on_own_gait`), for an evaluation's records: {field: value} for pitch_gain, max_pitch, stand_height and
+    stand_drop."""
     step = on_own_gait(policy, cfg).step
     return {k: float(getattr(step, k)) for k in gait.GAIT_LIMITS}
 

@@ -8,7 +8,7 @@ import math
 from pathlib import Path
 
 from jaxstep.cli import ArgumentParser, fail, parse_bool
-from jaxstep.gait import GAIT_LIMITS, StableStepConfig, check_gait
+from jaxstep.gait import GAIT_LIMITS, MIN_STAND_HEIGHT, StableStepConfig, check_gait
 from jaxstep.task import POLICY_FRAMES, STAIR_BONUSES
 from models.stairs import FRICTION_LIMITS, MAX_FLIGHT, MAX_TREAD, MIN_TREAD, PAYLOAD_LIMITS, Physics
 
@@ -47,7 +47,7 @@ class TrainConfig:
     pitch_gain: float = dataclasses.field(default=0.0, metadata={"help": "the stable step pitches the trunk by this share of the slope from the rear to the front feet (jaxstep.gait.feet_pitch; 0: level; the shipped policy and `make train`: 0.7); on a flight a level trunk asks the rear legs for more than their reach"})
     max_pitch: float = dataclasses.field(default=0.35, metadata={"help": "largest trunk pitch the stable step commands [rad] (with --pitch-gain > 0)"})
     stand_height: float = dataclasses.field(default=StableStepConfig().stand_height, metadata={"help": "trunk height the stable step holds over the feet's mean height [m] (the shipped policy: 0.27); lower leaves the rear legs more reach on a flight (the edge-aware crawl climbs 15 cm flights at 0.23, docs/RESULTS.md), but a policy trained at one height falls at another"})
-    stand_drop: float = dataclasses.field(default=StableStepConfig().stand_drop, metadata={"help": "the stable step lowers the trunk by this share of the front feet's rise over the rear feet, down to 0.22 m (jaxstep.gait.stand_z; 0: --stand-height always); on a flight it gives the rear legs the reach a lower trunk gives, and keeps the nominal height on flat ground"})
+    stand_drop: float = dataclasses.field(default=StableStepConfig().stand_drop, metadata={"help": f"the stable step lowers the trunk by this share of the front feet's rise over the rear feet, down to {MIN_STAND_HEIGHT} m (jaxstep.gait.stand_z; 0: --stand-height always); on a flight it gives the rear legs the reach a lower trunk gives, and keeps the nominal height on flat ground"})
     learning_rate: float = dataclasses.field(default=3e-4, metadata={"help": "Adam learning rate of actor and critic"})
     discounting: float = dataclasses.field(default=0.97, metadata={"help": "discount factor"})
     batch_size: int = dataclasses.field(default=512, metadata={"help": "transitions per gradient update"})
