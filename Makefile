@@ -10,7 +10,7 @@ comma := ,
 HAVE_GPU := $(shell nvidia-smi -L >/dev/null 2>&1 && echo 1)
 EXTRAS := test$(if $(HAVE_GPU),$(comma)cuda)
 STAMP := $(VENV)/.installed-$(subst $(comma),-,$(EXTRAS))
-# both: the course of the shipped policy (flights of 1-4 steps, treads 0.25-0.35 m, 5-15 cm, body frame, pitched trunk)
+# both: the course and nets of the shipped policy (flights of 1-4 steps, treads 0.25-0.35 m, 5-15 cm, body frame, pitched trunk, 2 x 256)
 # GPU: the GPU run of docs/RESULTS.md, "The GPU recipe that keeps the learner fed" (1024 MJX envs, 256 updates of batch
 #      512 per batched step, 12 minutes; unclipped goal, eq. 6 at the climb's rate, a trunk lowered on the flight)
 # CPU: the recipe of the shipped policy on the CPU twin (docs/RESULTS.md, "A trunk that pitches with the stairs")
