@@ -8,7 +8,13 @@ seed + episodes - 1 per cell, all on one pool of --workers processes. Prints a r
 all cells, over each flight length and its worst cell) and writes OUT (default RUN/select.json): every cell of
 every policy and the best policy, the one with the highest mean success (ties: the later one). With
 --single-floor F the best is chosen among the policies that climb every single stair of the grid at >= F (the
-issue's shipping rule keeps single stairs at >= 95 %), and only if none does among all. The training success
+issue's shipping rule keeps single stairs at >= 95 %), and only if none does among all. --single-heights adds
+single stairs at more heights to that floor (not to the mean), so that one run checks the shipping rule at
+every centimetre, where a grid of three heights can step over a height that one policy falls at:
+
+    python -m eval.select --run runs/fl --episodes 100 --single-heights 0.05:0.15:0.01 --single-floor 0.95
+
+The training success
 of a checkpoint counts the stochastic actor on the drawn courses; this is the deterministic policy a user
 would ship.
 """
@@ -64,19 +70,31 @@ def cells(heights, flights, treads) -> list[episode.EpisodeConfig]:
             for n, t, h in itertools.product(flights, treads, heights) if n > 1 or t == treads[0]]
 
 
-def summarize(name: str, cfgs, results) -> dict:
-    """A policy's row: mean success over all cells, per flight length, its worst cell, and the cells."""
+def extra_singles(heights, grid: list[episode.EpisodeConfig]) -> list[episode.EpisodeConfig]:
+    """Single stairs at `heights` [m] that the grid does not already run (`--single-heights`)."""
+    have = {round(c.height, 6) for c in grid if c.stairs.n_steps == 1}
+    tread = grid[0].stairs.tread
+    return [episode.EpisodeConfig(height=float(h), stairs=stairs.StairsConfig(n_steps=1, tread=tread))
+            for h in heights if round(float(h), 6) not in have]
+
+
+def summarize(name: str, cfgs, results, n_grid: int | None = None) -> dict:
+    """A policy's row: mean success over the grid's cells (the first `n_grid` of `cfgs`; all by default),
+    per flight length, its worst cell, and every cell (those past the grid, `extra_singles`, marked
+    `"extra": true`: they count for `single_stair_low` only)."""
     rates = [episode.summarize(r)["success_rate"] for r in results]
+    n_grid = len(cfgs) if n_grid is None else n_grid
     by_steps = {}
-    for c, rate in zip(cfgs, rates):
+    for c, rate in zip(cfgs[:n_grid], rates):
         by_steps.setdefault(c.stairs.n_steps, []).append(rate)
-    worst = int(np.argmin(rates))
-    return {"policy": name, "mean_success": float(np.mean(rates)),
+    worst = int(np.argmin(rates[:n_grid]))
+    return {"policy": name, "mean_success": float(np.mean(rates[:n_grid])),
             "by_steps": {str(n): float(np.mean(v)) for n, v in by_steps.items()},
             "worst": {"height": cfgs[worst].height, "stairs": cfgs[worst].stairs.n_steps,
                       "tread": cfgs[worst].stairs.tread, "success_rate": rates[worst]},
-            "cells": [{"height": c.height, "stairs": c.stairs.n_steps, "tread": c.stairs.tread, "success_rate": r}
-                      for c, r in zip(cfgs, rates)]}
+            "cells": [{"height": c.height, "stairs": c.stairs.n_steps, "tread": c.stairs.tread, "success_rate": r,
+                       **({"extra": True} if i >= n_grid else {})}
+                      for i, (c, r) in enumerate(zip(cfgs, rates))]}
 
 
 def single_stair_low(row: dict) -> float:
@@ -102,6 +120,9 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--single-floor", type=float, default=0.0,
                    help="choose the best among the policies whose every single stair reaches this success (0-1)")
+    p.add_argument("--single-heights", default="",
+                   help="lo:hi:step or a comma list [m]: single stairs at these heights too, for --single-floor "
+                        "and the report, not the mean (default: only the grid's)")
     p.add_argument("--out", default=None, help="JSON file (default: RUN/select.json)")
     add_worker_flags(p)
     args = p.parse_args(argv)
@@ -113,6 +134,12 @@ def main(argv=None) -> int:
         run = Path(args.run) if args.run else None
         files = policy_files(run, args.policies)
         cfgs = cells(parse_heights(args.heights), parse_flights(args.stairs), parse_treads(args.treads))
+        n_grid = len(cfgs)
+        if args.single_heights:
+            try:
+                cfgs += extra_singles(parse_heights(args.single_heights), cfgs)
+            except ValueError as e:
+                raise ValueError(f"--single-heights: {e}".replace(": --heights", "")) from None
         policies = [load_policy(str(f)) for f in files]
         out = Path(args.out) if args.out else (run / "select.json" if run else None)
         if out is None:
@@ -121,7 +148,7 @@ def main(argv=None) -> int:
         return fail(e)
     jobs = [(pol, c, range(args.seed, args.seed + args.episodes)) for pol in policies for c in cfgs]
     results = parallel.run_jobs(jobs, args.workers, args.progress, desc="select")
-    rows = [summarize(str(f), cfgs, results[i * len(cfgs):(i + 1) * len(cfgs)]) for i, f in enumerate(files)]
+    rows = [summarize(str(f), cfgs, results[i * len(cfgs):(i + 1) * len(cfgs)], n_grid) for i, f in enumerate(files)]
     best = pick(rows, args.single_floor)
     for r in rows:
         steps = " ".join(f"{n}:{100 * v:3.0f}%" for n, v in r["by_steps"].items())
@@ -132,6 +159,7 @@ def main(argv=None) -> int:
     print(f"best: {rows[best]['policy']}")
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({"episodes": args.episodes, "seed": args.seed, "single_floor": args.single_floor,
+                               "single_heights": sorted({c["height"] for c in rows[0]["cells"] if c["stairs"] == 1}),
                                "best": rows[best]["policy"], "policies": rows}, indent=1))
     return 0
 

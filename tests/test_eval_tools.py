@@ -176,6 +176,25 @@ def test_select_compares_policy_files_over_a_grid_and_names_the_best(tmp_path):
     assert means == [np.mean([c["success_rate"] for c in r["cells"]]) for r in rows]
     assert data["best"] == (files[0] if means[0] > means[1] else files[1])  # ties go to the later checkpoint
     assert data["single_floor"] == 0.0
+    assert data["single_heights"] == [0.05, 0.10]
+
+
+def test_select_single_heights_add_single_stairs_to_the_floor_not_to_the_mean(tmp_path):
+    from eval import select
+
+    out = tmp_path / "select.json"
+    assert select.main(["--policies", str(ROOT / "models" / "sac_policy.npz"), "--out", str(out),
+                        "--heights", "0.05", "--stairs", "1,2", "--treads", "0.3", "--single-heights", "0.05:0.07:0.01",
+                        "--episodes", "1", "--workers", "1", "--progress", "false"]) == 0
+    data = json.loads(out.read_text())
+    cells = data["policies"][0]["cells"]
+    assert [(c["stairs"], c["height"], c.get("extra", False)) for c in cells] == [  # 0.05 m is in the grid already
+        (1, 0.05, False), (2, 0.05, False), (1, 0.06, True), (1, 0.07, True)]
+    assert data["policies"][0]["mean_success"] == np.mean([c["success_rate"] for c in cells[:2]])
+    assert data["single_heights"] == [0.05, 0.06, 0.07]
+    rows = [{"mean_success": 0.9, "cells": [{**c, "success_rate": 1.0} for c in cells[:3]] + [{**cells[3], "success_rate": 0.0}]},
+            {"mean_success": 0.5, "cells": [{**c, "success_rate": 1.0} for c in cells]}]
+    assert select.pick(rows, 0.95) == 1  # an extra single stair below the floor rules the better mean out
 
 
 def _row(mean, singles):
