@@ -136,10 +136,7 @@ def main(argv=None) -> int:
         cfgs = cells(parse_heights(args.heights), parse_flights(args.stairs), parse_treads(args.treads))
         n_grid = len(cfgs)
         if args.single_heights:
-            try:
-                cfgs += extra_singles(parse_heights(args.single_heights), cfgs)
-            except ValueError as e:
-                raise ValueError(f"--single-heights: {e}".replace(": --heights", "")) from None
+            cfgs += extra_singles(parse_heights(args.single_heights, "--single-heights"), cfgs)
         policies = [load_policy(str(f)) for f in files]
         out = Path(args.out) if args.out else (run / "select.json" if run else None)
         if out is None:

@@ -33,8 +33,8 @@ from jaxstep.cli import ArgumentParser, fail, require_positive
 from models import stairs
 
 
-def parse_heights(text: str) -> np.ndarray:
-    """'lo:hi:step' (inclusive of hi) or 'h1,h2,...' [m]."""
+def parse_heights(text: str, flag: str = "--heights") -> np.ndarray:
+    """'lo:hi:step' (inclusive of hi) or 'h1,h2,...' [m]; an error names `flag`."""
     try:
         if ":" in text:
             lo, hi, step = (float(x) for x in text.split(":"))
@@ -44,9 +44,9 @@ def parse_heights(text: str) -> np.ndarray:
         else:
             heights = np.array([float(x) for x in text.split(",")])
     except ValueError:
-        raise ValueError(f"--heights: expected lo:hi:step or a comma list of heights in m, got {text!r}") from None
+        raise ValueError(f"{flag}: expected lo:hi:step or a comma list of heights in m, got {text!r}") from None
     if len(heights) == 0 or not np.all(np.isfinite(heights)) or heights.min() < 0 or heights.max() > 0.25:
-        raise ValueError(f"--heights must lie in [0, 0.25] m, got {text!r}")
+        raise ValueError(f"{flag} must lie in [0, 0.25] m, got {text!r}")
     return heights
 
 

@@ -222,6 +222,7 @@ SHIPPED_FILE = str(ROOT / "models" / "sac_policy.npz")
     (["--policies", SHIPPED_FILE, "--episodes", "0"], "--episodes"),
     (["--policies", SHIPPED_FILE, "--single-floor", "95", "--out", "unused.json"], "--single-floor"),
     (["--policies", SHIPPED_FILE], "--out"),
+    (["--policies", SHIPPED_FILE, "--single-heights", "0.05:0.30:0.01", "--out", "unused.json"], "--single-heights"),
     (["--run", "nowhere"], "no policy files"),
 ])
 def test_select_refuses_bad_arguments_with_one_line(args, words):
