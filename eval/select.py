@@ -73,9 +73,7 @@ def cells(heights, flights, treads) -> list[episode.EpisodeConfig]:
 def extra_singles(heights, grid: list[episode.EpisodeConfig]) -> list[episode.EpisodeConfig]:
     """Single stairs at `heights` [m] that the grid does not already run (`--single-heights`)."""
     have = {round(c.height, 6) for c in grid if c.stairs.n_steps == 1}
-    tread = grid[0].stairs.tread
-    return [episode.EpisodeConfig(height=float(h), stairs=stairs.StairsConfig(n_steps=1, tread=tread))
-            for h in heights if round(float(h), 6) not in have]
+    return cells([h for h in heights if round(float(h), 6) not in have], [1], [grid[0].stairs.tread])
 
 
 def summarize(name: str, cfgs, results, n_grid: int | None = None) -> dict:
@@ -84,11 +82,12 @@ def summarize(name: str, cfgs, results, n_grid: int | None = None) -> dict:
     `"extra": true`: they count for `single_stair_low` only)."""
     rates = [episode.summarize(r)["success_rate"] for r in results]
     n_grid = len(cfgs) if n_grid is None else n_grid
+    grid_rates = rates[:n_grid]
     by_steps = {}
-    for c, rate in zip(cfgs[:n_grid], rates):
+    for c, rate in zip(cfgs, grid_rates):
         by_steps.setdefault(c.stairs.n_steps, []).append(rate)
-    worst = int(np.argmin(rates[:n_grid]))
-    return {"policy": name, "mean_success": float(np.mean(rates[:n_grid])),
+    worst = int(np.argmin(grid_rates))
+    return {"policy": name, "mean_success": float(np.mean(grid_rates)),
             "by_steps": {str(n): float(np.mean(v)) for n, v in by_steps.items()},
             "worst": {"height": cfgs[worst].height, "stairs": cfgs[worst].stairs.n_steps,
                       "tread": cfgs[worst].stairs.tread, "success_rate": rates[worst]},
