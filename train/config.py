@@ -31,6 +31,11 @@ class TrainConfig:
     flight_max: int = dataclasses.field(default=1, metadata={"help": f"most steps of a flight, drawn per episode (<= {MAX_FLIGHT})"})
     tread_min: float = dataclasses.field(default=0.3, metadata={"help": "shortest tread of a flight, drawn per episode [m]"})
     tread_max: float = dataclasses.field(default=0.3, metadata={"help": "longest tread of a flight, drawn per episode [m]"})
+    focus_share: float = dataclasses.field(default=0.0, metadata={"help": "share of the episodes whose height and steps come from the focus ranges below instead (a static curriculum towards the courses learnt slowest; 0: off)"})
+    focus_height_min: float = dataclasses.field(default=0.12, metadata={"help": "lowest stair height of the focus courses [m] (with --focus-share > 0; within the height range)"})
+    focus_height_max: float = dataclasses.field(default=0.15, metadata={"help": "highest stair height of the focus courses [m]"})
+    focus_flight_min: int = dataclasses.field(default=3, metadata={"help": "fewest steps of a focus flight (within --flight-min/max)"})
+    focus_flight_max: int = dataclasses.field(default=4, metadata={"help": "most steps of a focus flight"})
     friction_min: float = dataclasses.field(default=1.0, metadata={"help": "lowest sliding friction of feet, stairs and floor, drawn per episode (1.0 and 1.0: the model's, not drawn)"})
     friction_max: float = dataclasses.field(default=1.0, metadata={"help": "highest sliding friction, drawn per episode"})
     payload_min: float = dataclasses.field(default=0.0, metadata={"help": "lightest payload on the trunk [kg], drawn per episode (0 and 0: none)"})
@@ -86,7 +91,7 @@ class TrainConfig:
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {getattr(self, name)}")
-        for name in ("height_min", "height_max", "learning_rate", "discounting", "tau", "max_minutes", "max_buffer_mb",
+        for name in ("height_min", "height_max", "focus_share", "focus_height_min", "focus_height_max", "learning_rate", "discounting", "tau", "max_minutes", "max_buffer_mb",
                      "init_alpha", "demo_ratio", "r_fall", "checkpoint_minutes"):
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"--{name.replace('_', '-')} must be a finite number")
@@ -136,6 +141,15 @@ class TrainConfig:
         if not 1 <= self.flight_min <= self.flight_max <= MAX_FLIGHT:
             raise ValueError(f"need 1 <= --flight-min <= --flight-max <= {MAX_FLIGHT}, got "
                              f"[{self.flight_min}, {self.flight_max}]")
+        if not 0.0 <= self.focus_share <= 1.0:
+            raise ValueError(f"--focus-share must be in [0, 1], got {self.focus_share}")
+        if self.focus_share > 0 and not (self.height_min <= self.focus_height_min <= self.focus_height_max
+                                         <= self.height_max):
+            raise ValueError(f"need --height-min <= --focus-height-min <= --focus-height-max <= --height-max, got "
+                             f"[{self.focus_height_min}, {self.focus_height_max}] in [{self.height_min}, {self.height_max}]")
+        if self.focus_share > 0 and not self.flight_min <= self.focus_flight_min <= self.focus_flight_max <= self.flight_max:
+            raise ValueError(f"need --flight-min <= --focus-flight-min <= --focus-flight-max <= --flight-max, got "
+                             f"[{self.focus_flight_min}, {self.focus_flight_max}] in [{self.flight_min}, {self.flight_max}]")
         if not (math.isfinite(self.tread_min) and math.isfinite(self.tread_max)
                 and MIN_TREAD <= self.tread_min <= self.tread_max <= MAX_TREAD):
             raise ValueError(f"need {MIN_TREAD} <= --tread-min <= --tread-max <= {MAX_TREAD} m, got "

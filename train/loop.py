@@ -69,8 +69,16 @@ def env_config(cfg: TrainConfig) -> EnvConfig:
                      stairs=StairsConfig(n_steps=cfg.flight_max, tread=cfg.tread_min),
                      tread_range=(cfg.tread_min, cfg.tread_max), steps_range=(cfg.flight_min, cfg.flight_max),
                      physics=cfg.physics, start_xy_noise=cfg.start_xy_noise, start_yaw_noise=cfg.start_yaw_noise,
-                     step=cfg.step,
+                     step=cfg.step, **focus_config(cfg),
                      task=dataclasses.replace(TaskConfig(), r_fall=cfg.r_fall, stair_bonus=cfg.stair_bonus))
+
+
+def focus_config(cfg: TrainConfig) -> dict:
+    """The EnvConfig fields of `cfg`'s focus courses (`stairs.Courses`); none without a focus share."""
+    if cfg.focus_share == 0:
+        return {}
+    return {"focus_share": cfg.focus_share, "focus_height": (cfg.focus_height_min, cfg.focus_height_max),
+            "focus_steps": (cfg.focus_flight_min, cfg.focus_flight_max)}
 
 
 def make_env(cfg: TrainConfig) -> StairClimbEnv:
