@@ -32,11 +32,13 @@ def step_config(header: dict) -> gait.StableStepConfig:
     return gait.StableStepConfig(**{k: float(spec[k]) for k in GAIT_FIELDS if k in spec})
 
 
-def input_frame(header: dict) -> tuple[object, float]:
-    """(frame, goal_horizon [m]) the actor of a policy-file header reads the observation in
-    (`jaxstep.task.policy_input`); a header without `policy_input` (older files): the world frame."""
+def input_frame(header: dict) -> tuple[object, float, float | None]:
+    """(frame, goal_horizon [m], goal_rise [m] or None) the actor of a policy-file header reads the
+    observation in (`jaxstep.task.policy_input`); a header without `policy_input` (older files): the
+    world frame; without `goal_rise`: no cap."""
     spec = header.get("policy_input") or {"frame": "world"}
-    return spec.get("frame"), float(spec.get("goal_horizon", 0.5))
+    rise = spec.get("goal_rise")
+    return spec.get("frame"), float(spec.get("goal_horizon", 0.5)), None if rise is None else float(rise)
 
 
 class PolicyFileError(ValueError):
@@ -52,7 +54,7 @@ class Policy:
         self.header = header
         self.action_size = int(header["action_size"])
         self.name = header.get("name", "sac")
-        self.frame, self.goal_horizon = input_frame(header)
+        self.frame, self.goal_horizon, self.goal_rise = input_frame(header)
         self.step_cfg = step_config(header)  # the gait it runs on, as the scripted crawls' `step_cfg`
 
     @classmethod
@@ -82,7 +84,7 @@ class Policy:
                                   f"this jaxstep's {expect_obs_layout}")
         if header.get("action_size") != expect_action_size:
             raise PolicyFileError(f"{path}: action size {header.get('action_size')}, expected {expect_action_size}")
-        frame, _ = input_frame(header)
+        frame = input_frame(header)[0]
         if frame not in task.POLICY_FRAMES:
             raise PolicyFileError(f"{path}: policy input frame {frame!r}, this jaxstep reads {task.POLICY_FRAMES}")
         n = int(header.get("n_layers", -1))
@@ -105,7 +107,7 @@ class Policy:
 
     def features(self, obs: np.ndarray) -> np.ndarray:
         """The world-frame observation (..., obs_size) in the actor's frame (`jaxstep.task.policy_input`)."""
-        return task.policy_input(np.asarray(obs, dtype=np.float64), self.frame, self.goal_horizon)
+        return task.policy_input(np.asarray(obs, dtype=np.float64), self.frame, self.goal_horizon, self.goal_rise)
 
     def logits(self, obs: np.ndarray) -> np.ndarray:
         x = (self.features(obs) - self.obs_mean) / self.obs_std

@@ -105,7 +105,7 @@ def _jax_policy(policy):
     mean, std = jnp.asarray(policy.obs_mean, jnp.float32), jnp.asarray(policy.obs_std, jnp.float32)
 
     def act(obs, step):
-        x = (task.policy_input(obs, policy.frame, policy.goal_horizon) - mean) / std
+        x = (task.policy_input(obs, policy.frame, policy.goal_horizon, policy.goal_rise) - mean) / std
         for i, (w, b) in enumerate(zip(ws, bs)):
             x = x @ w + b
             x = jnp.maximum(x, 0.0) if i < len(ws) - 1 else x

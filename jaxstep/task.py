@@ -38,7 +38,7 @@ def obs_slice(name: str) -> slice:
 POLICY_FRAMES = ("world", "body")
 
 
-def policy_input(obs, frame: str = "world", goal_horizon: float = 0.5):
+def policy_input(obs, frame: str = "world", goal_horizon: float = 0.5, goal_rise: float | None = None):
     """obs (..., OBS_SIZE) world-frame observation -> (..., OBS_SIZE) what the policy reads, same layout.
 
     "world": the observation itself (the paper's section 3.6). "body": free of the position on the
@@ -46,7 +46,9 @@ def policy_input(obs, frame: str = "world", goal_horizon: float = 0.5):
     [-goal_horizon, goal_horizon] [m] (a far goal reads the same on any course; its height, the climb
     still ahead, stays: without it a CPU run learnt neither stairs nor flights, docs/RESULTS.md);
     CoM - mean foot tip [m] (the CoM over its support, and the trunk's height above the feet); foot
-    tips - CoM [m]; forces as they are. `frame` and `goal_horizon` are static."""
+    tips - CoM [m]; forces as they are. `goal_rise` [m], where set, caps the goal's height over the CoM
+    lower still (a flight's climb ahead then reads the same beyond that rise, as a far goal does beyond
+    the horizon). `frame`, `goal_horizon` and `goal_rise` are static."""
     if frame == "world":
         return obs
     if frame != "body":
@@ -55,6 +57,8 @@ def policy_input(obs, frame: str = "world", goal_horizon: float = 0.5):
     goal, com = obs[..., obs_slice("goal")], obs[..., obs_slice("com")]
     feet = xp.reshape(obs[..., obs_slice("feet")], obs.shape[:-1] + (4, 3))
     rel_goal = xp.clip(goal - com, -goal_horizon, goal_horizon)
+    if goal_rise is not None:
+        rel_goal = xp.concatenate([rel_goal[..., :2], xp.minimum(rel_goal[..., 2:], goal_rise)], axis=-1)
     rel_feet = xp.reshape(feet - com[..., None, :], obs.shape[:-1] + (12,))
     return xp.concatenate([rel_goal, com - feet.mean(axis=-2), rel_feet, obs[..., obs_slice("foot_forces")]], axis=-1)
 

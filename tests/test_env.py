@@ -116,6 +116,11 @@ def test_the_body_frame_is_the_same_anywhere_on_the_course_and_the_world_frame_i
     np.testing.assert_allclose(body[6:18], (feet - com).ravel())
     near = task.observation(com + np.array([0.2, -0.7, 0.05]), com, feet, forces)
     np.testing.assert_allclose(task.policy_input(near, "body", 0.5)[:3], [0.2, -0.5, 0.05])
+    capped = task.policy_input(obs, "body", 0.5, goal_rise=0.1)  # only the goal's rise is capped, from above
+    np.testing.assert_allclose(capped[:3], [0.5, 0.0, 0.1])
+    np.testing.assert_allclose(capped[3:], body[3:])
+    below = task.observation(com + np.array([0.2, -0.7, -0.3]), com, feet, forces)
+    np.testing.assert_allclose(task.policy_input(below, "body", 0.5, goal_rise=0.1)[:3], [0.2, -0.5, -0.3])
     assert task.policy_input(obs, "world") is obs
     with pytest.raises(ValueError, match="frame"):
         task.policy_input(obs, "robot")

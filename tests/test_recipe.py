@@ -34,6 +34,7 @@ from train.curves import learning_marks
     (["--checkpoint-minutes", "-1"], "checkpoint-minutes"),
     (["--obs-frame", "robot"], "obs-frame"),
     (["--goal-horizon", "0"], "goal-horizon"),
+    (["--goal-rise", "nan"], "goal-rise"),
     (["--pitch-gain", "1.5"], "pitch-gain"),
     (["--max-pitch", "nan"], "max-pitch"),
     (["--stand-height", "0.35"], "stand-height"),

@@ -49,6 +49,7 @@ class TrainConfig:
     layers: int = dataclasses.field(default=4, metadata={"help": "hidden layers of actor and critic (paper: 4)"})
     obs_frame: str = dataclasses.field(default="world", metadata={"help": "frame the policy and critic read the observation in (jaxstep.task.policy_input): 'world' (the paper) or 'body' (goal, CoM and feet relative to the CoM, goal clipped to --goal-horizon: every stair of a flight looks alike)"})
     goal_horizon: float = dataclasses.field(default=0.5, metadata={"help": "--obs-frame body: each component of goal - CoM is clipped to +-this [m]"})
+    goal_rise: float = dataclasses.field(default=10.0, metadata={"help": "--obs-frame body: the goal's height over the CoM is capped at this [m] as well (at or above --goal-horizon: no cap beyond it); a tall, long flight's climb ahead then reads as a shorter one's"})
     pitch_gain: float = dataclasses.field(default=0.0, metadata={"help": "the stable step pitches the trunk by this share of the slope from the rear to the front feet (jaxstep.gait.feet_pitch; 0: level; the shipped policy and `make train`: 0.7); on a flight a level trunk asks the rear legs for more than their reach"})
     max_pitch: float = dataclasses.field(default=0.35, metadata={"help": "largest trunk pitch the stable step commands [rad] (with --pitch-gain > 0)"})
     stand_height: float = dataclasses.field(default=StableStepConfig().stand_height, metadata={"help": "trunk height the stable step holds over the feet's mean height [m] (the shipped policy: 0.27); lower leaves the rear legs more reach on a flight (the edge-aware crawl climbs 15 cm flights at 0.23, docs/RESULTS.md), but a policy trained at one height falls at another"})
@@ -79,6 +80,11 @@ class TrainConfig:
     progress: bool = dataclasses.field(default=True, metadata={"help": "show a progress bar"})
 
     @property
+    def goal_rise_cap(self) -> float | None:
+        """`goal_rise` as `jaxstep.task.policy_input` takes it (None: no cap beyond the horizon)."""
+        return None if self.goal_rise >= self.goal_horizon else self.goal_rise
+
+    @property
     def step(self) -> StableStepConfig:
         """The stable step these flags set (its `GAIT_LIMITS` settings: trunk pitch and height; the rest as
         `StableStepConfig`)."""
@@ -99,6 +105,8 @@ class TrainConfig:
             raise ValueError(f"--obs-frame must be one of {', '.join(POLICY_FRAMES)}, got {self.obs_frame!r}")
         if not (math.isfinite(self.goal_horizon) and self.goal_horizon > 0):
             raise ValueError(f"--goal-horizon must be > 0 m, got {self.goal_horizon}")
+        if not math.isfinite(self.goal_rise):
+            raise ValueError(f"--goal-rise must be a finite number of metres, got {self.goal_rise}")
         check_gait(self.step)
         if self.backend not in BACKENDS:
             raise ValueError(f"--backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")

@@ -87,7 +87,7 @@ def make_env(cfg: TrainConfig) -> StairClimbEnv:
 
 def policy_input(cfg: TrainConfig, obs):
     """The observation in the frame the networks read (`task.policy_input` with `cfg.obs_frame`)."""
-    return task.policy_input(obs, cfg.obs_frame, cfg.goal_horizon)
+    return task.policy_input(obs, cfg.obs_frame, cfg.goal_horizon, cfg.goal_rise_cap)
 
 
 def update_normalizer(cfg: TrainConfig, normalizer_params, obs):
