@@ -56,9 +56,8 @@ def policy_input(obs, frame: str = "world", goal_horizon: float = 0.5, goal_rise
     xp = xp_of(obs)
     goal, com = obs[..., obs_slice("goal")], obs[..., obs_slice("com")]
     feet = xp.reshape(obs[..., obs_slice("feet")], obs.shape[:-1] + (4, 3))
-    rel_goal = xp.clip(goal - com, -goal_horizon, goal_horizon)
-    if goal_rise is not None:
-        rel_goal = xp.concatenate([rel_goal[..., :2], xp.minimum(rel_goal[..., 2:], goal_rise)], axis=-1)
+    rise = goal_horizon if goal_rise is None else min(goal_horizon, goal_rise)
+    rel_goal = xp.clip(goal - com, -goal_horizon, xp.asarray([goal_horizon, goal_horizon, rise], dtype=obs.dtype))
     rel_feet = xp.reshape(feet - com[..., None, :], obs.shape[:-1] + (12,))
     return xp.concatenate([rel_goal, com - feet.mean(axis=-2), rel_feet, obs[..., obs_slice("foot_forces")]], axis=-1)
 
