@@ -84,7 +84,7 @@ def start_pose(m: mujoco.MjModel, d: mujoco.MjData, cfg: stairs.StairsConfig, he
 class StepOutcome(NamedTuple):
     """What one macro-step of `CpuTask` (or, batched over its rows, `CpuTasks`) gives back."""
 
-    obs: np.ndarray  # (OBS_SIZE,) float64
+    obs: np.ndarray  # (task.obs_size(cfg.task),) float64
     verdict: task.Verdict
     result: gait.StepResult
 
@@ -104,6 +104,7 @@ class CpuTasks:
         self.height, self.goal, self.steps = np.zeros(n), np.zeros((n, 3)), np.zeros(n, dtype=np.int64)
         self.tread, self.stairs = np.full(n, cfg.stairs.tread), np.full(n, cfg.stairs.n_steps, dtype=np.int64)
         self.passed, self.best_x, self.com = np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros((n, 3))
+        self.feet, self.footholds = np.zeros((n, 4, 3)), np.zeros((n, 4, 3))  # [m] as last measured; `update_footholds`
 
     def reset(self, i: int, height: float, xy=(0.0, 0.0), yaw: float = 0.0, tread: float | None = None,
               steps: int | None = None, physics: tuple[float, float] | None = None) -> np.ndarray:
@@ -119,7 +120,7 @@ class CpuTasks:
         self.height[i], self.steps[i], self.passed[i] = float(height), 0, 0
         self.tread[i], self.stairs[i] = tread, steps
         self.goal[i] = stairs.goal_position(np.float64(height), layout, np.float64(tread), np.int64(steps))
-        obs, meas = self._observe(np.array([i]))
+        obs, meas = self._observe(np.array([i]), start=True)
         self.com[i] = meas.com[0]
         self.best_x[i] = meas.com[0, 0]
         return obs[0]
@@ -134,10 +135,16 @@ class CpuTasks:
             base.geom_friction, base.body_mass, base.body_subtreemass, self.scene.ids, float(friction), float(payload))
         self.friction[i], self.payload[i] = friction, payload
 
-    def _observe(self, rows: np.ndarray):
+    def _observe(self, rows: np.ndarray, start: bool = False):
+        """(observations, measurement) of envs `rows`; `start`: at an episode's start, where each foot's
+        foothold is where it stands. The footholds join the observation where `cfg.task.footholds`."""
         self.reader.read(self.datas, rows)
         meas = self.reader.measurement(rows)
-        return task.observation(self.goal[rows], meas.com, meas.feet, meas.foot_fz), meas
+        if start:
+            self.footholds[rows] = meas.feet
+        self.feet[rows] = meas.feet
+        holds = self.footholds[rows] if self.cfg.task.footholds else None
+        return task.observation(self.goal[rows], meas.com, meas.feet, meas.foot_fz, holds), meas
 
     def step(self, actions, rows=None, on_tick=None) -> StepOutcome:
         """One macro-step of envs `rows` (default: all) for actions (len(rows), 4) in [-1, 1]; returns
@@ -151,6 +158,7 @@ class CpuTasks:
         res = cpu_step.stable_step_batch([self.models[i] for i in rows], datas, leg, dx, dy, h, cfg.step, sc.ids,
                                          cpu_step.Reader(sc.ids, len(rows)), tick)
         self.steps[rows] += 1
+        self.footholds[rows] = task.update_footholds(self.footholds[rows], self.feet[rows], leg)
         obs, meas = self._observe(rows)
         obs, finite = task.finite_observation(obs, np.stack([d.qpos for d in datas]), np.stack([d.qvel for d in datas]))
         finite &= ~np.array([_blew_up(d) for d in datas])
@@ -247,8 +255,11 @@ class _Episode:
 
 def on_own_gait(policy, cfg: EpisodeConfig) -> EpisodeConfig:
     """`cfg` with the stable step that `policy` acts for: its `step_cfg` (an exported policy's recorded
-    gait, `eval.policy.step_config`; a scripted crawl's own), else `cfg.step`."""
-    return dataclasses.replace(cfg, step=getattr(policy, "step_cfg", cfg.step))
+    gait, `eval.policy.step_config`; a scripted crawl's own), else `cfg.step`; and with the observation it
+    reads: footholds (`task.TaskConfig.footholds`) where the policy says so (`footholds`), else `cfg`'s."""
+    footholds = getattr(policy, "footholds", cfg.task.footholds)
+    return dataclasses.replace(cfg, step=getattr(policy, "step_cfg", cfg.step),
+                               task=dataclasses.replace(cfg.task, footholds=bool(footholds)))
 
 
 def gait_record(policy, cfg: EpisodeConfig) -> dict:
@@ -272,7 +283,7 @@ def run_episodes(policy, scene: Scene, cfg: EpisodeConfig, seeds, batch: int = 1
     env = CpuTasks(scene, cfg, n)
     records: dict[int, dict] = {}
     slots: list[tuple[int, _Episode] | None] = [None] * n
-    obs = np.zeros((n, task.OBS_SIZE))
+    obs = np.zeros((n, task.obs_size(cfg.task)))
     queue = iter(enumerate(seeds))
 
     def refill(i):

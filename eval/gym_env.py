@@ -8,7 +8,8 @@ uniformly from `height_range` unless `reset(options={"height": h})` fixes it; li
 always), or `options={"tread": t, "stairs": n}`. The target is 1 m past the last riser. `pitch_gain`
 pitches the trunk with the feet's slope (`jaxstep.gait.feet_pitch`; 0: level), at most `max_pitch` [rad];
 `stand_height` [m] is the trunk's height over the feet, lowered by `stand_drop` x the front feet's rise over
-the rear ones (`jaxstep.gait.stand_z`) (the shipped policy's gait: 0.7, 0.35, 0.27, 0).
+the rear ones (`jaxstep.gait.stand_z`) (the shipped policy's gait: 0.7, 0.35, 0.27, 0). `footholds=True`
+appends each foot's previous foothold to the observation (`jaxstep.task.FOOTHOLDS_FIELD`).
 
     import gymnasium, jaxstep  # importing jaxstep registers the id
     env = gymnasium.make("jaxstep/StairClimb-v0", height_range=(0.05, 0.15), stairs=1, render_mode="rgb_array")
@@ -44,7 +45,7 @@ class StairClimbGymEnv(gymnasium.Env):
                  width: int = 480, height: int = 270, stairs_range: tuple[int, int] | None = None,
                  tread_range: tuple[float, float] | None = None, pitch_gain: float = 0.0,
                  max_pitch: float = StableStepConfig().max_pitch, stand_height: float = StableStepConfig().stand_height,
-                 stand_drop: float = StableStepConfig().stand_drop):
+                 stand_drop: float = StableStepConfig().stand_drop, footholds: bool = False):
         flights = tuple(int(n) for n in (stairs_range or (stairs, stairs)))
         treads = tuple(float(t) for t in (tread_range or (tread, tread)))
         scfg = StairsConfig(n_steps=max(flights[1], 1), tread=treads[0])
@@ -60,12 +61,12 @@ class StairClimbGymEnv(gymnasium.Env):
                                 stand_drop=float(stand_drop))
         check_gait(step, flags=False)
         self.cfg = episode.EpisodeConfig(stairs=scfg, start_xy_noise=start_xy_noise, start_yaw_noise=start_yaw_noise,
-                                         step=step)
+                                         step=step, task=task.TaskConfig(footholds=bool(footholds)))
         self.max_steps = task.episode_limit(self.cfg.task, self.courses.farthest_target_x(scfg))
         self.scene = episode.Scene(scfg)
         self.task = episode.CpuTask(self.scene, self.cfg)
         bound = np.concatenate([np.full(w, 1.0 if unit == "1" else POSITION_BOUND, dtype=np.float32)
-                                for _, w, unit in task.OBS_LAYOUT])  # metres, or max-normalised forces
+                                for _, w, unit in task.obs_layout(footholds)])  # metres, or max-normalised forces
         self.observation_space = spaces.Box(-bound, bound, dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(task.ACTION_SIZE,), dtype=np.float32)
         self._size, self._renderer = (width, height), None

@@ -2,7 +2,8 @@
 
 File layout (written by `train.export.export_policy`): arrays `w0, b0, ..., wK, bK` (the actor MLP,
 ReLU between layers), `obs_mean`, `obs_std` (Brax's running observation normaliser) and `header`,
-a JSON string: format name and version, observation/action layouts and sizes, the stable-step
+a JSON string: format name and version, observation/action layouts and sizes (the observation's:
+`jaxstep.task.obs_layout`, with or without the footholds), the stable-step
 action ranges, the frame the actor reads the observation in (`policy_input`: `jaxstep.task.policy_input`;
 absent in older files: the world frame), the stable step's trunk pitch and height it was trained with (`gait`:
 `GAIT_FIELDS` of `jaxstep.gait.StableStepConfig`; absent in older files or fields: the defaults, a level trunk
@@ -56,10 +57,11 @@ class Policy:
         self.name = header.get("name", "sac")
         self.frame, self.goal_horizon, self.goal_rise = input_frame(header)
         self.step_cfg = step_config(header)  # the gait it runs on, as the scripted crawls' `step_cfg`
+        self.footholds = task.FOOTHOLDS_FIELD[0] in [f[0] for f in header["obs_layout"]]  # its observation's
 
     @classmethod
     def load(cls, path: str | Path, expect_obs_layout=None, expect_action_size=None) -> "Policy":
-        expect_obs_layout = expect_obs_layout or [list(x) for x in task.OBS_LAYOUT]
+        layouts = [[list(x) for x in task.obs_layout(f)] for f in (False, True)]
         expect_action_size = expect_action_size or task.ACTION_SIZE
         path = Path(path)
         if not path.is_file():
@@ -79,9 +81,9 @@ class Policy:
             raise PolicyFileError(f"{path}: format {header.get('format')!r}, expected {FORMAT!r}")
         if header.get("version") != VERSION:
             raise PolicyFileError(f"{path}: format version {header.get('version')}, this jaxstep reads {VERSION}")
-        if header.get("obs_layout") != expect_obs_layout:
-            raise PolicyFileError(f"{path}: observation layout {header.get('obs_layout')} differs from "
-                                  f"this jaxstep's {expect_obs_layout}")
+        if header.get("obs_layout") not in ([expect_obs_layout] if expect_obs_layout else layouts):
+            raise PolicyFileError(f"{path}: observation layout {header.get('obs_layout')} is none of "
+                                  f"this jaxstep's {expect_obs_layout or layouts}")
         if header.get("action_size") != expect_action_size:
             raise PolicyFileError(f"{path}: action size {header.get('action_size')}, expected {expect_action_size}")
         frame = input_frame(header)[0]
@@ -94,7 +96,7 @@ class Policy:
             mean, std = arrays["obs_mean"].astype(np.float64), arrays["obs_std"].astype(np.float64)
         except KeyError as e:
             raise PolicyFileError(f"{path}: missing array {e}") from None
-        obs_size = sum(w for _, w, _ in expect_obs_layout)
+        obs_size = sum(w for _, w, _ in header["obs_layout"])
         shapes_ok = n > 0 and weights[0].shape[0] == obs_size and weights[-1].shape[1] == 2 * expect_action_size
         shapes_ok &= all(w.shape[1] == b.shape[0] for w, b in zip(weights, biases))
         shapes_ok &= all(a.shape[1] == b.shape[0] for a, b in zip(weights[:-1], weights[1:]))

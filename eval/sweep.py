@@ -93,7 +93,7 @@ def sweep_cpu(policy, heights, episodes: int, seed: int, base: episode.EpisodeCo
 
 
 def _jax_policy(policy):
-    """(obs (B, 22), step) -> actions (B, 4) in JAX, the same arithmetic as the NumPy policy."""
+    """(obs (B, obs size), step) -> actions (B, 4) in JAX, the same arithmetic as the NumPy policy."""
     import jax.numpy as jnp
 
     from jaxstep import task
@@ -126,9 +126,9 @@ def sweep_mjx(policy, heights, episodes: int, seed: int, base: episode.EpisodeCo
     layout = base.stairs
     fixed = base.physics
     physics = stairs.Physics() if fixed is None else stairs.Physics(friction=(fixed[0],) * 2, payload=(fixed[1],) * 2)
-    step = episode.on_own_gait(policy, base).step
+    own = episode.on_own_gait(policy, base)  # the policy's stable step and observation
     env = StairClimbEnv(EnvConfig(height_min=0.0, height_max=float(max(heights)), stairs=layout, physics=physics,
-                                  step=step))
+                                  step=own.step, task=own.task))
     ph = env.nominal_physics() if fixed is None else {"friction": jnp.float32(fixed[0]), "payload": jnp.float32(fixed[1])}
     model = env.episode_model(ph)
     cfgs = [dataclasses.replace(base, height=float(h)) for h in heights]

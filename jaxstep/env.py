@@ -104,7 +104,7 @@ class StairClimbEnv(brax_base.Env):
 
     @property
     def observation_size(self) -> int:
-        return task.OBS_SIZE
+        return task.obs_size(self.cfg.task)
 
     @property
     def action_size(self) -> int:
@@ -151,9 +151,11 @@ class StairClimbEnv(brax_base.Env):
                 jnp.asarray(sc.n_steps if steps is None else steps, jnp.int32))
 
     def _observe(self, data, info):
+        """(observation, measurement, goal) of `data`; the footholds of `info` join the observation
+        where `cfg.task.footholds` (only then does `info` carry them)."""
         meas = measure(self.ids, data)
         goal = stairs.goal_position(info["height"], self.cfg.stairs, info["tread"], info["stairs"])
-        return task.observation(goal, meas.com, meas.feet, meas.foot_fz), meas, goal
+        return task.observation(goal, meas.com, meas.feet, meas.foot_fz, info.get("footholds")), meas, goal
 
     def reset(self, rng: jax.Array) -> brax_base.State:
         cfg = self.cfg
@@ -202,6 +204,8 @@ class StairClimbEnv(brax_base.Env):
         physics = self.nominal_physics() if physics is None else physics
         info = {"rng": rng, "height": height, "tread": tread, "stairs": steps, "passed": jnp.array(0, jnp.int32),
                 "ep_steps": jnp.zeros((), jnp.int32), **physics}
+        if self.cfg.task.footholds:  # static; without it, the state of earlier versions (checkpoints restore)
+            info["footholds"] = measure(self.ids, data).feet
         obs, meas, _ = self._observe(data, info)
         info["best_x"] = meas.com[0]
         metrics = {name: jnp.zeros(()) for name in METRIC_NAMES}
@@ -213,13 +217,15 @@ class StairClimbEnv(brax_base.Env):
     def step(self, state: brax_base.State, action: jax.Array) -> brax_base.State:
         cfg, info = self.cfg, state.info
         leg, dx, dy, h = task.action_to_step(action, cfg.step)
-        com_before = measure(self.ids, state.pipeline_state).com
+        before = measure(self.ids, state.pipeline_state)
         data, res = stable_step(self.episode_model(info), state.pipeline_state, leg, dx, dy, h, cfg.step, self.ids)
+        if cfg.task.footholds:
+            info = {**info, "footholds": task.update_footholds(info["footholds"], before.feet, leg)}
         obs, meas, goal = self._observe(data, info)
         obs, finite = task.finite_observation(obs, data.qpos, data.qvel)
         steps = info["ep_steps"] + 1
         edges = stairs.flight_edges(info["height"], info["tread"], cfg.stairs, info["stairs"])
-        v = task.judge_step(com_before, meas.com, meas.feet, goal, res.outcome == gait.FELL, finite,
+        v = task.judge_step(before.com, meas.com, meas.feet, goal, res.outcome == gait.FELL, finite,
                             info["passed"], info["best_x"], steps, edges, cfg.task)
         done = v.fell | v.success
         metrics = {f"reward/{n}": x for n, x in zip(task.StepReward._fields, v.terms)}
@@ -267,8 +273,9 @@ class FreshAutoResetWrapper(brax_training.Wrapper):
         pipeline_state = jax.tree.map(pick, fresh.pipeline_state, state.pipeline_state)
         obs = pick(fresh.obs, state.obs)
         info = dict(state.info)
-        for k in ("height", "tread", "stairs", "friction", "payload", "passed", "best_x", "ep_steps"):
-            info[k] = pick(fresh.info[k], state.info[k])
+        for k in ("height", "tread", "stairs", "friction", "payload", "passed", "best_x", "ep_steps", "footholds"):
+            if k in state.info:
+                info[k] = pick(fresh.info[k], state.info[k])
         info["rng"] = pick(fresh.info["rng"], jax.vmap(lambda k: jax.random.split(k)[0])(state.info["rng"]))
         info["finished"] = finished
         return state.replace(pipeline_state=pipeline_state, obs=obs, info=info)

@@ -22,12 +22,28 @@ OBS_LAYOUT = (
     ("foot_forces", 4, "1"),  # vertical foot forces divided by their largest absolute value
 )
 OBS_SIZE = sum(w for _, w, _ in OBS_LAYOUT)
+# With `TaskConfig.footholds`, the observation goes on with each foot's previous foothold (`update_footholds`):
+# a blind robot's memory of where its feet last stood, so that a rear foot can follow a front one onto a
+# stair whose edge it cannot see (docs/RESULTS.md).
+FOOTHOLDS_FIELD = ("footholds", 12, "m")  # FR, FL, RR, RL: the tip before that foot's last swing, (x, y, z)
+OBS_SIZE_FOOTHOLDS = OBS_SIZE + FOOTHOLDS_FIELD[1]
+
+
+def obs_layout(footholds: bool) -> tuple:
+    """The observation's layout: OBS_LAYOUT, followed by `FOOTHOLDS_FIELD` where `footholds`."""
+    return OBS_LAYOUT + ((FOOTHOLDS_FIELD,) if footholds else ())
+
+
+def obs_size(cfg: "TaskConfig") -> int:
+    """Width of the observation of `cfg`: OBS_SIZE, or OBS_SIZE_FOOTHOLDS with `cfg.footholds`."""
+    return OBS_SIZE_FOOTHOLDS if cfg.footholds else OBS_SIZE
 
 
 def obs_slice(name: str) -> slice:
-    """Where the observation field `name` of OBS_LAYOUT lies in the observation vector."""
+    """Where the observation field `name` (of OBS_LAYOUT, or `FOOTHOLDS_FIELD` after it) lies in the
+    observation vector."""
     start = 0
-    for field, width, _ in OBS_LAYOUT:
+    for field, width, _ in OBS_LAYOUT + (FOOTHOLDS_FIELD,):
         if field == name:
             return slice(start, start + width)
         start += width
@@ -48,7 +64,8 @@ def policy_input(obs, frame: str = "world", goal_horizon: float = 0.5, goal_rise
     CoM - mean foot tip [m] (the CoM over its support, and the trunk's height above the feet); foot
     tips - CoM [m]; forces as they are. `goal_rise` [m], where set, caps the goal's height over the CoM
     lower still (a flight's climb ahead then reads the same beyond that rise, as a far goal does beyond
-    the horizon). `frame`, `goal_horizon` and `goal_rise` are static."""
+    the horizon). An observation of OBS_SIZE_FOOTHOLDS keeps its footholds, in the body frame as
+    footholds - CoM [m]. `frame`, `goal_horizon` and `goal_rise` are static."""
     if frame == "world":
         return obs
     if frame != "body":
@@ -59,7 +76,11 @@ def policy_input(obs, frame: str = "world", goal_horizon: float = 0.5, goal_rise
     rise = goal_horizon if goal_rise is None else min(goal_horizon, goal_rise)
     rel_goal = xp.clip(goal - com, -goal_horizon, xp.asarray([goal_horizon, goal_horizon, rise], dtype=obs.dtype))
     rel_feet = xp.reshape(feet - com[..., None, :], obs.shape[:-1] + (12,))
-    return xp.concatenate([rel_goal, com - feet.mean(axis=-2), rel_feet, obs[..., obs_slice("foot_forces")]], axis=-1)
+    parts = [rel_goal, com - feet.mean(axis=-2), rel_feet, obs[..., obs_slice("foot_forces")]]
+    if obs.shape[-1] == OBS_SIZE_FOOTHOLDS:  # static: the width of the observation
+        holds = xp.reshape(obs[..., obs_slice("footholds")], obs.shape[:-1] + (4, 3))
+        parts.append(xp.reshape(holds - com[..., None, :], obs.shape[:-1] + (12,)))
+    return xp.concatenate(parts, axis=-1)
 
 
 ACTION_LAYOUT = (
@@ -102,6 +123,7 @@ class TaskConfig:
     max_steps: int = 120  # macro-steps per episode on the paper's course (target `course_m` ahead)
     course_m: float = 1.5  # [m] the paper's course: a longer one gets max_steps per course_m (`episode_limit`)
     success_tolerance: float = 0.0  # [m] CoM x >= target_x - tolerance counts as reaching it
+    footholds: bool = False  # the observation goes on with each foot's previous foothold (`FOOTHOLDS_FIELD`)
 
     def __post_init__(self):
         if self.progress_from not in ("best", "previous"):
@@ -150,11 +172,24 @@ def finite_observation(obs, qpos, qvel):
     return xp.where(finite[..., None], obs, xp.zeros_like(obs)), finite
 
 
-def observation(goal, com, feet, foot_fz):
-    """goal (..., 3), com (..., 3), feet (..., 4, 3) [m], foot_fz (..., 4) [N] -> (..., OBS_SIZE) observation."""
+def observation(goal, com, feet, foot_fz, footholds=None):
+    """goal (..., 3), com (..., 3), feet (..., 4, 3) [m], foot_fz (..., 4) [N], footholds None or (..., 4, 3)
+    [m] -> (..., OBS_SIZE) observation, or (..., OBS_SIZE_FOOTHOLDS) with the footholds."""
     xp = xp_of(com, feet, foot_fz)
     scale = xp.maximum(xp.abs(foot_fz).max(axis=-1, keepdims=True), 1e-6)
-    return xp.concatenate([goal, com, xp.reshape(feet, feet.shape[:-2] + (12,)), foot_fz / scale], axis=-1)
+    parts = [goal, com, xp.reshape(feet, feet.shape[:-2] + (12,)), foot_fz / scale]
+    if footholds is not None:
+        parts.append(xp.reshape(footholds, footholds.shape[:-2] + (12,)))
+    return xp.concatenate(parts, axis=-1)
+
+
+def update_footholds(footholds, feet_before, leg):
+    """footholds (..., 4, 3), feet_before (..., 4, 3) [m] foot tips when the macro-step began, leg (...) int:
+    the foot it swings -> (..., 4, 3): that foot's foothold becomes where it stood; the others' stay. At an
+    episode's start, each foot's foothold is where it stands."""
+    xp = xp_of(footholds, feet_before)
+    swung = xp.arange(4) == xp.asarray(leg)[..., None]
+    return xp.where(swung[..., None], feet_before, footholds)
 
 
 def feet_on_top(feet, last_riser_x, top_z):

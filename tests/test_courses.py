@@ -382,3 +382,75 @@ def test_the_stair_bonus_flag_reaches_the_training_task():
 
     assert loop.env_config(TrainConfig()).task.stair_bonus == "each"
     assert loop.env_config(TrainConfig(stair_bonus="rate")).task.stair_bonus == "rate"
+
+
+# --- footholds: where each foot last stood --------------------------------------------------------
+
+HOLDS, FEET = task.obs_slice("footholds"), task.obs_slice("feet")
+
+
+def _feet(obs):
+    return np.asarray(obs)[..., FEET].reshape(np.shape(obs)[:-1] + (4, 3))
+
+
+def _holds(obs):
+    return np.asarray(obs)[..., HOLDS].reshape(np.shape(obs)[:-1] + (4, 3))
+
+
+def test_update_footholds_moves_only_the_swung_foot_in_numpy_and_jax():
+    holds = np.arange(24.0).reshape(2, 4, 3)
+    before = -np.arange(24.0).reshape(2, 4, 3)
+    leg = np.array([2, 0])
+    for xp in (np, jnp):
+        out = np.asarray(task.update_footholds(xp.asarray(holds), xp.asarray(before), xp.asarray(leg)))
+        np.testing.assert_array_equal(out[0, 2], before[0, 2])
+        np.testing.assert_array_equal(out[1, 0], before[1, 0])
+        keep = np.ones((2, 4), bool)
+        keep[0, 2] = keep[1, 0] = False
+        np.testing.assert_array_equal(out[keep], holds[keep])
+
+
+def test_the_footholds_remember_where_each_swung_foot_stood_and_start_afresh_in_the_twin_and_mjx():
+    """With `TaskConfig.footholds` the observation goes on with each foot's previous foothold: the swung
+    foot's becomes where it stood when the macro-step began, the others' stay, and a new episode starts with
+    each foot's own tip; the body frame gives them relative to the CoM; without it, the observation of
+    earlier versions."""
+    on = task.TaskConfig(footholds=True)
+    legs = (2, 0)
+    actions = np.array([task.step_to_action(leg, 0.08, 0.0, 0.1, gait.StableStepConfig()) for leg in legs])
+
+    def check_step(prev, nxt, leg):
+        moved = np.arange(4) == leg
+        np.testing.assert_allclose(_holds(nxt)[moved], _feet(prev)[moved], atol=1e-6)
+        np.testing.assert_allclose(_holds(nxt)[~moved], _holds(prev)[~moved], atol=1e-6)
+        assert np.abs(_feet(nxt)[leg, 0] - _feet(prev)[leg, 0]) > 0.03  # the foot did move on
+
+    tasks = episode.CpuTasks(episode.Scene(stairs.StairsConfig()), episode.EpisodeConfig(task=on), 1)
+    obs = tasks.reset(0, 0.1)
+    assert obs.shape == (task.OBS_SIZE_FOOTHOLDS,) and np.allclose(_holds(obs), _feet(obs))
+    for leg, a in zip(legs, actions):
+        nxt = tasks.step(a[None]).obs[0]
+        check_step(obs, nxt, leg)
+        obs = nxt
+    again = tasks.reset(0, 0.1)
+    np.testing.assert_allclose(_holds(again), _feet(again))
+    plain = episode.CpuTasks(episode.Scene(stairs.StairsConfig()), episode.EpisodeConfig(), 1).reset(0, 0.1)
+    np.testing.assert_allclose(plain, again[:task.OBS_SIZE])
+    body = task.policy_input(obs, "body", 0.5)
+    np.testing.assert_allclose(body[HOLDS], (_holds(obs) - obs[task.obs_slice("com")]).ravel())
+    np.testing.assert_allclose(body[:task.OBS_SIZE], task.policy_input(obs[:task.OBS_SIZE], "body", 0.5))
+
+    env = StairClimbEnv(EnvConfig(task=on))
+    assert env.observation_size == task.OBS_SIZE_FOOTHOLDS
+    w = wrap_for_training(env, episode_length=2)
+    state = jax.jit(w.reset)(jax.random.split(jax.random.PRNGKey(0), 2))
+    np.testing.assert_allclose(_holds(state.obs), _feet(state.obs))
+    step = jax.jit(w.step)
+    for leg, a in zip(legs, actions):
+        nxt = step(state, jnp.tile(jnp.asarray(a, jnp.float32), (2, 1)))
+        if leg == legs[0]:
+            for i in range(2):
+                check_step(state.obs[i], nxt.obs[i], leg)
+        state = nxt
+    assert np.all(np.asarray(state.info["finished"]["done"]) > 0)  # episode_length 2: new episodes
+    np.testing.assert_allclose(_holds(state.obs), _feet(state.obs), atol=1e-6)  # their footholds afresh

@@ -10,6 +10,7 @@ import jax
 import numpy as np
 import pytest
 
+from eval import episode
 from eval.policy import Policy, PolicyFileError
 from jaxstep import gait, task
 from train.config import TrainConfig, parse_args
@@ -125,24 +126,29 @@ def test_exported_numpy_policy_matches_jax(tiny_parts, tmp_path):
     assert out.stdout.strip() == "ok", out.stderr
 
 
-@pytest.mark.parametrize("goal_rise", [10.0, 0.05])
-def test_a_body_frame_policy_acts_in_numpy_and_in_the_mjx_sweep_as_in_training(goal_rise, tmp_path):
+@pytest.mark.parametrize("goal_rise,footholds", [(10.0, False), (0.05, False), (10.0, True)])
+def test_a_body_frame_policy_acts_in_numpy_and_in_the_mjx_sweep_as_in_training(goal_rise, footholds, tmp_path):
     from brax.training.acme import running_statistics, specs
 
     from eval.sweep import _jax_policy
     from train import loop
     from train.export import export_policy
 
-    cfg = TrainConfig(num_envs=2, hidden=32, layers=2, obs_frame="body", goal_horizon=0.4, goal_rise=goal_rise)
+    cfg = TrainConfig(num_envs=2, hidden=32, layers=2, obs_frame="body", goal_horizon=0.4, goal_rise=goal_rise,
+                      obs_footholds=footholds)
     parts = loop.build(cfg, with_env=False)
     params = parts.networks.policy_network.init(jax.random.PRNGKey(3))
-    obs = np.random.default_rng(0).normal(size=(64, 22)).astype(np.float32)
-    norm = loop.update_normalizer(cfg, running_statistics.init_state(specs.Array((22,), np.dtype("float32"))), obs)
+    width = task.OBS_SIZE_FOOTHOLDS if footholds else task.OBS_SIZE
+    assert params["params"]["hidden_0"]["kernel"].shape[0] == width
+    obs = np.random.default_rng(0).normal(size=(64, width)).astype(np.float32)
+    norm = loop.update_normalizer(cfg, running_statistics.init_state(specs.Array((width,), np.dtype("float32"))), obs)
     cap = None if goal_rise >= 0.4 else goal_rise  # at or beyond the horizon: no cap
     np.testing.assert_allclose(np.asarray(norm.mean), task.policy_input(obs, "body", 0.4, cap).mean(axis=0), atol=1e-5)
     path = export_policy(tmp_path / "body.npz", norm, params, cfg, seed=0)
     policy = Policy.load(path)
-    assert (policy.frame, policy.goal_horizon, policy.goal_rise) == ("body", 0.4, cap)
+    assert (policy.frame, policy.goal_horizon, policy.goal_rise, policy.footholds) == ("body", 0.4, cap, footholds)
+    assert policy.header["obs_layout"] == [list(x) for x in task.obs_layout(footholds)]
+    assert episode.on_own_gait(policy, episode.EpisodeConfig()).task.footholds == footholds  # what it runs on
     act_jax, _ = parts.make_policy((norm, params), deterministic=True)(obs, jax.random.PRNGKey(0))
     np.testing.assert_allclose(policy.act(obs), np.asarray(act_jax), atol=1e-5)
     np.testing.assert_allclose(np.asarray(_jax_policy(policy)(jax.numpy.asarray(obs), 0)), np.asarray(act_jax), atol=1e-5)

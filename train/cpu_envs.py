@@ -31,7 +31,7 @@ FINISHED_FIELDS = ("done", "success", "fell", "blowup", "return", "length", "hei
 class BatchStep(NamedTuple):
     """One batched env step of all envs, as NumPy arrays with a leading env axis."""
 
-    obs: np.ndarray  # (N, OBS_SIZE) next observation (the first one of a new episode where done)
+    obs: np.ndarray  # (N, obs size) next observation (the first one of a new episode where done)
     reward: np.ndarray  # (N,)
     done: np.ndarray  # (N,) 1.0 where the episode ended (fall, success or the step limit)
     truncation: np.ndarray  # (N,) 1.0 where it ended at the step limit only (Brax's EpisodeWrapper)
@@ -64,7 +64,7 @@ class _Envs:
         self.tasks = episode.CpuTasks(episode.Scene(spec.episode.stairs), spec.episode, spec.n)
         self.nominal_friction = float(self.tasks.friction[0])
         self.ret = np.zeros(spec.n)
-        self.obs = np.zeros((spec.n, task.OBS_SIZE))
+        self.obs = np.zeros((spec.n, task.obs_size(spec.episode.task)))
 
     def reset(self, i: int) -> None:
         height, tread, steps = self.spec.courses.draw(self.rng)
@@ -75,7 +75,7 @@ class _Envs:
         self.ret[i] = 0.0
 
     def reset_all(self) -> tuple[np.ndarray, np.ndarray]:
-        """Fresh episodes in every env: (first observations (n, OBS_SIZE), courses (n, 2))."""
+        """Fresh episodes in every env: (first observations (n, obs size), courses (n, 2))."""
         for i in range(self.spec.n):
             self.reset(i)
         return self.obs.copy(), self.course()
@@ -158,7 +158,7 @@ class CpuEnvPool:
         self._procs[w], self._conns[w] = proc, parent
 
     def reset(self) -> np.ndarray:
-        """Fresh episodes in every env; (N, OBS_SIZE) first observations."""
+        """Fresh episodes in every env; (N, obs size) first observations."""
         for c in self._conns:
             c.send(("reset", None))
         self.ep_steps[:] = 0

@@ -70,7 +70,8 @@ def env_config(cfg: TrainConfig) -> EnvConfig:
                      tread_range=(cfg.tread_min, cfg.tread_max), steps_range=(cfg.flight_min, cfg.flight_max),
                      physics=cfg.physics, start_xy_noise=cfg.start_xy_noise, start_yaw_noise=cfg.start_yaw_noise,
                      step=cfg.step, **focus_config(cfg),
-                     task=dataclasses.replace(TaskConfig(), r_fall=cfg.r_fall, stair_bonus=cfg.stair_bonus))
+                     task=dataclasses.replace(TaskConfig(), r_fall=cfg.r_fall, stair_bonus=cfg.stair_bonus,
+                                              footholds=cfg.obs_footholds))
 
 
 def focus_config(cfg: TrainConfig) -> dict:
@@ -123,11 +124,12 @@ def build(cfg: TrainConfig, base_env: StairClimbEnv | None = None, with_env: boo
     """The SAC parts of `cfg`; `with_env=False` leaves out the MJX env (`parts.env` is None) for a run
     whose envs step elsewhere (`--backend cpu`)."""
     env = wrap_for_training(base_env or make_env(cfg)) if with_env else None
-    nets = make_networks(cfg, task.OBS_SIZE, task.ACTION_SIZE)
+    obs_size = task.obs_size(env_config(cfg).task)
+    nets = make_networks(cfg, obs_size, task.ACTION_SIZE)
     alpha_opt = optax.adam(learning_rate=3e-4)  # as sac.train
     policy_opt = optax.adam(learning_rate=cfg.learning_rate)
     q_opt = optax.adam(learning_rate=cfg.learning_rate)
-    dummy_obs = jnp.zeros((task.OBS_SIZE,))
+    dummy_obs = jnp.zeros((obs_size,))
     dummy = types.Transition(observation=dummy_obs, action=jnp.zeros((task.ACTION_SIZE,)), reward=0.0,
                              discount=0.0, next_observation=dummy_obs,
                              extras={"state_extras": {"truncation": 0.0}, "policy_extras": {}})
@@ -186,7 +188,8 @@ def init_state(parts: SacParts, seed: int, env_state=None) -> RunState:
         target_q_params=jax.tree.map(jnp.copy, q_params),  # own buffers: the chunk donates its input
         gradient_steps=types.UInt64(hi=0, lo=0), env_steps=types.UInt64(hi=0, lo=0),
         alpha_optimizer_state=parts.alpha_opt.init(log_alpha), alpha_params=log_alpha,
-        normalizer_params=running_statistics.init_state(specs.Array((task.OBS_SIZE,), jnp.dtype("float32"))))
+        normalizer_params=running_statistics.init_state(
+            specs.Array((task.obs_size(env_config(parts.cfg).task),), jnp.dtype("float32"))))
     if env_state is None:
         env_state = jax.jit(parts.env.reset)(jax.random.split(k_env, parts.cfg.num_envs))
     demo = parts.demo_replay.init(k_demo) if parts.demo_replay is not None else None
