@@ -15,8 +15,8 @@ Each episode draws its own course: the stair height from [height_min, height_max
 `tread_range` / `steps_range` are set, the tread and the number of steps of the flight (the scene has
 `stairs.n_steps` boxes; a shorter flight stacks the rest onto its last step). All of it lives in the
 mocap bodies of `Data`, so nothing is recompiled. With `focus_share` > 0, that share of the episodes
-draws its height and steps from the sub-ranges `focus_height` x `focus_steps` instead (a static
-curriculum, `stairs.Courses`). Where `physics` sets ranges, each episode also
+draws its height, tread and steps from the sub-ranges `focus_height` x `focus_tread` x `focus_steps`
+instead (a static curriculum, `stairs.Courses`). Where `physics` sets ranges, each episode also
 draws the sliding friction of feet and terrain and a trunk payload, applied to per-env model fields
 (`episode_model`: the episode's `mjx.Model` is built inside the vmapped step, one compiled program).
 The policy stays blind: the course enters the observation only through the goal, which sits on the
@@ -60,6 +60,7 @@ class EnvConfig:
     focus_share: float = 0.0  # share of the episodes drawn from the focus ranges (`stairs.Courses`)
     focus_height: tuple[float, float] | None = None  # [m] their height range; None: [height_min, height_max]
     focus_steps: tuple[int, int] | None = None  # their steps range; None: `flights`
+    focus_tread: tuple[float, float] | None = None  # [m] their tread range; None: `treads`
 
     def __post_init__(self):
         self.courses.check(self.stairs)
@@ -79,7 +80,7 @@ class EnvConfig:
         """The ranges each episode's course is drawn from."""
         return stairs.Courses(heights=(self.height_min, self.height_max), treads=self.treads, flights=self.flights,
                               focus_share=self.focus_share, focus_heights=self.focus_height,
-                              focus_flights=self.focus_steps)
+                              focus_flights=self.focus_steps, focus_treads=self.focus_tread)
 
     @property
     def episode_steps(self) -> int:
@@ -160,26 +161,27 @@ class StairClimbEnv(brax_base.Env):
     def reset(self, rng: jax.Array) -> brax_base.State:
         cfg = self.cfg
         rng, k_h, k_t, k_n, k_f, k_p, k_start = jax.random.split(rng, 7)
-        height, steps = self._draw_height_steps(k_h, k_n)
-        tread = jax.random.uniform(k_t, (), minval=cfg.treads[0], maxval=cfg.treads[1])
+        height, tread, steps = self._draw_course(k_h, k_t, k_n)
         physics = self._draw_physics(k_f, k_p)
         model = self.episode_model(physics)
         return self.state_from(self.start_data(k_start, height, tread, steps, model), height, rng, tread, steps,
                                physics)
 
-    def _draw_height_steps(self, k_h, k_n):
-        """(height [m], steps) of one episode: from the focus ranges in a `focus_share` of the episodes
-        (`stairs.Courses`), else from the full ones."""
+    def _draw_course(self, k_h, k_t, k_n):
+        """(height [m], tread [m], steps) of one episode: from the focus ranges in a `focus_share` of the
+        episodes (`stairs.Courses`), else from the full ones."""
         courses = self.cfg.courses
-        (lo, hi), (n_lo, n_hi) = (courses.heights, courses.flights)
+        (lo, hi), (t_lo, t_hi), (n_lo, n_hi) = (courses.heights, courses.treads, courses.flights)
         if courses.focus_share > 0:  # static: without a focus, the draws of earlier versions
             k_h, k_focus = jax.random.split(k_h)
             focus = jax.random.uniform(k_focus, ()) < courses.focus_share
-            (f_lo, f_hi), (fn_lo, fn_hi) = courses.focus
+            (f_lo, f_hi), (ft_lo, ft_hi), (fn_lo, fn_hi) = courses.focus
             lo, hi = jnp.where(focus, f_lo, lo), jnp.where(focus, f_hi, hi)
+            t_lo, t_hi = jnp.where(focus, ft_lo, t_lo), jnp.where(focus, ft_hi, t_hi)
             n_lo, n_hi = jnp.where(focus, fn_lo, n_lo), jnp.where(focus, fn_hi, n_hi)
         height = jax.random.uniform(k_h, (), minval=lo, maxval=hi)
-        return height, jax.random.randint(k_n, (), n_lo, n_hi + 1)
+        tread = jax.random.uniform(k_t, (), minval=t_lo, maxval=t_hi)
+        return height, tread, jax.random.randint(k_n, (), n_lo, n_hi + 1)
 
     def nominal_physics(self) -> dict:
         """{'friction', 'payload' [kg]} of the model as built: its feet's sliding friction, no payload."""

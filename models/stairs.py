@@ -142,9 +142,9 @@ class Courses:
     """The ranges each training episode's course is drawn from, uniformly: stair height [m], tread [m]
     and the number of steps of the flight (integers, both ends included).
 
-    A share `focus_share` of the episodes instead draws its height and steps from the sub-ranges
-    `focus_heights` x `focus_flights` (a static curriculum: the corner of the courses a policy learns
-    slowest, e.g. tall, long flights, gets more of the experience; the tread range is the same)."""
+    A share `focus_share` of the episodes instead draws its height, tread and steps from the sub-ranges
+    `focus_heights` x `focus_treads` x `focus_flights` (a static curriculum: the corner of the courses a
+    policy learns slowest, e.g. tall, long flights of deep treads, gets more of the experience)."""
 
     heights: tuple[float, float] = (0.05, 0.15)
     treads: tuple[float, float] = (0.3, 0.3)
@@ -152,21 +152,24 @@ class Courses:
     focus_share: float = 0.0
     focus_heights: tuple[float, float] | None = None  # None: `heights`
     focus_flights: tuple[int, int] | None = None  # None: `flights`
+    focus_treads: tuple[float, float] | None = None  # None: `treads`
 
     @property
-    def focus(self) -> tuple[tuple[float, float], tuple[int, int]]:
-        """(heights, flights) the focus share of the episodes draws from."""
-        return self.focus_heights or self.heights, self.focus_flights or self.flights
+    def focus(self) -> tuple[tuple[float, float], tuple[float, float], tuple[int, int]]:
+        """(heights, treads, flights) the focus share of the episodes draws from."""
+        return self.focus_heights or self.heights, self.focus_treads or self.treads, self.focus_flights or self.flights
 
     def check(self, layout: StairsConfig) -> None:
         """Raises ValueError unless every course of these ranges fits the scene `layout`."""
         (lo, hi), (t_lo, t_hi), (n_lo, n_hi) = self.heights, self.treads, self.flights
-        (f_lo, f_hi), (fn_lo, fn_hi) = self.focus
+        (f_lo, f_hi), (ft_lo, ft_hi), (fn_lo, fn_hi) = self.focus
         if not 0.0 <= self.focus_share <= 1.0:
             raise ValueError(f"need 0 <= focus share <= 1, got {self.focus_share}")
-        if self.focus_share > 0 and not (lo <= f_lo <= f_hi <= hi and n_lo <= fn_lo <= fn_hi <= n_hi):
-            raise ValueError(f"the focus courses (heights [{f_lo}, {f_hi}] m, steps [{fn_lo}, {fn_hi}]) must lie "
-                             f"within the courses (heights [{lo}, {hi}] m, steps [{n_lo}, {n_hi}])")
+        if self.focus_share > 0 and not (lo <= f_lo <= f_hi <= hi and t_lo <= ft_lo <= ft_hi <= t_hi
+                                         and n_lo <= fn_lo <= fn_hi <= n_hi):
+            raise ValueError(f"the focus courses (heights [{f_lo}, {f_hi}] m, treads [{ft_lo}, {ft_hi}] m, steps "
+                             f"[{fn_lo}, {fn_hi}]) must lie within the courses (heights [{lo}, {hi}] m, treads "
+                             f"[{t_lo}, {t_hi}] m, steps [{n_lo}, {n_hi}])")
         if not 0.0 <= lo <= hi <= layout.max_height:
             raise ValueError(f"need 0 <= height_min <= height_max <= {layout.max_height} m, got [{lo}, {hi}]")
         if not MIN_TREAD <= t_lo <= t_hi <= MAX_TREAD:
@@ -182,8 +185,8 @@ class Courses:
     def draw(self, rng: np.random.Generator) -> tuple[float, float, int]:
         """(height [m], tread [m], steps) of one episode, drawn from `rng` (NumPy; the MJX env draws its own)."""
         focus = self.focus_share > 0 and rng.uniform() < self.focus_share  # no draw without a focus: same stream
-        heights, flights = self.focus if focus else (self.heights, self.flights)
-        return (float(rng.uniform(*heights)), float(rng.uniform(*self.treads)),
+        heights, treads, flights = self.focus if focus else (self.heights, self.treads, self.flights)
+        return (float(rng.uniform(*heights)), float(rng.uniform(*treads)),
                 int(rng.integers(flights[0], flights[1] + 1)))
 
 

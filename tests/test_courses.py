@@ -136,27 +136,31 @@ def test_train_flags_set_the_drawn_courses():
     assert env_cfg.stairs.n_steps == 4 and env_cfg.flights == (2, 4) and env_cfg.treads == (0.25, 0.35)
 
 
-def _in_corner(heights, steps):
-    return (np.asarray(heights) >= 0.12) & (np.asarray(steps) >= 3)
+def _in_corner(heights, steps, treads):
+    return (np.asarray(heights) >= 0.12) & (np.asarray(steps) >= 3) & (np.asarray(treads) >= 0.32)
 
 
 def test_a_focus_share_draws_more_courses_from_its_corner_in_the_twin_and_mjx():
-    """Half the episodes from 12-15 cm x 3-4 steps: that corner gets 0.5 + 0.5 x 0.3 x 0.5 = 57.5 % of the
-    courses (7.5 % without a focus), on the twin's NumPy draw and the MJX env's alike; no focus share
-    leaves the twin's random stream as it was."""
+    """Half the episodes from 12-15 cm x treads 0.32-0.35 m x 3-4 steps: that corner gets
+    0.5 + 0.5 x 0.3 x 0.3 x 0.5 = 52.25 % of the courses (4.5 % without a focus), on the twin's NumPy
+    draw and the MJX env's alike; no focus share leaves the twin's random stream as it was."""
     base = dict(heights=(0.05, 0.15), treads=(0.25, 0.35), flights=(1, 4))
-    focus = stairs.Courses(**base, focus_share=0.5, focus_heights=(0.12, 0.15), focus_flights=(3, 4))
+    focus = stairs.Courses(**base, focus_share=0.5, focus_heights=(0.12, 0.15), focus_treads=(0.32, 0.35),
+                           focus_flights=(3, 4))
     rng = np.random.default_rng(1)
     draws = np.array([focus.draw(rng) for _ in range(2000)])
-    assert abs(_in_corner(draws[:, 0], draws[:, 2]).mean() - 0.575) < 0.04
-    assert draws[:, 0].min() < 0.07 and set(draws[:, 2].astype(int)) == {1, 2, 3, 4}  # the rest: the full ranges
+    assert abs(_in_corner(draws[:, 0], draws[:, 2], draws[:, 1]).mean() - 0.5225) < 0.04
+    assert draws[:, 0].min() < 0.07 and draws[:, 1].min() < 0.27  # the rest: the full ranges
+    assert set(draws[:, 2].astype(int)) == {1, 2, 3, 4}
     plain, rng, ref = stairs.Courses(**base), np.random.default_rng(3), np.random.default_rng(3)
     assert plain.draw(rng) == (ref.uniform(0.05, 0.15), ref.uniform(0.25, 0.35), ref.integers(1, 5))
 
-    env = StairClimbEnv(dataclasses.replace(FLIGHTS, focus_share=0.5, focus_height=(0.12, 0.15), focus_steps=(3, 4)))
-    k_h, k_n = jax.random.split(jax.random.PRNGKey(0), 2 * 1024).reshape(2, 1024, -1)
-    h, n = jax.jit(jax.vmap(env._draw_height_steps))(k_h, k_n)
-    assert abs(_in_corner(h, n).mean() - 0.575) < 0.05 and float(h.min()) < 0.07 and set(np.asarray(n)) == {1, 2, 3, 4}
+    env = StairClimbEnv(dataclasses.replace(FLIGHTS, focus_share=0.5, focus_height=(0.12, 0.15),
+                                            focus_tread=(0.32, 0.35), focus_steps=(3, 4)))
+    keys = jax.random.split(jax.random.PRNGKey(0), 3 * 1024).reshape(3, 1024, -1)
+    h, t, n = jax.jit(jax.vmap(env._draw_course))(*keys)
+    assert abs(_in_corner(h, n, t).mean() - 0.5225) < 0.05 and float(h.min()) < 0.07 and float(t.min()) < 0.27
+    assert set(np.asarray(n)) == {1, 2, 3, 4}
 
 
 def test_focus_flags_reach_the_training_courses():
@@ -164,7 +168,9 @@ def test_focus_flags_reach_the_training_courses():
 
     cfg = TrainConfig(flight_min=1, flight_max=4, focus_share=0.3, focus_height_min=0.1, focus_flight_min=2)
     courses = loop.env_config(cfg).courses
-    assert (courses.focus_share, courses.focus) == (0.3, ((0.1, 0.15), (2, 4)))
+    assert (courses.focus_share, courses.focus) == (0.3, ((0.1, 0.15), (0.3, 0.3), (2, 4)))  # treads: all of them
+    cfg = dataclasses.replace(cfg, tread_min=0.25, tread_max=0.35, focus_tread_min=0.32)
+    assert loop.env_config(cfg).courses.focus[1] == (0.32, 0.35)  # the max clipped to --tread-max
     assert loop.env_config(TrainConfig(flight_max=4)).courses.focus_share == 0.0
 
 
@@ -172,6 +178,10 @@ def test_focus_flags_reach_the_training_courses():
     (["--focus-share", "1.5"], "focus-share"),
     (["--flight-max", "4", "--focus-share", "0.3", "--focus-flight-max", "5"], "focus-flight"),
     (["--flight-max", "4", "--focus-share", "0.3", "--focus-height-min", "0.02"], "focus-height"),
+    (["--flight-max", "4", "--tread-min", "0.25", "--focus-share", "0.3", "--focus-tread-min", "0.33",
+      "--focus-tread-max", "0.32"],
+     "focus-tread"),
+    (["--flight-max", "4", "--focus-share", "0.3", "--focus-tread-min", "0.32"], "focus-tread"),
     (["--flight-min", "0"], "flight-min"),
     (["--flight-min", "3", "--flight-max", "2"], "flight-min"),
     (["--flight-max", "11"], "flight-max"),

@@ -31,11 +31,13 @@ class TrainConfig:
     flight_max: int = dataclasses.field(default=1, metadata={"help": f"most steps of a flight, drawn per episode (<= {MAX_FLIGHT})"})
     tread_min: float = dataclasses.field(default=0.3, metadata={"help": "shortest tread of a flight, drawn per episode [m]"})
     tread_max: float = dataclasses.field(default=0.3, metadata={"help": "longest tread of a flight, drawn per episode [m]"})
-    focus_share: float = dataclasses.field(default=0.0, metadata={"help": "share of the episodes whose height and steps come from the focus ranges below instead (a static curriculum towards the courses learnt slowest; 0: off)"})
+    focus_share: float = dataclasses.field(default=0.0, metadata={"help": "share of the episodes whose height, tread and steps come from the focus ranges below instead (a static curriculum towards the courses learnt slowest; 0: off)"})
     focus_height_min: float = dataclasses.field(default=0.12, metadata={"help": "lowest stair height of the focus courses [m] (with --focus-share > 0; within the height range)"})
     focus_height_max: float = dataclasses.field(default=0.15, metadata={"help": "highest stair height of the focus courses [m]"})
     focus_flight_min: int = dataclasses.field(default=3, metadata={"help": "fewest steps of a focus flight (within --flight-min/max)"})
     focus_flight_max: int = dataclasses.field(default=4, metadata={"help": "most steps of a focus flight"})
+    focus_tread_min: float = dataclasses.field(default=MIN_TREAD, metadata={"help": "shortest tread of a focus flight [m] (clipped to the --tread range; the defaults: all of it)"})
+    focus_tread_max: float = dataclasses.field(default=MAX_TREAD, metadata={"help": "longest tread of a focus flight [m] (clipped to the --tread range)"})
     friction_min: float = dataclasses.field(default=1.0, metadata={"help": "lowest sliding friction of feet, stairs and floor, drawn per episode (1.0 and 1.0: the model's, not drawn)"})
     friction_max: float = dataclasses.field(default=1.0, metadata={"help": "highest sliding friction, drawn per episode"})
     payload_min: float = dataclasses.field(default=0.0, metadata={"help": "lightest payload on the trunk [kg], drawn per episode (0 and 0: none)"})
@@ -98,7 +100,8 @@ class TrainConfig:
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {getattr(self, name)}")
-        for name in ("height_min", "height_max", "focus_share", "focus_height_min", "focus_height_max", "learning_rate", "discounting", "tau", "max_minutes", "max_buffer_mb",
+        for name in ("height_min", "height_max", "focus_share", "focus_height_min", "focus_height_max", "focus_tread_min",
+                     "focus_tread_max", "learning_rate", "discounting", "tau", "max_minutes", "max_buffer_mb",
                      "init_alpha", "demo_ratio", "r_fall", "checkpoint_minutes"):
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"--{name.replace('_', '-')} must be a finite number")
@@ -163,6 +166,10 @@ class TrainConfig:
                 and MIN_TREAD <= self.tread_min <= self.tread_max <= MAX_TREAD):
             raise ValueError(f"need {MIN_TREAD} <= --tread-min <= --tread-max <= {MAX_TREAD} m, got "
                              f"[{self.tread_min}, {self.tread_max}]")
+        t_lo, t_hi = self.focus_treads
+        if self.focus_share > 0 and not t_lo <= t_hi:
+            raise ValueError(f"need --focus-tread-min <= --focus-tread-max, both within the --tread range, got "
+                             f"[{self.focus_tread_min}, {self.focus_tread_max}] in [{self.tread_min}, {self.tread_max}]")
         if not 0.0 < self.discounting <= 1.0:
             raise ValueError(f"--discounting must be in (0, 1], got {self.discounting}")
         if self.demo_steps < 0 or (self.demo_ratio == 0 and self.demo_steps * self.num_envs > self.replay_size):
@@ -173,6 +180,11 @@ class TrainConfig:
         if self.resume and not (Path(self.out) / "checkpoints").is_dir():
             raise ValueError(f"--resume: no checkpoints in {self.out}")
 
+
+    @property
+    def focus_treads(self) -> tuple[float, float]:
+        """[m] the focus courses' tread range: --focus-tread-min/max clipped to the --tread range."""
+        return max(self.focus_tread_min, self.tread_min), min(self.focus_tread_max, self.tread_max)
 
     @property
     def physics(self) -> Physics:

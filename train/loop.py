@@ -79,7 +79,7 @@ def focus_config(cfg: TrainConfig) -> dict:
     if cfg.focus_share == 0:
         return {}
     return {"focus_share": cfg.focus_share, "focus_height": (cfg.focus_height_min, cfg.focus_height_max),
-            "focus_steps": (cfg.focus_flight_min, cfg.focus_flight_max)}
+            "focus_steps": (cfg.focus_flight_min, cfg.focus_flight_max), "focus_tread": cfg.focus_treads}
 
 
 def make_env(cfg: TrainConfig) -> StairClimbEnv:
