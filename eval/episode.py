@@ -84,7 +84,7 @@ def start_pose(m: mujoco.MjModel, d: mujoco.MjData, cfg: stairs.StairsConfig, he
 class StepOutcome(NamedTuple):
     """What one macro-step of `CpuTask` (or, batched over its rows, `CpuTasks`) gives back."""
 
-    obs: np.ndarray  # (task.obs_size(cfg.task),) float64
+    obs: np.ndarray  # (task.obs_size(cfg.task.footholds),) float64
     verdict: task.Verdict
     result: gait.StepResult
 
@@ -283,7 +283,7 @@ def run_episodes(policy, scene: Scene, cfg: EpisodeConfig, seeds, batch: int = 1
     env = CpuTasks(scene, cfg, n)
     records: dict[int, dict] = {}
     slots: list[tuple[int, _Episode] | None] = [None] * n
-    obs = np.zeros((n, task.obs_size(cfg.task)))
+    obs = np.zeros((n, task.obs_size(cfg.task.footholds)))
     queue = iter(enumerate(seeds))
 
     def refill(i):

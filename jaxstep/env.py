@@ -105,7 +105,7 @@ class StairClimbEnv(brax_base.Env):
 
     @property
     def observation_size(self) -> int:
-        return task.obs_size(self.cfg.task)
+        return task.obs_size(self.cfg.task.footholds)
 
     @property
     def action_size(self) -> int:

@@ -34,9 +34,9 @@ def obs_layout(footholds: bool) -> tuple:
     return OBS_LAYOUT + ((FOOTHOLDS_FIELD,) if footholds else ())
 
 
-def obs_size(cfg: "TaskConfig") -> int:
-    """Width of the observation of `cfg`: OBS_SIZE, or OBS_SIZE_FOOTHOLDS with `cfg.footholds`."""
-    return OBS_SIZE_FOOTHOLDS if cfg.footholds else OBS_SIZE
+def obs_size(footholds: bool) -> int:
+    """Width of the observation: OBS_SIZE, or OBS_SIZE_FOOTHOLDS with `footholds`."""
+    return OBS_SIZE_FOOTHOLDS if footholds else OBS_SIZE
 
 
 def obs_slice(name: str) -> slice:

@@ -64,7 +64,7 @@ class _Envs:
         self.tasks = episode.CpuTasks(episode.Scene(spec.episode.stairs), spec.episode, spec.n)
         self.nominal_friction = float(self.tasks.friction[0])
         self.ret = np.zeros(spec.n)
-        self.obs = np.zeros((spec.n, task.obs_size(spec.episode.task)))
+        self.obs = np.zeros((spec.n, task.obs_size(spec.episode.task.footholds)))
 
     def reset(self, i: int) -> None:
         height, tread, steps = self.spec.courses.draw(self.rng)

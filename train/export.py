@@ -28,10 +28,9 @@ def export_policy(path: str | Path, normalizer_params, policy_params, train_cfg,
     """Writes the policy file; returns its path."""
     layers = _layers(policy_params)
     footholds = bool(getattr(train_cfg, "obs_footholds", False))
-    task_cfg = task.TaskConfig(footholds=footholds)
     header = {
         "format": FORMAT, "version": VERSION, "name": "sac",
-        "obs_layout": [list(x) for x in task.obs_layout(footholds)], "obs_size": task.obs_size(task_cfg),
+        "obs_layout": [list(x) for x in task.obs_layout(footholds)], "obs_size": task.obs_size(footholds),
         "action_layout": [list(x) for x in task.ACTION_LAYOUT], "action_size": task.ACTION_SIZE,
         "action_ranges": {"dx": list(step_cfg.dx_range), "dy": list(step_cfg.dy_range), "h": list(step_cfg.h_range)},
         "gait": {name: getattr(step_cfg, name) for name in GAIT_FIELDS},

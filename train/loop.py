@@ -124,7 +124,7 @@ def build(cfg: TrainConfig, base_env: StairClimbEnv | None = None, with_env: boo
     """The SAC parts of `cfg`; `with_env=False` leaves out the MJX env (`parts.env` is None) for a run
     whose envs step elsewhere (`--backend cpu`)."""
     env = wrap_for_training(base_env or make_env(cfg)) if with_env else None
-    obs_size = task.obs_size(env_config(cfg).task)
+    obs_size = task.obs_size(cfg.obs_footholds)
     nets = make_networks(cfg, obs_size, task.ACTION_SIZE)
     alpha_opt = optax.adam(learning_rate=3e-4)  # as sac.train
     policy_opt = optax.adam(learning_rate=cfg.learning_rate)
@@ -189,7 +189,7 @@ def init_state(parts: SacParts, seed: int, env_state=None) -> RunState:
         gradient_steps=types.UInt64(hi=0, lo=0), env_steps=types.UInt64(hi=0, lo=0),
         alpha_optimizer_state=parts.alpha_opt.init(log_alpha), alpha_params=log_alpha,
         normalizer_params=running_statistics.init_state(
-            specs.Array((task.obs_size(env_config(parts.cfg).task),), jnp.dtype("float32"))))
+            specs.Array((task.obs_size(parts.cfg.obs_footholds),), jnp.dtype("float32"))))
     if env_state is None:
         env_state = jax.jit(parts.env.reset)(jax.random.split(k_env, parts.cfg.num_envs))
     demo = parts.demo_replay.init(k_demo) if parts.demo_replay is not None else None
