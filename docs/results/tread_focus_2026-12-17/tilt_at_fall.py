@@ -1,5 +1,5 @@
 """At each tilt fall: the trunk tilt and the pitch the gait commands from the feet (feet_pitch).
-python tiltwhy.py POLICY EPS CELL..."""
+python tilt_at_fall.py POLICY EPS CELL..."""
 import sys, numpy as np
 from eval import episode, cpu_step
 from eval.run import load_policy

@@ -1,4 +1,4 @@
-"""Training success by tread x height over flights of 3-4 steps: python bytread.py EPISODES.json FROM_STEP [TO_STEP]"""
+"""Training success by tread x height over flights of 3-4 steps: python training_by_tread.py EPISODES.json FROM_STEP [TO_STEP]"""
 import json, sys, numpy as np
 E = json.load(open(sys.argv[1])); lo = int(sys.argv[2]); hi = int(sys.argv[3]) if len(sys.argv) > 3 else 10**12
 E = [e for e in E if lo <= e['env_step'] < hi]
