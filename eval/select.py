@@ -14,6 +14,11 @@ every centimetre, where a grid of three heights can step over a height that one 
 
     python -m eval.select --run runs/fl --episodes 100 --single-heights 0.05:0.15:0.01 --single-floor 0.95
 
+--plot PNG draws the best policy's grid as a heat map of success over (height x steps), a panel per tread;
+with --replot it is drawn from an existing --out file, without running an episode:
+
+    python -m eval.select --out runs/fl/select.json --replot --plot runs/fl/select.png
+
 The training success
 of a checkpoint counts the stochastic actor on the drawn courses; this is the deterministic policy a user
 would ship.
@@ -30,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from eval import episode, parallel
+from eval import episode, parallel, sweep
 from eval.run import add_worker_flags, load_policy
 from eval.sweep import parse_flights, parse_heights
 from jaxstep.cli import ArgumentParser, fail, require_positive
@@ -108,6 +113,35 @@ def pick(rows: list[dict], single_floor: float = 0.0) -> int:
     return max(eligible, key=lambda i: (rows[i]["mean_success"], i))
 
 
+def heat_rows(data: dict, policy: str | None = None) -> list[dict]:
+    """`eval.sweep.heat_map`'s rows for one policy of select's JSON `data` (default: its best), a panel per
+    tread of the flights: each flight cell in its tread's panel, each single stair (no tread) in every panel,
+    the --single-heights extras left out (the panels share the grid's heights)."""
+    name = data["best"] if policy is None else policy
+    row = next((r for r in data["policies"] if r["policy"] == name), None)
+    if row is None:
+        raise ValueError(f"no policy {name!r} in the select file")
+    grid = [c for c in row["cells"] if not c.get("extra", False)]
+    treads = sorted({c["tread"] for c in grid if c["stairs"] > 1}) or sorted({c["tread"] for c in grid})
+    return [{"policy": f"tread {t:g} m", "height": c["height"], "stairs": c["stairs"], "tread": t,
+             "friction": stairs.NOMINAL_FRICTION, "success_rate": c["success_rate"]}
+            for t in treads for c in grid if c["stairs"] == 1 or c["tread"] == t]
+
+
+def plot(data: dict, path: Path, policy: str | None = None) -> None:
+    """Heat map PNG of one policy's grid (default: the best), a panel per tread (`heat_rows`)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    name = data["best"] if policy is None else policy
+    sweep.heat_map(heat_rows(data, policy), path, plt, ylabel="steps of the flight (1: a single stair)",
+                   panel_title="{}",
+                   title=f"{Path(name).name}, {data['episodes']} episodes per cell (seeds {data['seed']}-"
+                         f"{data['seed'] + data['episodes'] - 1})")
+
+
 def main(argv=None) -> int:
     p = ArgumentParser(prog="python -m eval.select", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--run", default=None, help="a train.sac --out directory: compares its policies/policy_*.npz")
@@ -123,8 +157,13 @@ def main(argv=None) -> int:
                    help="lo:hi:step or a comma list [m]: single stairs at these heights too, for --single-floor "
                         "and the report, not the mean (default: only the grid's)")
     p.add_argument("--out", default=None, help="JSON file (default: RUN/select.json)")
+    p.add_argument("--plot", default=None, help="PNG file: a heat map of the best policy's grid, a panel per tread")
+    p.add_argument("--replot", action="store_true",
+                   help="run no episode: draw --plot from the existing --out (or RUN/select.json)")
     add_worker_flags(p)
     args = p.parse_args(argv)
+    if args.replot:
+        return replot(args)
     try:
         require_positive("--episodes", args.episodes)
         require_positive("--workers", args.workers)
@@ -157,6 +196,24 @@ def main(argv=None) -> int:
     out.write_text(json.dumps({"episodes": args.episodes, "seed": args.seed, "single_floor": args.single_floor,
                                "single_heights": sorted({c["height"] for c in rows[0]["cells"] if c["stairs"] == 1}),
                                "best": rows[best]["policy"], "policies": rows}, indent=1))
+    if args.plot:
+        plot(json.loads(out.read_text()), Path(args.plot))
+        print(f"wrote {out} and {args.plot}")
+    return 0
+
+
+def replot(args) -> int:
+    """--replot: the heat map of an existing select file, no episode run."""
+    try:
+        if not args.plot:
+            raise ValueError("--replot draws --plot: give --plot PNG")
+        out = Path(args.out) if args.out else (Path(args.run) / "select.json" if args.run else None)
+        if out is None:
+            raise ValueError("--replot: give --out (the select file) or --run")
+        plot(json.loads(out.read_text()), Path(args.plot))
+    except (ValueError, OSError, KeyError, json.JSONDecodeError) as e:
+        return fail(e)
+    print(f"wrote {args.plot}")
     return 0
 
 

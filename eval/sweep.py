@@ -191,8 +191,11 @@ def grid_axis(rows: list[dict]) -> str:
     return "friction" if len({r["friction"] for r in rows}) > 1 else "stairs"
 
 
-def heat_map(rows: list[dict], path: Path, plt) -> None:
-    """Success [%] over (height x number of steps, or x friction), one panel per policy, each cell labelled."""
+def heat_map(rows: list[dict], path: Path, plt, ylabel: str | None = None, title: str | None = None,
+             panel_title: str = "{}: success [%]") -> None:
+    """Success [%] over (height x number of steps, or x friction), one panel per row "policy" (a policy, or any
+    other name of a panel: `panel_title` formats it), each cell labelled; `ylabel` replaces the first panel's
+    and `title` heads the figure."""
     names = list(dict.fromkeys(r["policy"] for r in rows))
     heights = sorted({r["height"] for r in rows})
     axis = grid_axis(rows)
@@ -210,10 +213,12 @@ def heat_map(rows: list[dict], path: Path, plt) -> None:
                 ax.text(j, i, f"{v:.0f}", ha="center", va="center", fontsize=7)
         ax.set_xticks(range(len(heights)), [f"{100 * h:g}" for h in heights], fontsize=7)
         ax.set_yticks(range(len(flights)), [f"{n:g}" for n in flights])
-        ax.set(xlabel="stair height [cm]", title=f"{name}: success [%]")
+        ax.set(xlabel="stair height [cm]", title=panel_title.format(name))
     r0 = rows[0]
-    axes[0][0].set_ylabel(f"steps of the flight (tread {r0['tread']:g} m)" if axis == "stairs" else
-                          f"sliding friction ({r0['stairs']} step(s), payload {r0['payload']:g} kg)")
+    axes[0][0].set_ylabel(ylabel or (f"steps of the flight (tread {r0['tread']:g} m)" if axis == "stairs" else
+                                     f"sliding friction ({r0['stairs']} step(s), payload {r0['payload']:g} kg)"))
+    if title:
+        fig.suptitle(title, y=1.0 + 0.12 / (1.6 + 0.5 * len(flights)))
     fig.colorbar(im, ax=axes[0].tolist(), label="success [%]", shrink=0.9)
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)

@@ -165,8 +165,10 @@ def test_select_compares_policy_files_over_a_grid_and_names_the_best(tmp_path):
              str(ROOT / "docs" / "results" / "flights_pitch_2026-12-15" / "policy_370k.npz")]
     out = tmp_path / "select.json"
     assert select.main(["--policies", *files, "--out", str(out), "--heights", "0.05,0.10", "--stairs", "1,2",
-                        "--treads", "0.3,0.35", "--episodes", "1", "--workers", "1", "--progress", "false"]) == 0
+                        "--treads", "0.3,0.35", "--episodes", "1", "--workers", "1", "--progress", "false",
+                        "--plot", str(tmp_path / "select.png")]) == 0
     data = json.loads(out.read_text())
+    assert (tmp_path / "select.png").stat().st_size > 0
     rows = data["policies"]
     assert [r["policy"] for r in rows] == files
     assert all(set(r["by_steps"]) == {"1", "2"} for r in rows)
@@ -195,6 +197,40 @@ def test_select_single_heights_add_single_stairs_to_the_floor_not_to_the_mean(tm
     rows = [{"mean_success": 0.9, "cells": [{**c, "success_rate": 1.0} for c in cells[:3]] + [{**cells[3], "success_rate": 0.0}]},
             {"mean_success": 0.5, "cells": [{**c, "success_rate": 1.0} for c in cells]}]
     assert select.pick(rows, 0.95) == 1  # an extra single stair below the floor rules the better mean out
+
+
+def test_select_heat_map_puts_each_flight_in_its_treads_panel_and_single_stairs_in_every_panel(tmp_path):
+    from eval import select
+
+    cells = [{"stairs": 1, "height": 0.05, "tread": 0.25, "success_rate": 1.0},
+             {"stairs": 2, "height": 0.05, "tread": 0.25, "success_rate": 0.5},
+             {"stairs": 2, "height": 0.05, "tread": 0.35, "success_rate": 0.25},
+             {"stairs": 1, "height": 0.06, "tread": 0.25, "success_rate": 0.0, "extra": True}]
+    data = {"episodes": 4, "seed": 0, "best": "b.npz", "policies": [{"policy": "a.npz", "cells": cells[:1]},
+                                                                   {"policy": "b.npz", "cells": cells}]}
+    rows = select.heat_rows(data)  # the best policy's
+    assert [(r["policy"], r["stairs"], r["height"], r["success_rate"]) for r in rows] == [
+        ("tread 0.25 m", 1, 0.05, 1.0), ("tread 0.25 m", 2, 0.05, 0.5),
+        ("tread 0.35 m", 1, 0.05, 1.0), ("tread 0.35 m", 2, 0.05, 0.25)]  # the extra single stair is left out
+    assert [r["policy"] for r in select.heat_rows(data, "a.npz")] == ["tread 0.25 m"]
+    with pytest.raises(ValueError, match="c.npz"):
+        select.heat_rows(data, "c.npz")
+    src, png = tmp_path / "select.json", tmp_path / "select.png"
+    src.write_text(json.dumps(data))
+    assert select.main(["--out", str(src), "--replot", "--plot", str(png)]) == 0
+    select.plot(data, tmp_path / "a.png", "a.npz")
+    import matplotlib.image
+
+    two, one = matplotlib.image.imread(png), matplotlib.image.imread(tmp_path / "a.png")
+    assert two.shape[1] > 1.3 * one.shape[1]  # a panel per tread (and one colour bar)
+
+
+@pytest.mark.parametrize("args", [["--out", "nowhere.json", "--replot", "--plot", "unused.png"],
+                                  ["--out", "unused.json", "--replot"]])
+def test_select_replot_refuses_a_missing_file_or_plot_with_one_line(args):
+    res = subprocess.run([sys.executable, "-m", "eval.select", *args], cwd=ROOT, capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
 
 
 def _row(mean, singles):
