@@ -132,8 +132,9 @@ def scripted_policies(names: str, exclude: str = "", layout: stairs.StairsConfig
 
 
 def load_policy(spec: str, layout: stairs.StairsConfig | None = None, step_cfg: gait.StableStepConfig | None = None):
-    """'sac' (the shipped policy), 'baseline', 'edge-aware' (for the stairs of `layout`, on the stable
-    step `step_cfg`) or the path of an exported policy file (on the gait it records)."""
+    """'sac' (the shipped policy, named 'sac'), 'baseline', 'edge-aware' (for the stairs of `layout`, on the
+    stable step `step_cfg`) or the path of an exported policy file (on the gait it records, named by the
+    file's stem, so that two files' rows in a table or sweep tell apart)."""
     if spec in SCRIPTED:
         return scripted(spec, layout, step_cfg)
     path = SHIPPED if spec == "sac" else Path(spec)
@@ -141,7 +142,10 @@ def load_policy(spec: str, layout: stairs.StairsConfig | None = None, step_cfg: 
         raise ValueError(f"policy file not found: {path}")
     from eval import policy as np_policy  # NumPy-only loader of exported policies
 
-    return np_policy.Policy.load(path)
+    policy = np_policy.Policy.load(path)
+    if spec != "sac":
+        policy.name = path.stem
+    return policy
 
 
 def evaluate(policy, cfg: episode.EpisodeConfig, episodes: int, seed: int, workers: int = 1,

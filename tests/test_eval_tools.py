@@ -123,6 +123,13 @@ def test_table4_rows_default_to_the_shipped_policy_beside_both_crawls(tmp_path):
                == (shipped.pitch_gain, shipped.max_pitch, shipped.stand_height, shipped.stand_drop) for r in rows)
 
 
+def test_table4_names_a_policy_file_by_its_stem(tmp_path):
+    out, other = tmp_path / "t4.json", ROOT / "docs" / "results" / "flights_pitch_2026-12-15" / "policy_370k.npz"
+    assert table4.main(["--policy", str(other), "--compare", "", "--episodes", "1", "--workers", "1",
+                        "--json", str(out)]) == 0
+    assert [r["policy"] for r in json.loads(out.read_text())] == ["policy_370k"] * 3
+
+
 def test_the_shipped_policy_loads_without_jax_and_records_how_it_was_trained():
     from eval.run import SHIPPED, load_policy
 
