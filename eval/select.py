@@ -136,7 +136,7 @@ def plot(data: dict, path: Path, policy: str | None = None) -> None:
     import matplotlib.pyplot as plt
 
     name = data["best"] if policy is None else policy
-    sweep.heat_map(heat_rows(data, policy), path, plt, ylabel="steps of the flight (1: a single stair)",
+    sweep.heat_map(heat_rows(data, name), path, plt, ylabel="steps of the flight (1: a single stair)",
                    panel_title="{}",
                    title=f"{Path(name).name}, {data['episodes']} episodes per cell (seeds {data['seed']}-"
                          f"{data['seed'] + data['episodes'] - 1})")
@@ -176,9 +176,7 @@ def main(argv=None) -> int:
         if args.single_heights:
             cfgs += extra_singles(parse_heights(args.single_heights, "--single-heights"), cfgs)
         policies = [load_policy(str(f)) for f in files]
-        out = Path(args.out) if args.out else (run / "select.json" if run else None)
-        if out is None:
-            raise ValueError("give --out with --policies")
+        out = select_file(args, "give --out with --policies")
     except (ValueError, OSError) as e:
         return fail(e)
     jobs = [(pol, c, range(args.seed, args.seed + args.episodes)) for pol in policies for c in cfgs]
@@ -193,13 +191,23 @@ def main(argv=None) -> int:
               f"  single >= {100 * single_stair_low(r):.0f} %")
     print(f"best: {rows[best]['policy']}")
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"episodes": args.episodes, "seed": args.seed, "single_floor": args.single_floor,
-                               "single_heights": sorted({c["height"] for c in rows[0]["cells"] if c["stairs"] == 1}),
-                               "best": rows[best]["policy"], "policies": rows}, indent=1))
+    data = {"episodes": args.episodes, "seed": args.seed, "single_floor": args.single_floor,
+            "single_heights": sorted({c["height"] for c in rows[0]["cells"] if c["stairs"] == 1}),
+            "best": rows[best]["policy"], "policies": rows}
+    out.write_text(json.dumps(data, indent=1))
     if args.plot:
-        plot(json.loads(out.read_text()), Path(args.plot))
+        plot(data, Path(args.plot))
         print(f"wrote {out} and {args.plot}")
     return 0
+
+
+def select_file(args, missing: str) -> Path:
+    """The select JSON: --out, else RUN/select.json; ValueError(`missing`) with neither."""
+    if args.out:
+        return Path(args.out)
+    if args.run:
+        return Path(args.run) / "select.json"
+    raise ValueError(missing)
 
 
 def replot(args) -> int:
@@ -207,10 +215,8 @@ def replot(args) -> int:
     try:
         if not args.plot:
             raise ValueError("--replot draws --plot: give --plot PNG")
-        out = Path(args.out) if args.out else (Path(args.run) / "select.json" if args.run else None)
-        if out is None:
-            raise ValueError("--replot: give --out (the select file) or --run")
-        plot(json.loads(out.read_text()), Path(args.plot))
+        plot(json.loads(select_file(args, "--replot: give --out (the select file) or --run").read_text()),
+             Path(args.plot))
     except (ValueError, OSError, KeyError, json.JSONDecodeError) as e:
         return fail(e)
     print(f"wrote {args.plot}")
