@@ -38,7 +38,7 @@ import numpy as np
 from eval import episode, parallel, sweep
 from eval.run import add_worker_flags, load_policy
 from eval.sweep import parse_flights, parse_heights
-from jaxstep.cli import ArgumentParser, fail, require_positive
+from jaxstep.cli import ArgumentParser, fail, pyplot, require_positive
 from models import stairs
 
 
@@ -130,10 +130,7 @@ def heat_rows(data: dict, policy: str | None = None) -> list[dict]:
 
 def plot(data: dict, path: Path, policy: str | None = None) -> None:
     """Heat map PNG of one policy's grid (default: the best), a panel per tread (`heat_rows`)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     name = data["best"] if policy is None else policy
     sweep.heat_map(heat_rows(data, name), path, plt, ylabel="steps of the flight (1: a single stair)",

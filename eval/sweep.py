@@ -29,7 +29,7 @@ import numpy as np
 from eval import baseline, episode, parallel
 from eval.run import (POLICY_HELP, SCRIPTED, add_gait_flags, add_physics_flags, add_worker_flags, load_beside_crawls,
                       scripted, scripted_policies)
-from jaxstep.cli import ArgumentParser, fail, require_positive
+from jaxstep.cli import ArgumentParser, fail, pyplot, require_positive
 from models import stairs
 
 
@@ -164,10 +164,7 @@ def sweep_mjx(policy, heights, episodes: int, seed: int, base: episode.EpisodeCo
 
 def plot(rows: list[dict], path: Path, train_range=(0.05, 0.15)) -> None:
     """Success and falls against height (one flight length), or a heat map per policy (several)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     if len({(r["stairs"], r["friction"]) for r in rows}) > 1:
         return heat_map(rows, path, plt)

@@ -33,3 +33,14 @@ def fail(error: Exception) -> int:
     """Prints `error: ...` on one line and returns the exit status 2."""
     print(f"error: {error}", file=sys.stderr)
     return 2
+
+
+def pyplot():
+    """matplotlib.pyplot on the headless Agg backend, imported on first use (so that the tools run without
+    matplotlib until they are asked for a figure, and draw on a machine without a display)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt

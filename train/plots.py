@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+from jaxstep.cli import pyplot
+
 
 def rolling(x: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(mean, std, n) over the trailing `window` values at each index (shorter at the start)."""
@@ -20,10 +22,7 @@ def rolling(x: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray, np.ndar
 
 def plot_curves(episodes: list[dict], out_dir: str | Path) -> list[Path]:
     """Writes success_rate.png (Fig. 8) and return.png (Fig. 9); returns their paths."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     out_dir = Path(out_dir)
     succ = np.array([e["success"] for e in episodes], dtype=float)

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxstep.cli import ArgumentParser, fail, require_positive
+from jaxstep.cli import ArgumentParser, fail, pyplot, require_positive
 
 EVAL_HEIGHTS = (0.07, 0.10, 0.13)
 EVAL_SEED = 1000
@@ -100,10 +100,7 @@ def markdown(rows: list[dict]) -> str:
 
 
 def plot(curves: dict[str, list[tuple[np.ndarray, np.ndarray]]], path: Path, window: int = 50) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, ax = plt.subplots(figsize=(7.5, 4))
     for k, (name, runs) in enumerate(curves.items()):
