@@ -62,10 +62,11 @@ class Reader:
         """The measurement of rows `rows` (leading axis: the batch), as copies."""
         ids = self.ids
         geom, active = self.con_geom[rows], self.con_active[rows]
-        fz = gait.vertical_foot_force(self.touch[rows], ids.foot_geoms, geom, self.con_nz[rows], active)
+        nz = gait.foot_normal_z(ids.foot_geoms, geom, self.con_nz[rows], active)
         trunk_contact = np.any(active & np.any(geom == ids.trunk_geom, axis=-1), axis=-1)
         return gait.Measurement(trunk_pos=self.trunk_pos[rows].copy(), trunk_quat=self.trunk_quat[rows].copy(),
-                                com=self.com[rows].copy(), feet=self.feet[rows].copy(), foot_fz=fz,
+                                com=self.com[rows].copy(), feet=self.feet[rows].copy(), foot_fz=self.touch[rows] * nz,
+                                foot_nz=nz,
                                 trunk_contact=trunk_contact, ctrl=self.ctrl[rows].copy())
 
 

@@ -8,7 +8,9 @@ uniformly from `height_range` unless `reset(options={"height": h})` fixes it; li
 always), or `options={"tread": t, "stairs": n}`. The target is 1 m past the last riser. `pitch_gain`
 pitches the trunk with the feet's slope (`jaxstep.gait.feet_pitch`; 0: level), at most `max_pitch` [rad];
 `stand_height` [m] is the trunk's height over the feet, lowered by `stand_drop` x the front feet's rise over
-the rear ones (`jaxstep.gait.stand_z`) (the shipped policy's gait: 0.7, 0.35, 0.27, 0). `footholds=True`
+the rear ones (`jaxstep.gait.stand_z`) (the shipped policy's gait: 1.0, 0.5, 0.27, 0.3). `edge_nz` > 0
+lifts a foot whose touchdown contact normal has a z under it (a foot on a stair's nose) and sets it down
+again further on (`jaxstep.gait.replace_target`; 0: off). `footholds=True`
 appends each foot's previous foothold to the observation (`jaxstep.task.FOOTHOLDS_FIELD`).
 
     import gymnasium, jaxstep  # importing jaxstep registers the id
@@ -45,7 +47,8 @@ class StairClimbGymEnv(gymnasium.Env):
                  width: int = 480, height: int = 270, stairs_range: tuple[int, int] | None = None,
                  tread_range: tuple[float, float] | None = None, pitch_gain: float = 0.0,
                  max_pitch: float = StableStepConfig().max_pitch, stand_height: float = StableStepConfig().stand_height,
-                 stand_drop: float = StableStepConfig().stand_drop, footholds: bool = False):
+                 stand_drop: float = StableStepConfig().stand_drop, footholds: bool = False,
+                 edge_nz: float = StableStepConfig().edge_nz):
         flights = tuple(int(n) for n in (stairs_range or (stairs, stairs)))
         treads = tuple(float(t) for t in (tread_range or (tread, tread)))
         scfg = StairsConfig(n_steps=max(flights[1], 1), tread=treads[0])
@@ -58,7 +61,7 @@ class StairClimbGymEnv(gymnasium.Env):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.height_range, self.render_mode = self.courses.heights, render_mode
         step = StableStepConfig(pitch_gain=float(pitch_gain), max_pitch=float(max_pitch), stand_height=float(stand_height),
-                                stand_drop=float(stand_drop))
+                                stand_drop=float(stand_drop), edge_nz=float(edge_nz))
         check_gait(step, flags=False)
         self.cfg = episode.EpisodeConfig(stairs=scfg, start_xy_noise=start_xy_noise, start_yaw_noise=start_yaw_noise,
                                          step=step, task=task.TaskConfig(footholds=bool(footholds)))

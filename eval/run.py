@@ -55,7 +55,7 @@ def add_physics_flags(p: argparse.ArgumentParser, frictions: bool = False) -> No
 
 
 def add_gait_flags(p: argparse.ArgumentParser) -> None:
-    """--pitch-gain, --max-pitch, --stand-height and --stand-drop (`gait.GAIT_LIMITS`): the stable step of the scripted
+    """--pitch-gain, --max-pitch, --stand-height, --stand-drop and --edge-nz (`gait.GAIT_LIMITS`): the stable step of the scripted
     crawls, shared by the evaluation tools."""
     d, lim = gait.StableStepConfig(), gait.GAIT_LIMITS
     p.add_argument("--pitch-gain", type=float, default=None,
@@ -73,6 +73,10 @@ def add_gait_flags(p: argparse.ArgumentParser) -> None:
                    help="scripted crawls: the trunk is lowered by this share of the front feet's rise over the rear "
                         f"feet (jaxstep.gait.stand_z; {lim['stand_drop'][0]:g} to {lim['stand_drop'][1]:g}; default: "
                         f"{d.stand_drop}, or the policy file's)")
+    p.add_argument("--edge-nz", type=float, default=None,
+                   help="scripted crawls: a touchdown contact normal with a z under this is a foot on a stair's nose, "
+                        f"lifted and set down {d.edge_shift:g} m further on (jaxstep.gait.replace_target; "
+                        f"{lim['edge_nz'][0]:g} to {lim['edge_nz'][1]:g}; default: {d.edge_nz}, off, or the policy file's)")
 
 
 def gait_flags(args) -> dict:

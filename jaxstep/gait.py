@@ -15,6 +15,11 @@ A stable step for leg `leg` with (dx, dy, h) runs in control ticks of `substeps`
   SWING  then: the foot follows a parabola of apex h from its start to start + (dx, dy) in the world
          frame, then a bounded vertical extension downwards (the ground may be lower). After the apex,
          the first tick whose vertical foot force exceeds `force_threshold` is the touchdown.
+  EDGE   (with `edge_nz` > 0) a touchdown whose contact normal leans further from the vertical than
+         `edge_nz` (its z) is a foot on a stair's nose, not on a tread: the foot, still unloaded, is lifted
+         by `edge_lift` and moved `edge_shift` on along the swing's direction in `n_replace` ticks, then
+         lowered (the same bounded extension); the next touchdown is accepted as it comes. Blind: it reads
+         the foot's contact force direction, not the terrain.
   HOLD   n_hold ticks at the touchdown point to take the load, then the step is done.
 Every phase has a static bound, so a vmapped batch always finishes.
 
@@ -59,6 +64,10 @@ class StableStepConfig:
     stand_drop: float = 0.0  # trunk lowered by this share of the front feet's rise over the rear feet (`stand_z`); 0: stand_height always
     pitch_gain: float = 0.0  # trunk pitch per unit of the feet's slope (front pair vs rear pair; `feet_pitch`); 0: level
     max_pitch: float = 0.35  # [rad] largest trunk pitch the shift commands
+    edge_nz: float = 0.0  # touchdown contact normals with a z under this are a foot on an edge, re-placed (`replace_target`); 0: off
+    edge_shift: float = 0.04  # [m] how far an edge re-placement moves the foot on along the swing
+    edge_lift: float = 0.02  # [m] apex of an edge re-placement over the foot's touchdown point
+    n_replace: int = 15  # ticks of an edge re-placement's arc (its descent then takes up to n_extend more)
     fall_tilt: float = 0.6  # [rad] trunk tilt that counts as a fall
     fall_height: float = 0.12  # [m] trunk height above the lowest foot that counts as a fall
     unroll_substeps: bool = False  # MJX only: unroll the substep loop (faster on GPU, slower to compile)
@@ -73,7 +82,8 @@ class StableStepConfig:
     @property
     def max_ticks(self) -> int:
         """Static bound on the number of control ticks of one stable step."""
-        return self.swing_start + self.n_swing + self.n_extend + self.n_hold
+        replace = self.n_replace + self.n_extend if self.edge_nz > 0 else 0
+        return self.swing_start + self.n_swing + self.n_extend + replace + self.n_hold
 
 
 class Measurement(NamedTuple):
@@ -84,6 +94,7 @@ class Measurement(NamedTuple):
     com: object  # (3,) whole-body CoM [m]
     feet: object  # (4, 3) foot centres [m]
     foot_fz: object  # (4,) vertical foot force [N]
+    foot_nz: object  # (4,) z of each foot's most upright contact normal (1: on a tread, under 1: an edge, 0: none)
     trunk_contact: object  # () bool, trunk touches terrain
     ctrl: object  # (12,) joint targets in force [rad] (they hold the servos' preload)
 
@@ -111,6 +122,8 @@ class TickState(NamedTuple):
     fell: object  # () bool
     min_margin: object  # () smallest stability margin seen during the swing [m]
     touch_force: object  # () vertical foot force at touchdown [N]
+    replace_tick: object  # () int, first tick of the edge re-placement (max_ticks if none)
+    replace_pos: object  # (3,) swing-foot target where it touched the edge [m]
     ik_clipped: object  # () int, ticks whose IK had to clip
     done: object  # () bool
 
@@ -183,22 +196,20 @@ def tilt_of(quat):
     return xp.arccos(xp.clip(zz, -1.0, 1.0))
 
 
-def vertical_foot_force(touch, foot_geoms, con_geom, con_normal_z, con_active):
-    """Vertical part of each foot's contact force [N] (..., 4).
+def foot_normal_z(foot_geoms, con_geom, con_normal_z, con_active):
+    """|z| of each foot's most upright contact normal (..., 4); 0 for a foot without contact.
 
-    touch: (..., 4) touch-sensor normal forces [N]; foot_geoms: (4,) geom ids; con_geom: (..., C, 2)
-    contact geom ids; con_normal_z: (..., C) z of each contact normal; con_active: (..., C) bool (a
-    batch pads its rows with inactive contacts). A foot pressed against a riser (horizontal normal)
-    gives ~0, one on a tread gives its full normal force.
+    foot_geoms: (4,) geom ids; con_geom: (..., C, 2) contact geom ids; con_normal_z: (..., C) z of each
+    contact normal; con_active: (..., C) bool (a batch pads its rows with inactive contacts). 1 on a
+    tread, ~0 against a riser, in between on a stair's nose. Times the touch-sensor normal force, it is
+    the foot's vertical force (`Measurement.foot_fz`): ~0 for a foot pressed against a riser.
     """
-    xp = xp_of(touch, con_normal_z)
+    xp = xp_of(con_normal_z)
     feet = foot_geoms[:, None]
     mine = (con_geom[..., None, :, 0] == feet) | (con_geom[..., None, :, 1] == feet)  # (..., 4, C)
     nz = xp.where(mine & con_active[..., None, :], xp.abs(con_normal_z)[..., None, :], 0.0)
-    return touch * (nz.max(axis=-1) if con_normal_z.shape[-1] else 0.0 * touch)
+    return nz.max(axis=-1) if con_normal_z.shape[-1] else nz.sum(axis=-1)
 
-
-# --- the step, tick by tick ----------------------------------------------------------------------
 
 def clip_action(leg, dx, dy, h, cfg: StableStepConfig):
     """Clips (leg, dx, dy, h) into the valid ranges; NaN/inf become the range's lower end / leg 0."""
@@ -266,7 +277,8 @@ def stand_z(feet, cfg: StableStepConfig):
 # leg on the lower steps of a flight no reach to spare; `stand_drop` past 0.5 takes the trunk to its floor
 # (`MIN_STAND_HEIGHT`) on a single 10 cm stair.
 GAIT_LIMITS = {"pitch_gain": (0.0, 1.0), "max_pitch": (0.0, 0.5), "stand_height": (0.20, 0.30),  # [1], [rad], [m]
-               "stand_drop": (0.0, 0.5)}  # [1]
+               "stand_drop": (0.0, 0.5),  # [1]
+               "edge_nz": (0.0, 1.0)}  # [1] 0: no edge re-placement
 
 
 def check_gait(cfg: StableStepConfig, flags: bool = True) -> None:
@@ -312,6 +324,7 @@ def init_tick_state(plan: StepPlan, cfg: StableStepConfig) -> TickState:
     return TickState(tick=zero, touched=false, touch_tick=zero + cfg.max_ticks,
                      hold_pos=pick_leg(plan.feet0, plan.leg), fell=false,
                      min_margin=xp.full(zero.shape, np.inf, dtype=plan.feet0.dtype), touch_force=0.0 * plan.apex,
+                     replace_tick=zero + cfg.max_ticks, replace_pos=pick_leg(plan.feet0, plan.leg),
                      ik_clipped=zero, done=false)
 
 
@@ -324,6 +337,19 @@ def swing_target(plan: StepPlan, tick, cfg: StableStepConfig):
     return swing_point(pick_leg(plan.feet0, plan.leg), plan.swing_end, plan.apex, s, ext)
 
 
+def replace_target(plan: StepPlan, st: TickState, cfg: StableStepConfig):
+    """Swing-foot target [m] (..., 3) of an edge re-placement at tick st.tick: an arc of apex `edge_lift`
+    from where the foot touched the edge to `edge_shift` further along the swing's horizontal direction,
+    then the bounded extension downwards."""
+    xp = xp_of(plan.feet0)
+    k = st.tick - st.replace_tick
+    s = (k + 1) / cfg.n_replace
+    ext = cfg.extend_depth * xp.clip((k + 1 - cfg.n_replace) / cfg.n_extend, 0.0, 1.0)
+    way = (plan.swing_end - pick_leg(plan.feet0, plan.leg)) * xp.asarray([1.0, 1.0, 0.0])
+    way = way / xp.maximum(xp.linalg.norm(way, axis=-1, keepdims=True), 1e-9)
+    return swing_point(st.replace_pos, st.replace_pos + cfg.edge_shift * way, cfg.edge_lift + 0.0 * k, s, ext)
+
+
 def tick_targets(plan: StepPlan, st: TickState, cfg: StableStepConfig):
     """Joint targets (..., 12) [rad] for tick st.tick, the swing foot's target (..., 3) and whether IK
     clipped (...)."""
@@ -332,7 +358,10 @@ def tick_targets(plan: StepPlan, st: TickState, cfg: StableStepConfig):
     trunk = plan.trunk0 + a[..., None] * (plan.trunk1 - plan.trunk0)
     mat = K.quat_to_mat(nlerp(plan.quat0, plan.quat1, a))
     swinging = st.tick >= cfg.swing_start
-    target = xp.where(st.touched[..., None], st.hold_pos, swing_target(plan, st.tick, cfg))
+    moving = swing_target(plan, st.tick, cfg)
+    if cfg.edge_nz > 0:
+        moving = xp.where((st.tick >= st.replace_tick)[..., None], replace_target(plan, st, cfg), moving)
+    target = xp.where(st.touched[..., None], st.hold_pos, moving)
     foot = xp.where(swinging[..., None], target, pick_leg(plan.feet0, plan.leg))
     is_leg = (xp.arange(4) == xp.asarray(plan.leg)[..., None])[..., None]
     feet = xp.where(is_leg, foot[..., None, :], plan.feet0)
@@ -345,9 +374,14 @@ def tick_update(plan: StepPlan, st: TickState, meas: Measurement, foot_cmd, clip
     """Flags after the physics substeps of tick st.tick, from the new measurement."""
     xp = xp_of(plan.feet0)
     swinging = st.tick >= cfg.swing_start
-    past_apex = st.tick - cfg.swing_start + 1 >= cfg.n_swing // 2
+    replacing = st.tick >= st.replace_tick
+    past_apex = xp.where(replacing, st.tick - st.replace_tick + 1 >= cfg.n_replace // 2,
+                         st.tick - cfg.swing_start + 1 >= cfg.n_swing // 2)
     fz = pick_leg(meas.foot_fz[..., None], plan.leg)[..., 0]
-    new_touch = swinging & past_apex & (~st.touched) & (fz > cfg.force_threshold)
+    contact = swinging & past_apex & (~st.touched) & (fz > cfg.force_threshold)
+    nz = pick_leg(meas.foot_nz[..., None], plan.leg)[..., 0]
+    on_edge = contact & (nz < cfg.edge_nz) & (st.replace_tick >= cfg.max_ticks)  # once per step
+    new_touch = contact & ~on_edge
     touched = st.touched | new_touch
     tilt = tilt_of(meas.trunk_quat)
     low = meas.trunk_pos[..., 2] - meas.feet[..., 2].min(axis=-1) < cfg.fall_height
@@ -360,6 +394,8 @@ def tick_update(plan: StepPlan, st: TickState, meas: Measurement, foot_cmd, clip
         tick=st.tick + 1, touched=touched, touch_tick=touch_tick,
         hold_pos=xp.where(new_touch[..., None], foot_cmd, st.hold_pos), fell=fell, min_margin=min_margin,
         touch_force=xp.where(new_touch, fz, st.touch_force),
+        replace_tick=xp.where(on_edge, st.tick + 1, st.replace_tick),
+        replace_pos=xp.where(on_edge[..., None], foot_cmd, st.replace_pos),
         ik_clipped=st.ik_clipped + xp.where(clipped, 1, 0), done=done,
     )
 
@@ -379,9 +415,11 @@ class StepResult(NamedTuple):
     stability_margin: object  # () smallest static stability margin during the swing [m]
     touch_force: object  # () vertical swing-foot force at touchdown [N] (0 if none)
     ik_clipped: object  # () int, control ticks whose IK clipped a target
+    edge_replaced: object  # () bool, the swing foot first touched a stair's edge and was re-placed (`edge_nz`)
 
 
 def result_of(st: TickState, cfg: StableStepConfig) -> StepResult:
     """The StepResult of a finished step's flags."""
     return StepResult(outcome=outcome(st), physics_steps=st.tick * cfg.substeps,
-                      stability_margin=st.min_margin, touch_force=st.touch_force, ik_clipped=st.ik_clipped)
+                      stability_margin=st.min_margin, touch_force=st.touch_force, ik_clipped=st.ik_clipped,
+                      edge_replaced=st.replace_tick < cfg.max_ticks)

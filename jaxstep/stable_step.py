@@ -21,11 +21,12 @@ def measure(ids: SceneIds, d: mjx.Data) -> gait.Measurement:
     contact = d._impl.contact  # mjx 3.17 keeps contacts in the implementation-specific part
     active = contact.dist < 0.0
     touch = d.sensordata[ids.foot_sensor_adr]
-    fz = gait.vertical_foot_force(touch, jnp.asarray(ids.foot_geoms), contact.geom, contact.frame[:, 0, 2], active)
+    nz = gait.foot_normal_z(jnp.asarray(ids.foot_geoms), contact.geom, contact.frame[:, 0, 2], active)
     trunk_contact = jnp.any(active & jnp.any(contact.geom == ids.trunk_geom, axis=1))
     t = ids.trunk_body
     return gait.Measurement(trunk_pos=d.xpos[t], trunk_quat=d.xquat[t], com=d.subtree_com[t],
-                            feet=d.site_xpos[ids.foot_sites], foot_fz=fz, trunk_contact=trunk_contact,
+                            feet=d.site_xpos[ids.foot_sites], foot_fz=touch * nz, foot_nz=nz,
+                            trunk_contact=trunk_contact,
                             ctrl=d.ctrl)
 
 

@@ -89,12 +89,11 @@ def test_swing_parabola_reaches_apex_and_end():
     np.testing.assert_allclose(gait.swing_point(start, end, 0.1, 1.3, 0.05), end - [0, 0, 0.05])
 
 
-def test_vertical_force_ignores_riser_contacts():
-    touch = np.array([30.0, 30.0, 0.0, 0.0])
-    geoms = np.array([[0, 5], [9, 6], [0, 7]])  # foot 5 on a tread, foot 6 on a riser
-    nz = np.array([1.0, 0.05, 1.0])
-    fz = gait.vertical_foot_force(touch, np.array([5, 6, 7, 8]), geoms, nz, np.array([True, True, False]))
-    np.testing.assert_allclose(fz, [30.0, 1.5, 0.0, 0.0])
+def test_foot_normal_z_is_the_most_upright_active_contact_of_each_foot():
+    geoms = np.array([[0, 5], [9, 6], [0, 7], [6, 0]])  # foot 5 on a tread, foot 6 on a riser and a nose
+    nz = np.array([1.0, 0.05, 1.0, -0.6])  # foot 7's contact is inactive; foot 8 has none
+    out = gait.foot_normal_z(np.array([5, 6, 7, 8]), geoms, nz, np.array([True, True, False, True]))
+    np.testing.assert_allclose(out, [1.0, 0.6, 0.0, 0.0])
 
 
 def test_the_trunk_pitches_with_the_feet_slope_within_its_bound():
@@ -284,3 +283,63 @@ def test_the_shift_holds_the_trunk_at_the_stand_height_over_the_feet(scene):
     plan = gait.plan_step(meas, *args, gait.StableStepConfig(stand_drop=0.5))
     assert plan.trunk1[2] == pytest.approx(gait.stand_z(gait.commanded_feet(meas), gait.StableStepConfig(stand_drop=0.5)))
     assert CFG.stand_height == 0.27  # the default: the nominal stance (`kinematics.STAND_HEIGHT`)
+
+
+# --- the edge re-placement (`edge_nz`) -------------------------------------------------------------
+
+EDGE = gait.StableStepConfig(edge_nz=0.9)
+NOSE_STEP = (0, 0.13, 0.0, 0.15)  # from the standing start, the front right foot lands on the 10 cm stair's nose
+
+
+def _contact(meas, leg, nz):
+    """`meas` with the swing foot `leg` loaded past the threshold on a contact normal of z `nz`."""
+    fz, foot_nz = meas.foot_fz.copy(), meas.foot_nz.copy()
+    fz[leg], foot_nz[leg] = 20.0, nz
+    return meas._replace(foot_fz=fz, foot_nz=foot_nz)
+
+
+def test_a_touchdown_on_an_edge_lifts_the_foot_on_along_the_swing_once(scene):
+    m, ids, _ = scene
+    meas = cpu_step.measure(ids, m, cpu_start(scene, 0.10))
+    leg = np.int64(0)
+    plan = gait.plan_step(meas, leg, np.float64(0.12), np.float64(0.04), np.float64(0.1), EDGE)
+    st = gait.init_tick_state(plan, EDGE)._replace(tick=np.int64(EDGE.swing_start + EDGE.n_swing - 1))
+    q, foot, clipped = gait.tick_targets(plan, st, EDGE)
+    # the default gait takes the first contact as the touchdown, whatever its normal
+    assert gait.tick_update(plan, st, _contact(meas, 0, 0.5), foot, clipped, CFG).touched
+    st = gait.tick_update(plan, st, _contact(meas, 0, 0.5), foot, clipped, EDGE)
+    assert not st.touched and st.replace_tick == st.tick
+    np.testing.assert_allclose(st.replace_pos, foot)
+    way = np.array([0.12, 0.04, 0.0]) / np.hypot(0.12, 0.04)
+    mid = st._replace(tick=st.replace_tick + EDGE.n_replace // 2 - 1)  # phase (n_replace // 2) / n_replace
+    end = st._replace(tick=st.replace_tick + EDGE.n_replace - 1)  # phase 1: the arc's end
+    np.testing.assert_allclose(gait.tick_targets(plan, end, EDGE)[1], foot + EDGE.edge_shift * way, atol=1e-12)
+    s = EDGE.n_replace // 2 / EDGE.n_replace
+    np.testing.assert_allclose(gait.tick_targets(plan, mid, EDGE)[1][2], foot[2] + 4 * EDGE.edge_lift * s * (1 - s))
+    # a contact before the arc's apex is not a touchdown; after it, any contact is, edge or not
+    early = gait.tick_update(plan, st._replace(tick=st.replace_tick), _contact(meas, 0, 1.0), foot, clipped, EDGE)
+    assert not early.touched
+    late = gait.tick_update(plan, end, _contact(meas, 0, 0.5), foot + 0.01, clipped, EDGE)
+    assert late.touched and late.replace_tick == st.replace_tick
+    np.testing.assert_allclose(late.hold_pos, foot + 0.01)
+    assert gait.result_of(late, EDGE).edge_replaced and not gait.result_of(gait.init_tick_state(plan, EDGE), EDGE).edge_replaced
+    assert EDGE.max_ticks == CFG.max_ticks + EDGE.n_replace + EDGE.n_extend
+
+
+def test_a_foot_set_on_a_nose_ends_on_the_tread_in_the_twin_and_in_mjx(scene):
+    m, ids, mx = scene
+    top = 0.10 + 0.02  # foot centre on the 10 cm tread
+    d = cpu_start(scene, 0.10)
+    r = cpu_step.stable_step(m, d, *NOSE_STEP, CFG, ids)
+    nose = d.site_xpos[ids.foot_sites[0]].copy()
+    assert r.outcome == gait.TOUCHDOWN and not r.edge_replaced
+    assert nose[2] < top - 0.005 and cpu_step.measure(ids, m, d).foot_nz[0] < EDGE.edge_nz  # hangs on the nose
+    d = cpu_start(scene, 0.10)
+    r = cpu_step.stable_step(m, d, *NOSE_STEP, EDGE, ids)
+    foot = d.site_xpos[ids.foot_sites[0]].copy()
+    assert r.outcome == gait.TOUCHDOWN and r.edge_replaced
+    assert foot[2] == pytest.approx(top, abs=0.003) and foot[0] > SCENE_CFG.riser_x + 0.01
+    assert cpu_step.measure(ids, m, d).foot_nz[0] > 0.99
+    d_mjx, r_mjx = jax.jit(lambda d: stable_step(mx, d, *NOSE_STEP, EDGE, ids))(mjx_start(scene, 0.10))
+    assert int(r_mjx.outcome) == gait.TOUCHDOWN and bool(r_mjx.edge_replaced)
+    np.testing.assert_allclose(np.asarray(d_mjx.site_xpos[ids.foot_sites]), d.site_xpos[ids.foot_sites], atol=0.01)
