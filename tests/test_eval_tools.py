@@ -80,21 +80,21 @@ def run_sweep_cli(out, *args, timeout=300) -> list[list[str]]:
     assert res.returncode == 0, res.stderr
     lines = (out / "sweep.csv").read_text().splitlines()
     assert lines[0] == ("policy,height,stairs,tread,friction,payload,pitch_gain,max_pitch,stand_height,stand_drop,"
-                        "episodes,success_rate,falls,mean_steps")
+                        "edge_nz,episodes,success_rate,falls,mean_steps")
     assert (out / "sweep.png").stat().st_size > 0
     return [r.split(",") for r in lines[1:]]
 
 
 def test_sweep_cli_writes_csv_and_plot(tmp_path):
     rows = run_sweep_cli(tmp_path, "--heights", "0.07", "--episodes", "1")
-    assert [r[:11] for r in rows] == [["baseline", "0.07", "1", "0.3", "1.0", "0.0", "0.0", "0.35", "0.27", "0.0", "1"],
-                                      ["edge-aware", "0.07", "1", "0.3", "1.0", "0.0", "0.0", "0.35", "0.27", "0.0", "1"]]
+    assert [r[:12] for r in rows] == [["baseline", "0.07", "1", "0.3", "1.0", "0.0", "0.0", "0.35", "0.27", "0.0", "0.0", "1"],
+                                      ["edge-aware", "0.07", "1", "0.3", "1.0", "0.0", "0.0", "0.35", "0.27", "0.0", "0.0", "1"]]
 
 
 def test_the_sweep_records_the_gait_the_crawls_ran_on(tmp_path):
     rows = run_sweep_cli(tmp_path, "--compare", "", "--heights", "0.07", "--episodes", "1",
-                         "--pitch-gain", "0.5", "--stand-height", "0.25", "--stand-drop", "0.2")
-    assert [r[6:10] for r in rows] == [["0.5", "0.35", "0.25", "0.2"]]
+                         "--pitch-gain", "0.5", "--stand-height", "0.25", "--stand-drop", "0.2", "--edge-nz", "0.9")
+    assert [r[6:11] for r in rows] == [["0.5", "0.35", "0.25", "0.2", "0.9"]]
 
 
 def test_the_sweep_draws_a_heat_map_over_height_and_friction(tmp_path):

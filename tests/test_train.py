@@ -237,3 +237,89 @@ def test_demo_prefill_puts_the_scripted_crawl_into_the_replay_buffer(tiny_parts)
     assert int(filled.training.normalizer_params.count) == 2 * cfg.num_envs
     assert np.all(np.asarray(filled.env.info["ep_steps"]) == 0)  # training starts on fresh episodes
     assert loop.env_steps(filled) == 0  # demonstrations are not counted as training env steps
+
+
+def _tiny_policy_file(tmp_path, env_steps=5000, **cfg_fields):
+    """A policy file of random TINY-sized nets (hidden 16 x 2, the world frame) and a fitted normaliser."""
+    from brax.training.acme import running_statistics, specs
+
+    from train import loop
+    from train.export import export_policy
+
+    cfg = TrainConfig(num_envs=4, hidden=16, layers=2, **cfg_fields)
+    parts = loop.build(cfg, with_env=False)
+    params = parts.networks.policy_network.init(jax.random.PRNGKey(7))
+    obs = np.random.default_rng(1).normal(size=(128, task.OBS_SIZE)).astype(np.float32) * 0.3 + 0.1
+    norm = loop.update_normalizer(cfg, running_statistics.init_state(specs.Array((task.OBS_SIZE,), np.dtype("float32"))), obs)
+    return export_policy(tmp_path / "init.npz", norm, params, cfg, seed=0, extra={"env_steps": env_steps})
+
+
+def test_a_policy_file_starts_a_run_whose_actor_and_alpha_are_held_for_actor_hold_updates(tmp_path):
+    import dataclasses
+
+    from brax.training import types
+
+    from train import loop
+    from train.export import load_actor
+
+    path = _tiny_policy_file(tmp_path)
+    cfg = TrainConfig(num_envs=4, hidden=16, layers=2, batch_size=8, grad_updates_per_step=2, init_policy=str(path),
+                      actor_hold=3)
+    parts = loop.build(cfg, with_env=False)
+    ts = load_actor(loop.init_state(parts, seed=0, env_state=np.zeros((4, task.OBS_SIZE), np.float32)).training, cfg)
+    file = Policy.load(path)
+    for i, name in enumerate(("hidden_0", "hidden_1", "hidden_2")):
+        np.testing.assert_array_equal(np.asarray(ts.policy_params["params"][name]["kernel"]), file.weights[i])
+    np.testing.assert_allclose(np.asarray(ts.normalizer_params.mean), file.obs_mean, rtol=1e-6)
+    np.testing.assert_allclose(np.asarray(ts.normalizer_params.std), file.obs_std, rtol=1e-6)
+    assert loop.as_int(ts.normalizer_params.count) == 5000  # the file's training steps
+    obs = jax.numpy.asarray(np.random.default_rng(2).normal(size=(64, task.OBS_SIZE)), jax.numpy.float32)
+    act_jax, _ = parts.make_policy((ts.normalizer_params, ts.policy_params), deterministic=True)(obs, jax.random.PRNGKey(0))
+    np.testing.assert_allclose(file.act(np.asarray(obs)), np.asarray(act_jax), atol=1e-5)  # the same actor
+    # a batch of random transitions; the first 3 updates move the critic and keep the actor
+    rng = np.random.default_rng(3)
+    batch = types.Transition(observation=obs[:8], action=jax.numpy.asarray(rng.uniform(-1, 1, (8, 4)), jax.numpy.float32),
+                             reward=jax.numpy.asarray(rng.normal(size=8), jax.numpy.float32),
+                             discount=jax.numpy.ones(8), next_observation=obs[8:16],
+                             extras={"state_extras": {"truncation": jax.numpy.zeros(8)}, "policy_extras": {}})
+    step = jax.jit(parts.sgd_step)
+    carry = (ts, jax.random.PRNGKey(1))
+    kernels, alphas = [], []
+    for _ in range(4):
+        carry, _ = step(carry, batch)
+        kernels.append(np.asarray(carry[0].policy_params["params"]["hidden_0"]["kernel"]))
+        alphas.append(float(carry[0].alpha_params))
+    for k in kernels[:3]:
+        np.testing.assert_array_equal(k, file.weights[0])
+    assert not np.allclose(kernels[3], file.weights[0])  # the fourth update trains it
+    assert alphas[:3] == [float(ts.alpha_params)] * 3 and alphas[3] != alphas[2]  # alpha: held alike
+    assert not all(np.allclose(a, b) for a, b in zip(jax.tree.leaves(carry[0].q_params), jax.tree.leaves(ts.q_params)))
+    free = loop.build(dataclasses.replace(cfg, actor_hold=0), with_env=False)
+    moved = jax.jit(free.sgd_step)((ts, jax.random.PRNGKey(1)), batch)[0][0]
+    assert not np.allclose(np.asarray(moved.policy_params["params"]["hidden_0"]["kernel"]), file.weights[0])
+
+
+def test_an_init_policy_that_does_not_fit_the_flags_exits_2_with_one_line(tmp_path, capsys):
+    path = _tiny_policy_file(tmp_path)
+    base = ["--init-policy", str(path), "--out", str(tmp_path / "run")]
+    for extra, words in ((["--hidden", "32", "--layers", "2"], "hidden layers"),
+                         (["--hidden", "16", "--layers", "3"], "hidden layers"),
+                         (["--hidden", "16", "--layers", "2", "--obs-frame", "body"], "frame"),
+                         (["--hidden", "16", "--layers", "2", "--obs-footholds"], "observation layout"),
+                         (["--hidden", "16", "--layers", "2", "--actor-hold", "-1"], "actor-hold")):
+        expect_one_line_exit_2([*base, *extra], words, capsys)
+    expect_one_line_exit_2(["--init-policy", str(tmp_path / "none.npz")], "not found", capsys)
+    parse_args([*base, "--hidden", "16", "--layers", "2"])  # fits
+
+
+def test_a_run_from_a_policy_file_exports_the_held_actor(tmp_path):
+    path = _tiny_policy_file(tmp_path, env_steps=10**6)
+    run = tmp_path / "run"
+    out = run_cli([*TINY, "--num-timesteps", "16", "--init-policy", str(path), "--actor-hold", "1000", "--out", str(run)])
+    assert out.returncode == 0, out.stderr[-2000:]
+    start, trained = Policy.load(path), Policy.load(run / "policy.npz")
+    assert json.loads(out.stdout.strip().splitlines()[-1])["gradient_steps"] > 0
+    for a, b in zip(start.weights + start.biases, trained.weights + trained.biases):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_allclose(trained.obs_mean, start.obs_mean, atol=1e-3)  # 16 new steps against a million
+    assert trained.header["train_config"]["init_policy"] == str(path)

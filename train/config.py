@@ -9,7 +9,7 @@ from pathlib import Path
 
 from jaxstep.cli import ArgumentParser, fail, parse_bool
 from jaxstep.gait import GAIT_LIMITS, MIN_STAND_HEIGHT, StableStepConfig, check_gait
-from jaxstep.task import POLICY_FRAMES, STAIR_BONUSES
+from jaxstep.task import POLICY_FRAMES, STAIR_BONUSES, obs_layout
 from models.stairs import FRICTION_LIMITS, MAX_FLIGHT, MAX_TREAD, MIN_TREAD, PAYLOAD_LIMITS, Physics
 
 
@@ -47,6 +47,8 @@ class TrainConfig:
     seed: int = dataclasses.field(default=0, metadata={"help": "random seed"})
     out: str = dataclasses.field(default="runs/sac", metadata={"help": "run directory (checkpoints, events, policy, plots)"})
     resume: bool = dataclasses.field(default=False, metadata={"help": "continue from the latest checkpoint in --out"})
+    init_policy: str = dataclasses.field(default="", metadata={"help": "a policy file (eval.policy format, e.g. models/sac_policy.npz) whose actor and observation normaliser start this run (ignored on --resume): fine-tuning a shipped policy, whose critic is not in the file; its nets and policy input must be those of these flags; '': fresh networks"})
+    actor_hold: int = dataclasses.field(default=0, metadata={"help": "gradient updates in which the actor and alpha stay as they are while the critic learns: with --init-policy, a fresh critic first learns the loaded actor's values (at a fixed --init-alpha) instead of pulling it at random; 0: none"})
     hidden: int = dataclasses.field(default=512, metadata={"help": "width of each hidden layer (paper: 512)"})
     layers: int = dataclasses.field(default=4, metadata={"help": "hidden layers of actor and critic (paper: 4)"})
     obs_frame: str = dataclasses.field(default="world", metadata={"help": "frame the policy and critic read the observation in (jaxstep.task.policy_input): 'world' (the paper) or 'body' (goal, CoM and feet relative to the CoM, goal clipped to --goal-horizon: every stair of a flight looks alike)"})
@@ -180,6 +182,27 @@ class TrainConfig:
             raise ValueError(f"--min-replay must be in [0, --replay-size], got {self.min_replay}")
         if self.resume and not (Path(self.out) / "checkpoints").is_dir():
             raise ValueError(f"--resume: no checkpoints in {self.out}")
+        if self.actor_hold < 0:
+            raise ValueError(f"--actor-hold must be >= 0 gradient updates, got {self.actor_hold}")
+        if self.init_policy and not self.resume:  # a resume restores the actor it had reached
+            self.check_init_policy()
+
+    def check_init_policy(self) -> dict:
+        """The header of `init_policy` if its actor fits these flags (observation layout, policy input, layer
+        widths); raises ValueError (a `PolicyFileError`) naming the first mismatch."""
+        from eval.policy import Policy, PolicyFileError, input_frame
+
+        pol = Policy.load(self.init_policy, expect_obs_layout=[list(x) for x in obs_layout(self.obs_footholds)])
+        frame, horizon, rise = input_frame(pol.header)
+        if (frame, horizon, rise) != (self.obs_frame, self.goal_horizon, self.goal_rise_cap):
+            raise PolicyFileError(f"--init-policy {self.init_policy} reads the observation in frame {frame!r}, goal "
+                                  f"horizon {horizon}, goal rise {rise}; these flags: {self.obs_frame!r}, "
+                                  f"{self.goal_horizon}, {self.goal_rise_cap}")
+        widths = [w.shape[1] for w in pol.weights[:-1]]
+        if widths != [self.hidden] * self.layers:
+            raise PolicyFileError(f"--init-policy {self.init_policy} has hidden layers {widths}, these flags "
+                                  f"{[self.hidden] * self.layers} (--hidden, --layers)")
+        return pol.header
 
 
     @property

@@ -1,5 +1,5 @@
 """Export of the trained actor, its observation normaliser and the action mapping to one .npz file
-(read by the NumPy-only `eval.policy.Policy`)."""
+(read by the NumPy-only `eval.policy.Policy`), and the way back: a policy file as the start of a run."""
 
 from __future__ import annotations
 
@@ -54,3 +54,33 @@ def export_policy(path: str | Path, normalizer_params, policy_params, train_cfg,
     np.savez(tmp, **arrays)
     tmp.replace(path)
     return path
+
+
+def load_actor(training_state, train_cfg):
+    """`training_state` (a fresh Brax SAC `TrainingState`) with the actor and observation normaliser of
+    `train_cfg.init_policy` (`export_policy`'s inverse). The normaliser counts the file's `env_steps`
+    (its training's; at least 1), so the statistics it was trained with move as slowly as they would have
+    in that run. Critic, targets, alpha and the optimiser states stay fresh (the file does not hold them)."""
+    from brax.training import types
+    import jax.numpy as jnp
+
+    header = train_cfg.check_init_policy()
+    with np.load(train_cfg.init_policy, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    params = training_state.policy_params["params"]
+    names = sorted(params, key=lambda n: int(n.split("_")[-1]))
+    loaded = {}
+    for i, name in enumerate(names):
+        kernel, bias = jnp.asarray(arrays[f"w{i}"]), jnp.asarray(arrays[f"b{i}"])
+        if kernel.shape != params[name]["kernel"].shape or bias.shape != params[name]["bias"].shape:
+            raise ValueError(f"--init-policy {train_cfg.init_policy}: layer {i} is {kernel.shape}, the actor's "
+                             f"{params[name]['kernel'].shape}")
+        loaded[name] = {"kernel": kernel, "bias": bias}
+    policy_params = {**training_state.policy_params, "params": loaded}
+    norm = training_state.normalizer_params
+    count = max(int(header.get("env_steps", 1)), 1)
+    std = jnp.asarray(arrays["obs_std"], norm.std.dtype)
+    norm = norm.replace(count=types.UInt64(hi=count >> 32, lo=count & 0xFFFFFFFF),
+                        mean=jnp.asarray(arrays["obs_mean"], norm.mean.dtype), std=std,
+                        summed_variance=std ** 2 * count)
+    return training_state.replace(policy_params=policy_params, normalizer_params=norm)  # Adam's state: zeros, fresh

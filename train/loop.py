@@ -161,6 +161,12 @@ def build(cfg: TrainConfig, base_env: StairClimbEnv | None = None, with_env: boo
         p_loss, policy_params, policy_state = actor_update(
             ts.policy_params, ts.normalizer_params, ts.q_params, alpha, transitions, k_actor,
             optimizer_state=ts.policy_optimizer_state)
+        if cfg.actor_hold:  # static: the first `actor_hold` updates keep actor and alpha (and their Adam states)
+            held = actor_held(ts.gradient_steps, cfg.actor_hold)
+            policy_params, policy_state, alpha_params, alpha_state = jax.tree.map(
+                lambda old, new: jnp.where(held, old, new),
+                (ts.policy_params, ts.policy_optimizer_state, ts.alpha_params, ts.alpha_optimizer_state),
+                (policy_params, policy_state, alpha_params, alpha_state))
         target = jax.tree.map(lambda x, y: x * (1 - cfg.tau) + y * cfg.tau, ts.target_q_params, q_params)
         ts = ts.replace(policy_optimizer_state=policy_state, policy_params=policy_params,
                         q_optimizer_state=q_state, q_params=q_params, target_q_params=target,
@@ -172,6 +178,11 @@ def build(cfg: TrainConfig, base_env: StairClimbEnv | None = None, with_env: boo
     return SacParts(cfg=cfg, env=env, networks=nets, make_policy=sac_networks.make_inference_fn(nets),
                     replay=replay, demo_replay=demo_replay, sgd_step=sgd_step, alpha_opt=alpha_opt,
                     policy_opt=policy_opt, q_opt=q_opt)
+
+
+def actor_held(gradient_steps: types.UInt64, hold: int) -> jax.Array:
+    """Whether an update at `gradient_steps` (updates so far) is one of the first `hold`: bool scalar."""
+    return (gradient_steps.hi == 0) & (gradient_steps.lo < hold)
 
 
 def init_state(parts: SacParts, seed: int, env_state=None) -> RunState:

@@ -156,9 +156,11 @@ def _train(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path, t0: flo
 
     from train import checkpoint as ckpt
     from train import loop
-    from train.export import export_policy
+    from train.export import export_policy, load_actor
 
     rs = loop.init_state(parts, cfg.seed, None if pool is None else jnp.asarray(pool.reset(), jnp.float32))
+    if cfg.init_policy and not cfg.resume:
+        rs = rs._replace(training=load_actor(rs.training, cfg))
     episodes: list[dict] = []
     wall0 = 0.0  # training wall time of the runs before this one (resume) [s]
     demo_transitions = 0  # scripted transitions put into the replay buffer before training
@@ -173,6 +175,8 @@ def _train(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path, t0: flo
         demo_transitions = int(meta.get("demo_transitions", 0))
         if cfg.demo_steps:
             print("--demo-steps: ignored on --resume (the restored run keeps its own buffer)", file=sys.stderr)
+        if cfg.init_policy:
+            print("--init-policy: ignored on --resume (the restored run keeps its own actor)", file=sys.stderr)
         if pool is not None:  # the CPU envs' simulator states are not saved: their episodes start afresh
             rs = rs._replace(env=jnp.asarray(pool.reset(), jnp.float32))
     elif cfg.demo_steps:
