@@ -116,11 +116,12 @@ def test_table4_rows_default_to_the_shipped_policy_beside_both_crawls(tmp_path):
     rows = json.loads(out.read_text())
     assert [(r["policy"], r["height"]) for r in rows] == [
         (name, h) for name in ("sac", "baseline", "edge-aware") for h in (0.07, 0.10, 0.13)]
-    assert all(set(r) == {"policy", "height", "pitch_gain", "max_pitch", "stand_height", "stand_drop", "episodes", "success_rate",
-                          "falls", "mean_steps"} for r in rows)
+    assert all(set(r) == {"policy", "height", "pitch_gain", "max_pitch", "stand_height", "stand_drop", "edge_nz", "episodes",
+                          "success_rate", "falls", "mean_steps"} for r in rows)
     shipped = load_policy("sac").step_cfg  # the crawls run on the policy's gait beside it, and say so
-    assert all((r["pitch_gain"], r["max_pitch"], r["stand_height"], r["stand_drop"])
-               == (shipped.pitch_gain, shipped.max_pitch, shipped.stand_height, shipped.stand_drop) for r in rows)
+    assert all((r["pitch_gain"], r["max_pitch"], r["stand_height"], r["stand_drop"], r["edge_nz"])
+               == (shipped.pitch_gain, shipped.max_pitch, shipped.stand_height, shipped.stand_drop, shipped.edge_nz)
+               for r in rows)
 
 
 def test_table4_names_a_policy_file_by_its_stem(tmp_path):

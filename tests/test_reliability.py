@@ -97,7 +97,8 @@ def test_eval_run_writes_valid_json_for_short_episodes(tmp_path):
     assert {"episodes", "success_rate", "falls", "mean_steps", "records"} <= set(data)
     assert data["episodes"] == len(data["records"]) == 3
     assert [r["seed"] for r in data["records"]] == [5, 6, 7]
-    assert data["gait"] == {"pitch_gain": 0.0, "max_pitch": 0.35, "stand_height": 0.27, "stand_drop": 0.0}  # the default stable step
+    assert data["gait"] == {"pitch_gain": 0.0, "max_pitch": 0.35, "stand_height": 0.27, "stand_drop": 0.0,
+                            "edge_nz": 0.0}  # the default stable step
 
 
 def test_cpu_evaluation_is_deterministic():
