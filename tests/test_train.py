@@ -89,6 +89,8 @@ def test_tiny_training_run_writes_everything_and_resumes(tmp_path):
     kept = sorted((run / "policies").glob("policy_*.npz"))  # every checkpoint's policy (--checkpoint-every 8)
     assert [p.name for p in kept] == [f"policy_{s:010d}.npz" for s in (8, 16, 24, 32)]
     assert [Policy.load(p).header["env_steps"] for p in kept] == [8, 16, 24, 32]
+    alphas = [Policy.load(p).header["alpha"] for p in kept]  # the entropy temperature it was trained at
+    assert all(a > 0 for a in alphas) and alphas[-1] != alphas[0]
 
 
 @pytest.fixture(scope="module")

@@ -199,7 +199,8 @@ def _train(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path, t0: flo
         ckpt.save(mngr, step, rs, meta, with_buffer)
         ckpt.dump_json(out / "episodes.json", episodes)
         export_policy(out / "policy.npz", rs.training.normalizer_params, rs.training.policy_params, cfg, cfg.seed,
-                      cfg.step, extra={"env_steps": step, "complete": complete})
+                      cfg.step, extra={"env_steps": step, "complete": complete,
+                                       "alpha": float(jnp.exp(rs.training.alpha_params))})  # for --init-alpha of a fine-tune
         (out / "policies").mkdir(exist_ok=True)
         shutil.copyfile(out / "policy.npz", out / "policies" / f"policy_{step:010d}.npz")
         plot_curves(episodes, out)
