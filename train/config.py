@@ -187,9 +187,9 @@ class TrainConfig:
         if self.init_policy and not self.resume:  # a resume restores the actor it had reached
             self.check_init_policy()
 
-    def check_init_policy(self) -> dict:
-        """The header of `init_policy` if its actor fits these flags (observation layout, policy input, layer
-        widths); raises ValueError (a `PolicyFileError`) naming the first mismatch."""
+    def check_init_policy(self):
+        """`init_policy` loaded (an `eval.policy.Policy`) if its actor fits these flags (observation layout,
+        policy input, layer widths); raises ValueError (a `PolicyFileError`) naming the first mismatch."""
         from eval.policy import Policy, PolicyFileError, input_frame
 
         pol = Policy.load(self.init_policy, expect_obs_layout=[list(x) for x in obs_layout(self.obs_footholds)])
@@ -202,7 +202,7 @@ class TrainConfig:
         if widths != [self.hidden] * self.layers:
             raise PolicyFileError(f"--init-policy {self.init_policy} has hidden layers {widths}, these flags "
                                   f"{[self.hidden] * self.layers} (--hidden, --layers)")
-        return pol.header
+        return pol
 
 
     @property

@@ -17,10 +17,14 @@ from eval.policy import FORMAT, GAIT_FIELDS, VERSION
 from jaxstep import gait, task
 
 
+def _layer_names(policy_params) -> list[str]:
+    """The actor's Dense layers in order (flax names them hidden_0, hidden_1, ...)."""
+    return sorted(policy_params["params"], key=lambda n: int(n.split("_")[-1]))
+
+
 def _layers(policy_params) -> list[tuple[np.ndarray, np.ndarray]]:
     params = policy_params["params"]
-    names = sorted(params, key=lambda n: int(n.split("_")[-1]))
-    return [(np.asarray(params[n]["kernel"]), np.asarray(params[n]["bias"])) for n in names]
+    return [(np.asarray(params[n]["kernel"]), np.asarray(params[n]["bias"])) for n in _layer_names(policy_params)]
 
 
 def export_policy(path: str | Path, normalizer_params, policy_params, train_cfg, seed: int,
@@ -64,23 +68,14 @@ def load_actor(training_state, train_cfg):
     from brax.training import types
     import jax.numpy as jnp
 
-    header = train_cfg.check_init_policy()
-    with np.load(train_cfg.init_policy, allow_pickle=False) as z:
-        arrays = {k: z[k] for k in z.files}
-    params = training_state.policy_params["params"]
-    names = sorted(params, key=lambda n: int(n.split("_")[-1]))
-    loaded = {}
-    for i, name in enumerate(names):
-        kernel, bias = jnp.asarray(arrays[f"w{i}"]), jnp.asarray(arrays[f"b{i}"])
-        if kernel.shape != params[name]["kernel"].shape or bias.shape != params[name]["bias"].shape:
-            raise ValueError(f"--init-policy {train_cfg.init_policy}: layer {i} is {kernel.shape}, the actor's "
-                             f"{params[name]['kernel'].shape}")
-        loaded[name] = {"kernel": kernel, "bias": bias}
+    pol = train_cfg.check_init_policy()  # layout, policy input and layer widths fit the actor being built
+    dtype = training_state.normalizer_params.mean.dtype
+    loaded = {name: {"kernel": jnp.asarray(w, dtype), "bias": jnp.asarray(b, dtype)}
+              for name, w, b in zip(_layer_names(training_state.policy_params), pol.weights, pol.biases)}
     policy_params = {**training_state.policy_params, "params": loaded}
-    norm = training_state.normalizer_params
-    count = max(int(header.get("env_steps", 1)), 1)
-    std = jnp.asarray(arrays["obs_std"], norm.std.dtype)
-    norm = norm.replace(count=types.UInt64(hi=count >> 32, lo=count & 0xFFFFFFFF),
-                        mean=jnp.asarray(arrays["obs_mean"], norm.mean.dtype), std=std,
-                        summed_variance=std ** 2 * count)
+    count = max(int(pol.header.get("env_steps", 1)), 1)
+    std = jnp.asarray(pol.obs_std, dtype)
+    norm = training_state.normalizer_params.replace(
+        count=types.UInt64(hi=count >> 32, lo=count & 0xFFFFFFFF), mean=jnp.asarray(pol.obs_mean, dtype), std=std,
+        summed_variance=std ** 2 * count)
     return training_state.replace(policy_params=policy_params, normalizer_params=norm)  # Adam's state: zeros, fresh
