@@ -286,19 +286,95 @@ def test_a_policy_file_starts_a_run_whose_actor_and_alpha_are_held_for_actor_hol
                              extras={"state_extras": {"truncation": jax.numpy.zeros(8)}, "policy_extras": {}})
     step = jax.jit(parts.sgd_step)
     carry = (ts, jax.random.PRNGKey(1))
-    kernels, alphas = [], []
+    kernels, alphas, counts = [], [], []
     for _ in range(4):
         carry, _ = step(carry, batch)
         kernels.append(np.asarray(carry[0].policy_params["params"]["hidden_0"]["kernel"]))
         alphas.append(float(carry[0].alpha_params))
+        counts.append(int(carry[0].policy_optimizer_state[0].count))
     for k in kernels[:3]:
         np.testing.assert_array_equal(k, file.weights[0])
+    assert counts == [1, 2, 3, 4]  # the actor's Adam moments learn through the hold: no cold start at release
+    assert np.abs(np.asarray(carry[0].policy_optimizer_state[0].nu["params"]["hidden_0"]["kernel"])).max() > 0
     assert not np.allclose(kernels[3], file.weights[0])  # the fourth update trains it
     assert alphas[:3] == [float(ts.alpha_params)] * 3 and alphas[3] != alphas[2]  # alpha: held alike
     assert not all(np.allclose(a, b) for a, b in zip(jax.tree.leaves(carry[0].q_params), jax.tree.leaves(ts.q_params)))
     free = loop.build(dataclasses.replace(cfg, actor_hold=0), with_env=False)
     moved = jax.jit(free.sgd_step)((ts, jax.random.PRNGKey(1)), batch)[0][0]
     assert not np.allclose(np.asarray(moved.policy_params["params"]["hidden_0"]["kernel"]), file.weights[0])
+
+
+def test_the_actor_learns_at_its_own_rate():
+    """--actor-learning-rate sets the actor's Adam rate apart from the critic's: Adam's first step moves each
+    weight by at most the rate."""
+    from brax.training import types
+
+    from train import loop
+
+    obs = jax.numpy.asarray(np.random.default_rng(2).normal(size=(16, task.OBS_SIZE)), jax.numpy.float32)
+    rng = np.random.default_rng(3)
+    batch = types.Transition(observation=obs[:8], action=jax.numpy.asarray(rng.uniform(-1, 1, (8, 4)), jax.numpy.float32),
+                             reward=jax.numpy.asarray(rng.normal(size=8), jax.numpy.float32),
+                             discount=jax.numpy.ones(8), next_observation=obs[8:],
+                             extras={"state_extras": {"truncation": jax.numpy.zeros(8)}, "policy_extras": {}})
+    moved = {}
+    for actor_lr in (0.0, 1e-6):
+        cfg = TrainConfig(num_envs=4, hidden=16, layers=2, batch_size=8, grad_updates_per_step=1, learning_rate=1e-3,
+                          actor_learning_rate=actor_lr)
+        parts = loop.build(cfg, with_env=False)
+        ts = loop.init_state(parts, seed=0, env_state=np.zeros((4, task.OBS_SIZE), np.float32)).training
+        after = jax.jit(parts.sgd_step)((ts, jax.random.PRNGKey(1)), batch)[0][0]
+        moved[actor_lr] = [np.abs(np.asarray(a) - np.asarray(b)).max() for a, b in
+                           ((after.policy_params["params"]["hidden_0"]["kernel"], ts.policy_params["params"]["hidden_0"]["kernel"]),
+                            (after.q_params["params"]["MLP_0"]["hidden_0"]["kernel"], ts.q_params["params"]["MLP_0"]["hidden_0"]["kernel"]))]
+    assert 1e-4 < moved[0.0][0] <= 1.05e-3  # 0: the critic's rate (float32 rounding aside)
+    assert 0 < moved[1e-6][0] <= 1.05e-6
+    assert moved[1e-6][1] == pytest.approx(moved[0.0][1])  # the critic's rate is unchanged
+    with pytest.raises(ValueError, match="actor-learning-rate"):
+        TrainConfig(actor_learning_rate=-1e-4).validate()
+
+
+def test_the_bc_term_keeps_a_fine_tuned_actor_near_the_loaded_one(tmp_path):
+    """--bc-weight adds the squared distance of the actor's mean action from the --init-policy's to the actor
+    loss: zero at the start, and with a large weight the actor strays less than without; --bc-decay takes it
+    to zero after the hold."""
+    import dataclasses
+
+    from brax.training import types
+
+    from train import loop
+    from train.export import load_actor
+
+    path = _tiny_policy_file(tmp_path)
+    base = TrainConfig(num_envs=4, hidden=16, layers=2, batch_size=8, grad_updates_per_step=1, init_policy=str(path),
+                       learning_rate=3e-3)
+    rng = np.random.default_rng(4)
+    gaps = {}
+    for weight in (0.0, 100.0):
+        cfg = dataclasses.replace(base, bc_weight=weight)
+        parts = loop.build(cfg, with_env=False)
+        ts = load_actor(loop.init_state(parts, seed=0, env_state=np.zeros((4, task.OBS_SIZE), np.float32)).training, cfg)
+        anchor = loop.anchor_actor(dataclasses.replace(cfg, bc_weight=1.0), parts.networks)
+        step = jax.jit(parts.sgd_step)
+        carry = (ts, jax.random.PRNGKey(1))
+        for i in range(30):
+            obs = jax.numpy.asarray(rng.normal(size=(16, task.OBS_SIZE)), jax.numpy.float32)
+            batch = types.Transition(observation=obs[:8], action=jax.numpy.asarray(rng.uniform(-1, 1, (8, 4)), jax.numpy.float32),
+                                     reward=jax.numpy.asarray(rng.normal(size=8), jax.numpy.float32),
+                                     discount=jax.numpy.ones(8), next_observation=obs[8:],
+                                     extras={"state_extras": {"truncation": jax.numpy.zeros(8)}, "policy_extras": {}})
+            carry, metrics = step(carry, batch)
+            if i == 0 and weight:
+                assert float(metrics["bc_gap"]) < 1e-10  # the loaded actor is the anchor
+        mode = parts.networks.parametric_action_distribution.mode
+        probe = jax.numpy.asarray(rng.normal(size=(256, task.OBS_SIZE)), jax.numpy.float32)
+        own = mode(parts.networks.policy_network.apply(carry[0].normalizer_params, carry[0].policy_params, probe))
+        ref = mode(parts.networks.policy_network.apply(*anchor, probe))
+        gaps[weight] = float(np.mean(np.sum(np.square(np.asarray(own - ref)), -1)))
+    assert gaps[0.0] > 0 and gaps[100.0] < 0.5 * gaps[0.0]
+    decaying = dataclasses.replace(base, bc_weight=2.0, bc_decay=100, actor_hold=50)
+    at = [float(loop.bc_weight(decaying, types.UInt64(hi=0, lo=n))) for n in (0, 50, 100, 150, 400)]
+    assert at == pytest.approx([2.0, 2.0, 1.0, 0.0, 0.0])
 
 
 def test_an_init_policy_that_does_not_fit_the_flags_exits_2_with_one_line(tmp_path, capsys):
@@ -308,9 +384,11 @@ def test_an_init_policy_that_does_not_fit_the_flags_exits_2_with_one_line(tmp_pa
                          (["--hidden", "16", "--layers", "3"], "hidden layers"),
                          (["--hidden", "16", "--layers", "2", "--obs-frame", "body"], "frame"),
                          (["--hidden", "16", "--layers", "2", "--obs-footholds"], "observation layout"),
-                         (["--hidden", "16", "--layers", "2", "--actor-hold", "-1"], "actor-hold")):
+                         (["--hidden", "16", "--layers", "2", "--actor-hold", "-1"], "actor-hold"),
+                         (["--hidden", "16", "--layers", "2", "--bc-weight", "-1"], "bc-weight")):
         expect_one_line_exit_2([*base, *extra], words, capsys)
     expect_one_line_exit_2(["--init-policy", str(tmp_path / "none.npz")], "not found", capsys)
+    expect_one_line_exit_2(["--bc-weight", "1", "--out", str(tmp_path / "run")], "needs --init-policy", capsys)
     parse_args([*base, "--hidden", "16", "--layers", "2"])  # fits
 
 

@@ -49,6 +49,8 @@ class TrainConfig:
     resume: bool = dataclasses.field(default=False, metadata={"help": "continue from the latest checkpoint in --out"})
     init_policy: str = dataclasses.field(default="", metadata={"help": "a policy file (eval.policy format, e.g. models/sac_policy.npz) whose actor and observation normaliser start this run (ignored on --resume): fine-tuning a shipped policy, whose critic is not in the file; its nets and policy input must be those of these flags; '': fresh networks"})
     actor_hold: int = dataclasses.field(default=0, metadata={"help": "gradient updates in which the actor and alpha stay as they are while the critic learns: with --init-policy, a fresh critic first learns the loaded actor's values (at a fixed --init-alpha) instead of pulling it at random; 0: none"})
+    bc_weight: float = dataclasses.field(default=0.0, metadata={"help": "weight of a behaviour-cloning term in the actor's loss: the squared distance of its mean action from --init-policy's (TD3+BC), an anchor while a fresh critic is young; needs --init-policy; 0: off"})
+    bc_decay: int = dataclasses.field(default=0, metadata={"help": "gradient updates after the --actor-hold over which --bc-weight falls linearly to 0; 0: it stays"})
     hidden: int = dataclasses.field(default=512, metadata={"help": "width of each hidden layer (paper: 512)"})
     layers: int = dataclasses.field(default=4, metadata={"help": "hidden layers of actor and critic (paper: 4)"})
     obs_frame: str = dataclasses.field(default="world", metadata={"help": "frame the policy and critic read the observation in (jaxstep.task.policy_input): 'world' (the paper) or 'body' (goal, CoM and feet relative to the CoM, goal clipped to --goal-horizon: every stair of a flight looks alike)"})
@@ -60,7 +62,8 @@ class TrainConfig:
     stand_height: float = dataclasses.field(default=StableStepConfig().stand_height, metadata={"help": "trunk height the stable step holds over the feet's mean height [m] (the shipped policy: 0.27); lower leaves the rear legs more reach on a flight (the edge-aware crawl climbs 15 cm flights at 0.23, docs/RESULTS.md), but a policy trained at one height falls at another"})
     stand_drop: float = dataclasses.field(default=StableStepConfig().stand_drop, metadata={"help": f"the stable step lowers the trunk by this share of the front feet's rise over the rear feet, down to {MIN_STAND_HEIGHT} m (jaxstep.gait.stand_z; 0: --stand-height always); on a flight it gives the rear legs the reach a lower trunk gives, and keeps the nominal height on flat ground"})
     edge_nz: float = dataclasses.field(default=StableStepConfig().edge_nz, metadata={"help": "a swing foot whose touchdown contact normal has a z under this stands on a stair's nose: the stable step lifts it and sets it down again edge_shift further on (jaxstep.gait.replace_target; 0: off); blind, it reads the foot's force direction"})
-    learning_rate: float = dataclasses.field(default=3e-4, metadata={"help": "Adam learning rate of actor and critic"})
+    learning_rate: float = dataclasses.field(default=3e-4, metadata={"help": "Adam learning rate of the critic, and of the actor unless --actor-learning-rate is set"})
+    actor_learning_rate: float = dataclasses.field(default=0.0, metadata={"help": "Adam learning rate of the actor; 0: --learning-rate. Fine-tuning a loaded actor (--init-policy) against a young critic wants it far lower (offline-to-online RL)"})
     discounting: float = dataclasses.field(default=0.97, metadata={"help": "discount factor"})
     batch_size: int = dataclasses.field(default=512, metadata={"help": "transitions per gradient update"})
     grad_updates_per_step: int = dataclasses.field(default=32, metadata={"help": "gradient updates per batched env step (num_envs transitions)"})
@@ -91,6 +94,11 @@ class TrainConfig:
         return None if self.goal_rise >= self.goal_horizon else self.goal_rise
 
     @property
+    def actor_lr(self) -> float:
+        """The actor's Adam learning rate (`actor_learning_rate`, or `learning_rate` where that is 0)."""
+        return self.actor_learning_rate or self.learning_rate
+
+    @property
     def step(self) -> StableStepConfig:
         """The stable step these flags set (its `GAIT_LIMITS` settings: trunk pitch and height; the rest as
         `StableStepConfig`)."""
@@ -104,8 +112,8 @@ class TrainConfig:
             if getattr(self, name) <= 0:
                 raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {getattr(self, name)}")
         for name in ("height_min", "height_max", "focus_share", "focus_height_min", "focus_height_max", "focus_tread_min",
-                     "focus_tread_max", "learning_rate", "discounting", "tau", "max_minutes", "max_buffer_mb",
-                     "init_alpha", "demo_ratio", "r_fall", "checkpoint_minutes"):
+                     "focus_tread_max", "learning_rate", "actor_learning_rate", "discounting", "tau", "max_minutes", "max_buffer_mb",
+                     "init_alpha", "bc_weight", "demo_ratio", "r_fall", "checkpoint_minutes"):
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"--{name.replace('_', '-')} must be a finite number")
         if self.obs_frame not in POLICY_FRAMES:
@@ -182,6 +190,12 @@ class TrainConfig:
             raise ValueError(f"--min-replay must be in [0, --replay-size], got {self.min_replay}")
         if self.resume and not (Path(self.out) / "checkpoints").is_dir():
             raise ValueError(f"--resume: no checkpoints in {self.out}")
+        if self.actor_learning_rate < 0:
+            raise ValueError(f"--actor-learning-rate must be >= 0 (0: --learning-rate), got {self.actor_learning_rate}")
+        if self.bc_weight < 0 or self.bc_decay < 0:
+            raise ValueError(f"--bc-weight and --bc-decay must be >= 0, got {self.bc_weight} and {self.bc_decay}")
+        if self.bc_weight > 0 and not self.init_policy:
+            raise ValueError("--bc-weight needs --init-policy: the policy whose actions the actor is held near")
         if self.actor_hold < 0:
             raise ValueError(f"--actor-hold must be >= 0 gradient updates, got {self.actor_hold}")
         if self.init_policy and not self.resume:  # a resume restores the actor it had reached

@@ -60,22 +60,29 @@ def export_policy(path: str | Path, normalizer_params, policy_params, train_cfg,
     return path
 
 
-def load_actor(training_state, train_cfg):
-    """`training_state` (a fresh Brax SAC `TrainingState`) with the actor and observation normaliser of
-    `train_cfg.init_policy` (`export_policy`'s inverse). The normaliser counts the file's `env_steps`
-    (its training's; at least 1), so the statistics it was trained with move as slowly as they would have
-    in that run. Critic, targets, alpha and the optimiser states stay fresh (the file does not hold them)."""
+def actor_from_file(policy_params, normalizer_params, train_cfg):
+    """(policy_params, normalizer_params) shaped as the given ones (a fresh actor's and normaliser's) with the
+    actor and observation normaliser of `train_cfg.init_policy` (`export_policy`'s inverse). The normaliser
+    counts the file's `env_steps` (its training's; at least 1), so the statistics it was trained with move as
+    slowly as they would have in that run."""
     from brax.training import types
     import jax.numpy as jnp
 
     pol = train_cfg.check_init_policy()  # layout, policy input and layer widths fit the actor being built
-    dtype = training_state.normalizer_params.mean.dtype
+    dtype = normalizer_params.mean.dtype
     loaded = {name: {"kernel": jnp.asarray(w, dtype), "bias": jnp.asarray(b, dtype)}
-              for name, w, b in zip(_layer_names(training_state.policy_params), pol.weights, pol.biases)}
-    policy_params = {**training_state.policy_params, "params": loaded}
+              for name, w, b in zip(_layer_names(policy_params), pol.weights, pol.biases)}
     count = max(int(pol.header.get("env_steps", 1)), 1)
     std = jnp.asarray(pol.obs_std, dtype)
-    norm = training_state.normalizer_params.replace(
+    norm = normalizer_params.replace(
         count=types.UInt64(hi=count >> 32, lo=count & 0xFFFFFFFF), mean=jnp.asarray(pol.obs_mean, dtype), std=std,
         summed_variance=std ** 2 * count)
+    return {**policy_params, "params": loaded}, norm
+
+
+def load_actor(training_state, train_cfg):
+    """`training_state` (a fresh Brax SAC `TrainingState`) with the actor and observation normaliser of
+    `train_cfg.init_policy` (`actor_from_file`). Critic, targets, alpha and the optimiser states stay fresh
+    (the file does not hold them)."""
+    policy_params, norm = actor_from_file(training_state.policy_params, training_state.normalizer_params, train_cfg)
     return training_state.replace(policy_params=policy_params, normalizer_params=norm)  # Adam's state: zeros, fresh

@@ -127,7 +127,7 @@ def build(cfg: TrainConfig, base_env: StairClimbEnv | None = None, with_env: boo
     obs_size = task.obs_size(cfg.obs_footholds)
     nets = make_networks(cfg, obs_size, task.ACTION_SIZE)
     alpha_opt = optax.adam(learning_rate=3e-4)  # as sac.train
-    policy_opt = optax.adam(learning_rate=cfg.learning_rate)
+    policy_opt = optax.adam(learning_rate=cfg.actor_lr)
     q_opt = optax.adam(learning_rate=cfg.learning_rate)
     dummy_obs = jnp.zeros((obs_size,))
     dummy = types.Transition(observation=dummy_obs, action=jnp.zeros((task.ACTION_SIZE,)), reward=0.0,
@@ -146,7 +146,9 @@ def build(cfg: TrainConfig, base_env: StairClimbEnv | None = None, with_env: boo
         action_size=task.ACTION_SIZE)
     alpha_update = gradients.gradient_update_fn(alpha_loss, alpha_opt, pmap_axis_name=None)
     critic_update = gradients.gradient_update_fn(critic_loss, q_opt, pmap_axis_name=None)
-    actor_update = gradients.gradient_update_fn(actor_loss, policy_opt, pmap_axis_name=None)
+    anchor = anchor_actor(cfg, nets) if cfg.bc_weight > 0 else None
+    actor_update = gradients.gradient_update_fn(anchored_actor_loss(actor_loss, nets, anchor), policy_opt,
+                                                pmap_axis_name=None, has_aux=True)
 
     def sgd_step(carry, transitions):
         ts, key = carry
@@ -158,26 +160,64 @@ def build(cfg: TrainConfig, base_env: StairClimbEnv | None = None, with_env: boo
         c_loss, q_params, q_state = critic_update(
             ts.q_params, ts.policy_params, ts.normalizer_params, ts.target_q_params, alpha, transitions,
             k_critic, optimizer_state=ts.q_optimizer_state)
-        p_loss, policy_params, policy_state = actor_update(
+        (p_loss, bc_gap), policy_params, policy_state = actor_update(
             ts.policy_params, ts.normalizer_params, ts.q_params, alpha, transitions, k_actor,
-            optimizer_state=ts.policy_optimizer_state)
-        if cfg.actor_hold:  # static: the first `actor_hold` updates keep actor and alpha (and their Adam states)
+            bc_weight(cfg, ts.gradient_steps), optimizer_state=ts.policy_optimizer_state)
+        if cfg.actor_hold:  # static: the first `actor_hold` updates keep the actor and alpha
+            # The actor's Adam moments go on learning its gradients' scale, so that its first free updates are
+            # not Adam's cold start (steps of the full rate along the gradient's sign) against a young critic.
             held = actor_held(ts.gradient_steps, cfg.actor_hold)
-            policy_params, policy_state, alpha_params, alpha_state = jax.tree.map(
+            policy_params, alpha_params, alpha_state = jax.tree.map(
                 lambda old, new: jnp.where(held, old, new),
-                (ts.policy_params, ts.policy_optimizer_state, ts.alpha_params, ts.alpha_optimizer_state),
-                (policy_params, policy_state, alpha_params, alpha_state))
+                (ts.policy_params, ts.alpha_params, ts.alpha_optimizer_state), (policy_params, alpha_params, alpha_state))
         target = jax.tree.map(lambda x, y: x * (1 - cfg.tau) + y * cfg.tau, ts.target_q_params, q_params)
         ts = ts.replace(policy_optimizer_state=policy_state, policy_params=policy_params,
                         q_optimizer_state=q_state, q_params=q_params, target_q_params=target,
                         gradient_steps=ts.gradient_steps + 1, alpha_optimizer_state=alpha_state,
                         alpha_params=alpha_params)
-        metrics = {"critic_loss": c_loss, "actor_loss": p_loss, "alpha_loss": a_loss, "alpha": jnp.exp(alpha_params)}
+        metrics = {"critic_loss": c_loss, "actor_loss": p_loss, "alpha_loss": a_loss, "alpha": jnp.exp(alpha_params),
+                   "bc_gap": bc_gap}
         return (ts, key), metrics
 
     return SacParts(cfg=cfg, env=env, networks=nets, make_policy=sac_networks.make_inference_fn(nets),
                     replay=replay, demo_replay=demo_replay, sgd_step=sgd_step, alpha_opt=alpha_opt,
                     policy_opt=policy_opt, q_opt=q_opt)
+
+
+def anchor_actor(cfg: TrainConfig, nets: sac_networks.SACNetworks):
+    """(normalizer_params, policy_params) of `cfg.init_policy`'s actor, the anchor of `anchored_actor_loss`."""
+    from train.export import actor_from_file
+
+    template = running_statistics.init_state(specs.Array((task.obs_size(cfg.obs_footholds),), jnp.dtype("float32")))
+    policy_params, norm = actor_from_file(nets.policy_network.init(jax.random.PRNGKey(0)), template, cfg)
+    return norm, policy_params
+
+
+def anchored_actor_loss(actor_loss, nets: sac_networks.SACNetworks, anchor):
+    """Brax's SAC actor loss plus `weight` x the mean squared distance (summed over the action's components) of
+    the actor's mean action from the anchor actor's on the batch's observations (TD3+BC's behaviour cloning,
+    towards a loaded policy): fn(..., key, weight) -> (loss, distance). `anchor`: (normalizer_params,
+    policy_params), or None (the loss is Brax's, the distance 0)."""
+
+    def loss(policy_params, normalizer_params, q_params, alpha, transitions, key, weight):
+        sac = actor_loss(policy_params, normalizer_params, q_params, alpha, transitions, key)
+        if anchor is None:
+            return sac, jnp.zeros(())
+        mode = nets.parametric_action_distribution.mode
+        own = mode(nets.policy_network.apply(normalizer_params, policy_params, transitions.observation))
+        ref = mode(nets.policy_network.apply(*anchor, transitions.observation))
+        gap = jnp.mean(jnp.sum(jnp.square(own - ref), axis=-1))
+        return sac + weight * gap, gap
+
+    return loss
+
+
+def bc_weight(cfg: TrainConfig, gradient_steps: types.UInt64) -> jax.Array:
+    """`cfg.bc_weight`, falling linearly to 0 over the `cfg.bc_decay` updates after the actor hold (0: it stays)."""
+    if not cfg.bc_decay:
+        return jnp.float32(cfg.bc_weight)
+    free = gradient_steps.lo.astype(jnp.float32) + 2.0 ** 32 * gradient_steps.hi.astype(jnp.float32) - cfg.actor_hold
+    return cfg.bc_weight * jnp.clip(1.0 - free / cfg.bc_decay, 0.0, 1.0)
 
 
 def actor_held(gradient_steps: types.UInt64, hold: int) -> jax.Array:
@@ -286,7 +326,7 @@ def learn(parts: SacParts, rs: RunState, key):
         ts, buffer, demo = args
         zero = jnp.zeros(())
         return ts, buffer, demo, {"critic_loss": zero, "actor_loss": zero, "alpha_loss": zero,
-                                  "alpha": jnp.exp(ts.alpha_params)}
+                                  "alpha": jnp.exp(ts.alpha_params), "bc_gap": zero}
 
     ts, buffer, demo, sgd_metrics = jax.lax.cond(ready, go, wait, (rs.training, rs.buffer, rs.demo))
     return rs._replace(training=ts, buffer=buffer, demo=demo), sgd_metrics, ready
