@@ -18,7 +18,8 @@ COURSE_ARGS := --flight-min 1 --flight-max 4 --tread-min 0.25 --tread-max 0.35 -
 GPU_TRAIN_ARGS := $(COURSE_ARGS) --goal-horizon 3 --stair-bonus rate --stand-drop 0.3 --num-envs 1024 --batch-size 512 --grad-updates-per-step 256 --min-replay 16384 --steps-per-chunk 4 --demo-steps 64 --checkpoint-minutes 2 --checkpoint-every 1000000 --num-timesteps 20000000 --max-minutes 12
 CPU_TRAIN_ARGS := $(COURSE_ARGS) --backend cpu --num-envs 32 --batch-size 256 --grad-updates-per-step 8 --min-replay 1024 --steps-per-chunk 4 --demo-steps 128 --num-timesteps 260000
 TRAIN_ARGS ?= $(if $(HAVE_GPU),$(GPU_TRAIN_ARGS),$(CPU_TRAIN_ARGS))
-PYTEST_ARGS ?=
+# two pytest-xdist workers (CI has 2 cores), each test file in one worker so that its module fixtures build once
+PYTEST_ARGS ?= -n 2 --dist loadfile
 
 .PHONY: train test install clean picture
 
