@@ -256,10 +256,18 @@ def _tiny_policy_file(tmp_path, env_steps=5000, **cfg_fields):
     return export_policy(tmp_path / "init.npz", norm, params, cfg, seed=0, extra={"env_steps": env_steps})
 
 
+def _random_transitions(obs, rng):
+    """A Brax SAC batch of 8 transitions: observations obs[:8] -> obs[8:16], random actions and rewards."""
+    from brax.training import types
+
+    return types.Transition(observation=obs[:8], action=jax.numpy.asarray(rng.uniform(-1, 1, (8, 4)), jax.numpy.float32),
+                            reward=jax.numpy.asarray(rng.normal(size=8), jax.numpy.float32),
+                            discount=jax.numpy.ones(8), next_observation=obs[8:16],
+                            extras={"state_extras": {"truncation": jax.numpy.zeros(8)}, "policy_extras": {}})
+
+
 def test_a_policy_file_starts_a_run_whose_actor_and_alpha_are_held_for_actor_hold_updates(tmp_path):
     import dataclasses
-
-    from brax.training import types
 
     from train import loop
     from train.export import load_actor
@@ -280,10 +288,7 @@ def test_a_policy_file_starts_a_run_whose_actor_and_alpha_are_held_for_actor_hol
     np.testing.assert_allclose(file.act(np.asarray(obs)), np.asarray(act_jax), atol=1e-5)  # the same actor
     # a batch of random transitions; the first 3 updates move the critic and keep the actor
     rng = np.random.default_rng(3)
-    batch = types.Transition(observation=obs[:8], action=jax.numpy.asarray(rng.uniform(-1, 1, (8, 4)), jax.numpy.float32),
-                             reward=jax.numpy.asarray(rng.normal(size=8), jax.numpy.float32),
-                             discount=jax.numpy.ones(8), next_observation=obs[8:16],
-                             extras={"state_extras": {"truncation": jax.numpy.zeros(8)}, "policy_extras": {}})
+    batch = _random_transitions(obs, rng)
     step = jax.jit(parts.sgd_step)
     carry = (ts, jax.random.PRNGKey(1))
     kernels, alphas, counts = [], [], []
@@ -307,16 +312,11 @@ def test_a_policy_file_starts_a_run_whose_actor_and_alpha_are_held_for_actor_hol
 def test_the_actor_learns_at_its_own_rate():
     """--actor-learning-rate sets the actor's Adam rate apart from the critic's: Adam's first step moves each
     weight by at most the rate."""
-    from brax.training import types
-
     from train import loop
 
     obs = jax.numpy.asarray(np.random.default_rng(2).normal(size=(16, task.OBS_SIZE)), jax.numpy.float32)
     rng = np.random.default_rng(3)
-    batch = types.Transition(observation=obs[:8], action=jax.numpy.asarray(rng.uniform(-1, 1, (8, 4)), jax.numpy.float32),
-                             reward=jax.numpy.asarray(rng.normal(size=8), jax.numpy.float32),
-                             discount=jax.numpy.ones(8), next_observation=obs[8:],
-                             extras={"state_extras": {"truncation": jax.numpy.zeros(8)}, "policy_extras": {}})
+    batch = _random_transitions(obs, rng)
     moved = {}
     for actor_lr in (0.0, 1e-6):
         cfg = TrainConfig(num_envs=4, hidden=16, layers=2, batch_size=8, grad_updates_per_step=1, learning_rate=1e-3,
@@ -359,10 +359,7 @@ def test_the_bc_term_keeps_a_fine_tuned_actor_near_the_loaded_one(tmp_path):
         carry = (ts, jax.random.PRNGKey(1))
         for i in range(30):
             obs = jax.numpy.asarray(rng.normal(size=(16, task.OBS_SIZE)), jax.numpy.float32)
-            batch = types.Transition(observation=obs[:8], action=jax.numpy.asarray(rng.uniform(-1, 1, (8, 4)), jax.numpy.float32),
-                                     reward=jax.numpy.asarray(rng.normal(size=8), jax.numpy.float32),
-                                     discount=jax.numpy.ones(8), next_observation=obs[8:],
-                                     extras={"state_extras": {"truncation": jax.numpy.zeros(8)}, "policy_extras": {}})
+            batch = _random_transitions(obs, rng)
             carry, metrics = step(carry, batch)
             if i == 0 and weight:
                 assert float(metrics["bc_gap"]) < 1e-10  # the loaded actor is the anchor
