@@ -47,7 +47,7 @@ class TrainConfig:
     seed: int = dataclasses.field(default=0, metadata={"help": "random seed"})
     out: str = dataclasses.field(default="runs/sac", metadata={"help": "run directory (checkpoints, events, policy, plots)"})
     resume: bool = dataclasses.field(default=False, metadata={"help": "continue from the latest checkpoint in --out"})
-    init_policy: str = dataclasses.field(default="", metadata={"help": "a policy file (eval.policy format, e.g. models/sac_policy.npz) whose actor and observation normaliser start this run (ignored on --resume): fine-tuning a shipped policy, whose critic is not in the file; its nets and policy input must be those of these flags; '': fresh networks"})
+    init_policy: str = dataclasses.field(default="", metadata={"help": "a policy file (eval.policy format, e.g. models/sac_policy.npz) whose actor and observation normaliser start this run (on --resume only the --bc-weight anchor reads it): fine-tuning a shipped policy, whose critic is not in the file; its nets and policy input must be those of these flags; '': fresh networks"})
     actor_hold: int = dataclasses.field(default=0, metadata={"help": "gradient updates in which the actor and alpha stay as they are while the critic learns: with --init-policy, a fresh critic first learns the loaded actor's values (at a fixed --init-alpha) instead of pulling it at random; 0: none"})
     bc_weight: float = dataclasses.field(default=0.0, metadata={"help": "weight of a behaviour-cloning term in the actor's loss: the squared distance of its mean action from --init-policy's (TD3+BC), an anchor while a fresh critic is young; needs --init-policy; 0: off"})
     bc_decay: int = dataclasses.field(default=0, metadata={"help": "gradient updates after the --actor-hold over which --bc-weight falls linearly to 0; 0: it stays"})
@@ -198,8 +198,8 @@ class TrainConfig:
             raise ValueError("--bc-weight needs --init-policy: the policy whose actions the actor is held near")
         if self.actor_hold < 0:
             raise ValueError(f"--actor-hold must be >= 0 gradient updates, got {self.actor_hold}")
-        if self.init_policy and not self.resume:  # a resume restores the actor it had reached
-            self.check_init_policy()
+        if self.init_policy and (not self.resume or self.bc_weight > 0):  # a resume restores the actor it had
+            self.check_init_policy()  # reached, but the BC anchor is read from the file again
 
     def check_init_policy(self):
         """`init_policy` loaded (an `eval.policy.Policy`) if its actor fits these flags (observation layout,

@@ -184,12 +184,16 @@ def build(cfg: TrainConfig, base_env: StairClimbEnv | None = None, with_env: boo
                     policy_opt=policy_opt, q_opt=q_opt)
 
 
+def fresh_normalizer(cfg: TrainConfig):
+    """Brax's running statistics of the observation, before any is seen."""
+    return running_statistics.init_state(specs.Array((task.obs_size(cfg.obs_footholds),), jnp.dtype("float32")))
+
+
 def anchor_actor(cfg: TrainConfig, nets: sac_networks.SACNetworks):
     """(normalizer_params, policy_params) of `cfg.init_policy`'s actor, the anchor of `anchored_actor_loss`."""
     from train.export import actor_from_file
 
-    template = running_statistics.init_state(specs.Array((task.obs_size(cfg.obs_footholds),), jnp.dtype("float32")))
-    policy_params, norm = actor_from_file(nets.policy_network.init(jax.random.PRNGKey(0)), template, cfg)
+    policy_params, norm = actor_from_file(nets.policy_network.init(jax.random.PRNGKey(0)), fresh_normalizer(cfg), cfg)
     return norm, policy_params
 
 
@@ -239,8 +243,7 @@ def init_state(parts: SacParts, seed: int, env_state=None) -> RunState:
         target_q_params=jax.tree.map(jnp.copy, q_params),  # own buffers: the chunk donates its input
         gradient_steps=types.UInt64(hi=0, lo=0), env_steps=types.UInt64(hi=0, lo=0),
         alpha_optimizer_state=parts.alpha_opt.init(log_alpha), alpha_params=log_alpha,
-        normalizer_params=running_statistics.init_state(
-            specs.Array((task.obs_size(parts.cfg.obs_footholds),), jnp.dtype("float32"))))
+        normalizer_params=fresh_normalizer(parts.cfg))
     if env_state is None:
         env_state = jax.jit(parts.env.reset)(jax.random.split(k_env, parts.cfg.num_envs))
     demo = parts.demo_replay.init(k_demo) if parts.demo_replay is not None else None
