@@ -374,6 +374,33 @@ def test_the_bc_term_keeps_a_fine_tuned_actor_near_the_loaded_one(tmp_path):
     assert at == pytest.approx([2.0, 2.0, 1.0, 0.0, 0.0])
 
 
+def test_a_fixed_alpha_holds_the_temperature_where_the_automatic_one_moves():
+    """--fixed-alpha A: every update uses and keeps alpha = A, whatever alpha the state came with (a resume's);
+    0 leaves Brax's automatic tuning, which moves it; a negative value is refused."""
+    import dataclasses
+
+    from train import loop
+
+    obs = jax.numpy.asarray(np.random.default_rng(5).normal(size=(16, task.OBS_SIZE)), jax.numpy.float32)
+    batch = _random_transitions(obs, np.random.default_rng(6))
+    base = TrainConfig(num_envs=4, hidden=16, layers=2, batch_size=8, grad_updates_per_step=1, init_alpha=0.05)
+    alphas = {}
+    for fixed in (0.0, 0.002):
+        parts = loop.build(dataclasses.replace(base, fixed_alpha=fixed), with_env=False)
+        ts = loop.init_state(parts, seed=0, env_state=np.zeros((4, task.OBS_SIZE), np.float32)).training
+        ts = ts.replace(alpha_params=jax.numpy.log(jax.numpy.float32(0.05)))  # a resumed state's own alpha
+        step, carry = jax.jit(parts.sgd_step), (ts, jax.random.PRNGKey(1))
+        seen = []
+        for _ in range(5):
+            carry, metrics = step(carry, batch)
+            seen.append(float(metrics["alpha"]))
+        alphas[fixed] = seen
+    assert alphas[0.002] == pytest.approx([0.002] * 5, rel=1e-6)
+    assert alphas[0.0][0] != pytest.approx(0.05, rel=1e-6) and len(set(alphas[0.0])) == 5
+    with pytest.raises(ValueError, match="fixed-alpha"):
+        TrainConfig(fixed_alpha=-0.1).validate()
+
+
 def test_an_init_policy_that_does_not_fit_the_flags_exits_2_with_one_line(tmp_path, capsys):
     path = _tiny_policy_file(tmp_path)
     base = ["--init-policy", str(path), "--out", str(tmp_path / "run")]

@@ -77,6 +77,7 @@ class TrainConfig:
     save_buffer: bool = dataclasses.field(default=True, metadata={"help": "include the replay buffer in checkpoints when it is under --max-buffer-mb"})
     max_buffer_mb: float = dataclasses.field(default=512.0, metadata={"help": "largest replay buffer saved with a checkpoint [MB]"})
     init_alpha: float = dataclasses.field(default=0.01, metadata={"help": "initial entropy temperature alpha (Brax SAC: 1.0; FastSAC 0.001, SimbaV2 0.01); tuned automatically from there"})
+    fixed_alpha: float = dataclasses.field(default=0.0, metadata={"help": "hold the entropy temperature at this value throughout, a resume included (SAC with a fixed temperature): a fine-tune whose automatic alpha climbs while its tanh-squashed actions saturate; 0: tuned automatically from --init-alpha (Brax)"})
     critic_layer_norm: bool = dataclasses.field(default=True, metadata={"help": "LayerNorm in the critic's hidden layers (Brax's q_network_layer_norm; RLPD, FastSAC; Brax's default: false)"})
     overlap: bool = dataclasses.field(default=True, metadata={"help": "--backend cpu: run each batched step's gradient updates while the workers step (the updates then draw from the buffer before that step's transitions arrive); false: one after the other, as with MJX"})
     demo_steps: int = dataclasses.field(default=64, metadata={"help": "batched env steps of scripted demonstrations (--demo-policies, split over the envs) recorded before a fresh run (a resume restores them); 0: none (the paper's setup)"})
@@ -113,7 +114,7 @@ class TrainConfig:
                 raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {getattr(self, name)}")
         for name in ("height_min", "height_max", "focus_share", "focus_height_min", "focus_height_max", "focus_tread_min",
                      "focus_tread_max", "learning_rate", "actor_learning_rate", "discounting", "tau", "max_minutes", "max_buffer_mb",
-                     "init_alpha", "bc_weight", "demo_ratio", "r_fall", "checkpoint_minutes"):
+                     "init_alpha", "fixed_alpha", "bc_weight", "demo_ratio", "r_fall", "checkpoint_minutes"):
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"--{name.replace('_', '-')} must be a finite number")
         if self.obs_frame not in POLICY_FRAMES:
@@ -129,6 +130,8 @@ class TrainConfig:
             raise ValueError(f"--workers must be in [0, --num-envs], got {self.workers}")
         if self.init_alpha <= 0:
             raise ValueError(f"--init-alpha must be > 0, got {self.init_alpha}")
+        if self.fixed_alpha < 0:
+            raise ValueError(f"--fixed-alpha must be >= 0 (0: tuned automatically), got {self.fixed_alpha}")
         if self.max_minutes < 0 or self.checkpoint_minutes < 0:
             raise ValueError("--max-minutes and --checkpoint-minutes must be >= 0")
         if self.stair_bonus not in STAIR_BONUSES:

@@ -156,7 +156,7 @@ def build(cfg: TrainConfig, base_env: StairClimbEnv | None = None, with_env: boo
         a_loss, alpha_params, alpha_state = alpha_update(
             ts.alpha_params, ts.policy_params, ts.normalizer_params, transitions, k_alpha,
             optimizer_state=ts.alpha_optimizer_state)
-        alpha = jnp.exp(ts.alpha_params)
+        alpha = jnp.float32(cfg.fixed_alpha) if cfg.fixed_alpha else jnp.exp(ts.alpha_params)
         c_loss, q_params, q_state = critic_update(
             ts.q_params, ts.policy_params, ts.normalizer_params, ts.target_q_params, alpha, transitions,
             k_critic, optimizer_state=ts.q_optimizer_state)
@@ -170,6 +170,8 @@ def build(cfg: TrainConfig, base_env: StairClimbEnv | None = None, with_env: boo
             policy_params, alpha_params, alpha_state = jax.tree.map(
                 lambda old, new: jnp.where(held, old, new),
                 (ts.policy_params, ts.alpha_params, ts.alpha_optimizer_state), (policy_params, alpha_params, alpha_state))
+        if cfg.fixed_alpha:  # static: the temperature is the flag's, a resumed run's included
+            alpha_params, alpha_state = jnp.log(alpha), ts.alpha_optimizer_state
         target = jax.tree.map(lambda x, y: x * (1 - cfg.tau) + y * cfg.tau, ts.target_q_params, q_params)
         ts = ts.replace(policy_optimizer_state=policy_state, policy_params=policy_params,
                         q_optimizer_state=q_state, q_params=q_params, target_q_params=target,
@@ -234,7 +236,7 @@ def init_state(parts: SacParts, seed: int, env_state=None) -> RunState:
     `env_state`: the envs' first state where they step outside JAX (the CPU backend: observations)."""
     key = jax.random.PRNGKey(seed)
     key, k_policy, k_q, k_env, k_buffer, k_demo = jax.random.split(key, 6)
-    log_alpha = jnp.asarray(math.log(parts.cfg.init_alpha), dtype=jnp.float32)
+    log_alpha = jnp.asarray(math.log(parts.cfg.fixed_alpha or parts.cfg.init_alpha), dtype=jnp.float32)
     policy_params = parts.networks.policy_network.init(k_policy)
     q_params = parts.networks.q_network.init(k_q)
     ts = TrainingState(
