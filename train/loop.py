@@ -153,10 +153,14 @@ def build(cfg: TrainConfig, base_env: StairClimbEnv | None = None, with_env: boo
     def sgd_step(carry, transitions):
         ts, key = carry
         key, k_alpha, k_critic, k_actor = jax.random.split(key, 4)
-        a_loss, alpha_params, alpha_state = alpha_update(
-            ts.alpha_params, ts.policy_params, ts.normalizer_params, transitions, k_alpha,
-            optimizer_state=ts.alpha_optimizer_state)
-        alpha = jnp.float32(cfg.fixed_alpha) if cfg.fixed_alpha else jnp.exp(ts.alpha_params)
+        if cfg.fixed_alpha:  # static: no temperature to tune (its loss is logged as 0)
+            alpha = jnp.float32(cfg.fixed_alpha)
+            a_loss, alpha_params, alpha_state = jnp.zeros(()), ts.alpha_params, ts.alpha_optimizer_state
+        else:
+            a_loss, alpha_params, alpha_state = alpha_update(
+                ts.alpha_params, ts.policy_params, ts.normalizer_params, transitions, k_alpha,
+                optimizer_state=ts.alpha_optimizer_state)
+            alpha = jnp.exp(ts.alpha_params)
         c_loss, q_params, q_state = critic_update(
             ts.q_params, ts.policy_params, ts.normalizer_params, ts.target_q_params, alpha, transitions,
             k_critic, optimizer_state=ts.q_optimizer_state)
@@ -170,8 +174,8 @@ def build(cfg: TrainConfig, base_env: StairClimbEnv | None = None, with_env: boo
             policy_params, alpha_params, alpha_state = jax.tree.map(
                 lambda old, new: jnp.where(held, old, new),
                 (ts.policy_params, ts.alpha_params, ts.alpha_optimizer_state), (policy_params, alpha_params, alpha_state))
-        if cfg.fixed_alpha:  # static: the temperature is the flag's, a resumed run's included
-            alpha_params, alpha_state = jnp.log(alpha), ts.alpha_optimizer_state
+        if cfg.fixed_alpha:  # after the hold, so that a resumed state's own alpha gives way to the flag's
+            alpha_params = jnp.log(alpha)
         target = jax.tree.map(lambda x, y: x * (1 - cfg.tau) + y * cfg.tau, ts.target_q_params, q_params)
         ts = ts.replace(policy_optimizer_state=policy_state, policy_params=policy_params,
                         q_optimizer_state=q_state, q_params=q_params, target_q_params=target,
