@@ -401,6 +401,35 @@ def test_a_fixed_alpha_holds_the_temperature_where_the_automatic_one_moves():
         TrainConfig(fixed_alpha=-0.1).validate()
 
 
+def test_the_target_entropy_sets_which_way_the_automatic_alpha_goes():
+    """--target-entropy T [nats per action dimension]: above the policy's entropy estimate alpha rises every
+    update, below it alpha falls; Brax's -0.5 keeps Brax's own alpha loss; a non-finite value is refused."""
+    import dataclasses
+
+    from train import loop
+
+    obs = jax.numpy.asarray(np.random.default_rng(5).normal(size=(16, task.OBS_SIZE)), jax.numpy.float32)
+    batch = _random_transitions(obs, np.random.default_rng(6))
+    base = TrainConfig(num_envs=4, hidden=16, layers=2, batch_size=8, grad_updates_per_step=1, init_alpha=0.05)
+    alphas = {}
+    for target in (20.0, -20.0):  # far above and far below any entropy a squashed 4-d Gaussian estimates
+        parts = loop.build(dataclasses.replace(base, target_entropy=target), with_env=False)
+        ts = loop.init_state(parts, seed=0, env_state=np.zeros((4, task.OBS_SIZE), np.float32)).training
+        step, carry = jax.jit(parts.sgd_step), (ts, jax.random.PRNGKey(1))
+        seen = [0.05]
+        for _ in range(4):
+            carry, metrics = step(carry, batch)
+            seen.append(float(metrics["alpha"]))
+        alphas[target] = seen
+    assert all(b > a for a, b in zip(alphas[20.0], alphas[20.0][1:])), alphas
+    assert all(b < a for a, b in zip(alphas[-20.0], alphas[-20.0][1:])), alphas
+    brax_loss = object()
+    assert loop.retargeted_alpha_loss(brax_loss, loop.BRAX_TARGET_ENTROPY) is brax_loss
+    assert TrainConfig().target_entropy == loop.BRAX_TARGET_ENTROPY
+    with pytest.raises(ValueError, match="target-entropy"):
+        TrainConfig(target_entropy=float("nan")).validate()
+
+
 def test_an_init_policy_that_does_not_fit_the_flags_exits_2_with_one_line(tmp_path, capsys):
     path = _tiny_policy_file(tmp_path)
     base = ["--init-policy", str(path), "--out", str(tmp_path / "run")]

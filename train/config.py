@@ -78,6 +78,7 @@ class TrainConfig:
     max_buffer_mb: float = dataclasses.field(default=512.0, metadata={"help": "largest replay buffer saved with a checkpoint [MB]"})
     init_alpha: float = dataclasses.field(default=0.01, metadata={"help": "initial entropy temperature alpha (Brax SAC: 1.0; FastSAC 0.001, SimbaV2 0.01); tuned automatically from there"})
     fixed_alpha: float = dataclasses.field(default=0.0, metadata={"help": "hold the entropy temperature at this value throughout, a resume included (SAC with a fixed temperature): a fine-tune whose automatic alpha climbs while its tanh-squashed actions saturate; 0: tuned automatically from --init-alpha (Brax)"})
+    target_entropy: float = dataclasses.field(default=-0.5, metadata={"help": "entropy the automatic alpha steers the policy towards [nats per action dimension] (Brax: -0.5, -2 nats for the 4 actions); a tanh-squashed policy whose actions saturate estimates far less (the shipped one about -2 per dimension), so Brax's target only ever raises its alpha; ignored with --fixed-alpha"})
     critic_layer_norm: bool = dataclasses.field(default=True, metadata={"help": "LayerNorm in the critic's hidden layers (Brax's q_network_layer_norm; RLPD, FastSAC; Brax's default: false)"})
     overlap: bool = dataclasses.field(default=True, metadata={"help": "--backend cpu: run each batched step's gradient updates while the workers step (the updates then draw from the buffer before that step's transitions arrive); false: one after the other, as with MJX"})
     demo_steps: int = dataclasses.field(default=64, metadata={"help": "batched env steps of scripted demonstrations (--demo-policies, split over the envs) recorded before a fresh run (a resume restores them); 0: none (the paper's setup)"})
@@ -114,7 +115,7 @@ class TrainConfig:
                 raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {getattr(self, name)}")
         for name in ("height_min", "height_max", "focus_share", "focus_height_min", "focus_height_max", "focus_tread_min",
                      "focus_tread_max", "learning_rate", "actor_learning_rate", "discounting", "tau", "max_minutes", "max_buffer_mb",
-                     "init_alpha", "fixed_alpha", "bc_weight", "demo_ratio", "r_fall", "checkpoint_minutes"):
+                     "init_alpha", "fixed_alpha", "target_entropy", "bc_weight", "demo_ratio", "r_fall", "checkpoint_minutes"):
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"--{name.replace('_', '-')} must be a finite number")
         if self.obs_frame not in POLICY_FRAMES:

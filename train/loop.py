@@ -144,7 +144,8 @@ def build(cfg: TrainConfig, base_env: StairClimbEnv | None = None, with_env: boo
     alpha_loss, critic_loss, actor_loss = sac_losses.make_losses(
         sac_network=nets, reward_scaling=cfg.reward_scaling, discounting=cfg.discounting,
         action_size=task.ACTION_SIZE)
-    alpha_update = gradients.gradient_update_fn(alpha_loss, alpha_opt, pmap_axis_name=None)
+    alpha_update = gradients.gradient_update_fn(retargeted_alpha_loss(alpha_loss, cfg.target_entropy), alpha_opt,
+                                                pmap_axis_name=None)
     critic_update = gradients.gradient_update_fn(critic_loss, q_opt, pmap_axis_name=None)
     anchor = anchor_actor(cfg, nets) if cfg.bc_weight > 0 else None
     actor_update = gradients.gradient_update_fn(anchored_actor_loss(actor_loss, nets, anchor), policy_opt,
@@ -188,6 +189,23 @@ def build(cfg: TrainConfig, base_env: StairClimbEnv | None = None, with_env: boo
     return SacParts(cfg=cfg, env=env, networks=nets, make_policy=sac_networks.make_inference_fn(nets),
                     replay=replay, demo_replay=demo_replay, sgd_step=sgd_step, alpha_opt=alpha_opt,
                     policy_opt=policy_opt, q_opt=q_opt)
+
+
+BRAX_TARGET_ENTROPY = -0.5  # [nats per action dimension] the target of brax.training.agents.sac.losses' alpha loss
+
+
+def retargeted_alpha_loss(alpha_loss, target_entropy: float):
+    """Brax's alpha loss, mean(alpha * sg(-log pi - T0)) with T0 = -0.5 x |A|, moved to the target
+    `target_entropy` x |A| [nats]: the two differ by alpha x (T0 - T), so the gradient of log alpha then
+    steers the policy's entropy estimate towards T. Brax's own loss where `target_entropy` is its -0.5."""
+    if target_entropy == BRAX_TARGET_ENTROPY:
+        return alpha_loss
+    shift = (BRAX_TARGET_ENTROPY - target_entropy) * task.ACTION_SIZE
+
+    def loss(log_alpha, policy_params, normalizer_params, transitions, key):
+        return alpha_loss(log_alpha, policy_params, normalizer_params, transitions, key) + jnp.exp(log_alpha) * shift
+
+    return loss
 
 
 def fresh_normalizer(cfg: TrainConfig):
