@@ -107,6 +107,20 @@ class Policy:
             raise PolicyFileError(f"{path}: non-finite parameters")
         return cls(weights, biases, mean, std, header)
 
+    def with_goal_horizon(self, horizon: float) -> "Policy":
+        """The same actor reading its body-frame goal - CoM clipped to +-`horizon` [m] instead of the
+        horizon it was trained with (zero-shot: e.g. a flight longer than its training, whose far goal it
+        never read; docs/RESULTS.md), its header saying so and its name ending in `_h<horizon>`;
+        ValueError for a world-frame actor (it reads the goal unclipped) or a horizon that is not > 0."""
+        if self.frame != "body":
+            raise ValueError(f"--goal-horizon needs a body-frame policy; {self.name} reads the {self.frame} frame")
+        if not (np.isfinite(horizon) and horizon > 0):
+            raise ValueError(f"--goal-horizon must be > 0 m, got {horizon}")
+        header = {**self.header, "policy_input": {**self.header["policy_input"], "goal_horizon": float(horizon)}}
+        other = type(self)(self.weights, self.biases, self.obs_mean, self.obs_std, header)
+        other.name = f"{self.name}_h{horizon:g}"
+        return other
+
     def features(self, obs: np.ndarray) -> np.ndarray:
         """The world-frame observation (..., obs_size) in the actor's frame (`jaxstep.task.policy_input`)."""
         return task.policy_input(np.asarray(obs, dtype=np.float64), self.frame, self.goal_horizon, self.goal_rise)

@@ -18,7 +18,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 
 from eval import episode  # noqa: E402
-from eval.run import POLICY_HELP, load_policy  # noqa: E402
+from eval.run import POLICY_HELP, add_goal_horizon_flag, load_policy  # noqa: E402
 from jaxstep.cli import ArgumentParser, fail, require_positive  # noqa: E402
 from models import stairs  # noqa: E402
 
@@ -65,6 +65,7 @@ def main(argv=None) -> int:
     p.add_argument("--height", type=float, default=0.10, help="stair height [m]")
     p.add_argument("--stairs", type=int, default=1, help=f"number of steps of the flight (1 to {stairs.MAX_FLIGHT})")
     p.add_argument("--tread", type=float, default=0.3, help="tread of the flight [m]")
+    add_goal_horizon_flag(p)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--every", type=int, default=25, help="render one frame every N control ticks (20 ms each)")
     p.add_argument("--out", default="climb.gif", help=".gif file, or a directory for PNG frames")
@@ -79,7 +80,7 @@ def main(argv=None) -> int:
         require_positive("--every", args.every)
         if not args.speed > 0:
             raise ValueError(f"--speed must be > 0, got {args.speed}")
-        policy = load_policy(args.policy, layout)
+        policy = load_policy(args.policy, layout, goal_horizon=args.goal_horizon)
     except (ValueError, OSError) as e:
         return fail(e)
     frames, record = render_episode(policy, episode.EpisodeConfig(height=args.height, stairs=layout), args.seed,

@@ -3,9 +3,11 @@
     python -m eval.run --height 0.13 --episodes 100                     # the shipped SAC policy
     python -m eval.run --policy baseline --height 0.10 --episodes 100 --seed 0 --json out.json
     python -m eval.run --policy baseline --height 0.07 --stairs 3 --tread 0.3 --episodes 20
+    python -m eval.run --height 0.10 --stairs 8 --goal-horizon 1.5 --episodes 20   # a flight past its training
 
 Prints a one-line summary; --json writes {policy, height, stairs, tread, friction, payload, gait (the
-stable step's settings the episodes ran on), episodes, success_rate, falls, mean_steps, records: [...]}.
+stable step's settings the episodes ran on), goal_horizon (the one a policy file's actor read; null for a
+scripted crawl or a world-frame actor), episodes, success_rate, falls, mean_steps, records: [...]}.
 Episode i uses seed (seed + i).
 """
 
@@ -34,6 +36,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"tread of the flight [m] ({stairs.MIN_TREAD} to {stairs.MAX_TREAD}); the target is 1 m past the last riser")
     add_physics_flags(p)
     add_gait_flags(p)
+    add_goal_horizon_flag(p)
     p.add_argument("--episodes", type=int, default=100, help="number of episodes")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode")
     p.add_argument("--json", dest="json_out", default=None, help="write the results to this JSON file")
@@ -79,6 +82,14 @@ def add_gait_flags(p: argparse.ArgumentParser) -> None:
                         f"{lim['edge_nz'][0]:g} to {lim['edge_nz'][1]:g}; default: {d.edge_nz}, off, or the policy file's)")
 
 
+def add_goal_horizon_flag(p: argparse.ArgumentParser) -> None:
+    """--goal-horizon, shared by the evaluation tools (`eval.policy.Policy.with_goal_horizon`)."""
+    p.add_argument("--goal-horizon", type=float, default=None, metavar="H",
+                   help="a policy file's actor reads its body-frame goal - CoM clipped to +-H [m] instead of the "
+                        "horizon it was trained with (zero-shot; its name gets _hH; default: the file's). A nearer "
+                        "horizon, e.g. 1.5, climbs flights longer than the policy's training (docs/RESULTS.md)")
+
+
 def gait_flags(args) -> dict:
     """The gait flags of `add_gait_flags` that `args` sets: {StableStepConfig field: value}."""
     return {k: float(getattr(args, k)) for k in gait.GAIT_LIMITS if getattr(args, k, None) is not None}
@@ -95,7 +106,7 @@ def crawl_gait(args, policy=None) -> gait.StableStepConfig:
 def load_beside_crawls(spec: str, args, layout: stairs.StairsConfig | None = None):
     """(the policy `spec` names, the stable step of the scripted crawls beside it): a policy file runs
     on its recorded gait, the crawls on it too unless the gait flags (in `args`) say otherwise."""
-    policy = load_policy(spec, layout, crawl_gait(args))
+    policy = load_policy(spec, layout, crawl_gait(args), getattr(args, "goal_horizon", None))
     return policy, crawl_gait(args, policy)
 
 
@@ -135,11 +146,16 @@ def scripted_policies(names: str, exclude: str = "", layout: stairs.StairsConfig
     return [scripted(n, layout, step_cfg) for n in wanted]
 
 
-def load_policy(spec: str, layout: stairs.StairsConfig | None = None, step_cfg: gait.StableStepConfig | None = None):
+def load_policy(spec: str, layout: stairs.StairsConfig | None = None, step_cfg: gait.StableStepConfig | None = None,
+                goal_horizon: float | None = None):
     """'sac' (the shipped policy, named 'sac'), 'baseline', 'edge-aware' (for the stairs of `layout`, on the
     stable step `step_cfg`) or the path of an exported policy file (on the gait it records, named by the
-    file's stem, so that two files' rows in a table or sweep tell apart)."""
+    file's stem, so that two files' rows in a table or sweep tell apart; with `goal_horizon` [m], reading
+    its goal within it: `Policy.with_goal_horizon`). ValueError for a `goal_horizon` beside a scripted crawl,
+    which reads no goal."""
     if spec in SCRIPTED:
+        if goal_horizon is not None:
+            raise ValueError(f"--goal-horizon sets a policy file's goal read; {spec} is a scripted crawl")
         return scripted(spec, layout, step_cfg)
     path = SHIPPED if spec == "sac" else Path(spec)
     if not path.is_file():
@@ -149,7 +165,7 @@ def load_policy(spec: str, layout: stairs.StairsConfig | None = None, step_cfg: 
     policy = np_policy.Policy.load(path)
     if spec != "sac":
         policy.name = path.stem
-    return policy
+    return policy if goal_horizon is None else policy.with_goal_horizon(goal_horizon)
 
 
 def evaluate(policy, cfg: episode.EpisodeConfig, episodes: int, seed: int, workers: int = 1,
@@ -170,7 +186,7 @@ def main(argv=None) -> int:
         if not 0.0 <= args.height <= scfg.max_height:
             raise ValueError(f"--height must be in [0, {scfg.max_height}] m, got {args.height}")
         cfg = episode.EpisodeConfig(height=args.height, stairs=scfg, friction=args.friction, payload=args.payload)
-        policy = load_policy(args.policy, scfg, crawl_gait(args))
+        policy = load_policy(args.policy, scfg, crawl_gait(args), args.goal_horizon)
         if args.policy not in SCRIPTED and gait_flags(args):
             raise ValueError("--pitch-gain / --max-pitch / --stand-height / --stand-drop set the scripted crawls' gait; a policy "
                              "file runs on the gait it was trained with")
@@ -179,6 +195,7 @@ def main(argv=None) -> int:
     result = evaluate(policy, cfg, args.episodes, args.seed, args.workers, args.progress)
     summary = {"policy": args.policy, "height": args.height, "stairs": args.stairs, "tread": args.tread,
                "friction": args.friction, "payload": args.payload, "gait": episode.gait_record(policy, cfg),
+               "goal_horizon": policy.goal_horizon if getattr(policy, "frame", None) == "body" else None,
                **{k: result[k] for k in ("episodes", "success_rate", "falls", "mean_steps")}}
     print(json.dumps(summary))
     if args.json_out:

@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from eval import episode, parallel, sweep
-from eval.run import add_worker_flags, load_policy
+from eval.run import add_goal_horizon_flag, add_worker_flags, load_policy
 from eval.sweep import parse_flights, parse_heights
 from jaxstep.cli import ArgumentParser, fail, pyplot, require_positive
 from models import stairs
@@ -157,6 +157,7 @@ def main(argv=None) -> int:
     p.add_argument("--plot", default=None, help="PNG file: a heat map of the best policy's grid, a panel per tread")
     p.add_argument("--replot", action="store_true",
                    help="run no episode: draw --plot from the existing --out (or RUN/select.json)")
+    add_goal_horizon_flag(p)
     add_worker_flags(p)
     args = p.parse_args(argv)
     if args.replot:
@@ -172,7 +173,7 @@ def main(argv=None) -> int:
         n_grid = len(cfgs)
         if args.single_heights:
             cfgs += extra_singles(parse_heights(args.single_heights, "--single-heights"), cfgs)
-        policies = [load_policy(str(f)) for f in files]
+        policies = [load_policy(str(f), goal_horizon=args.goal_horizon) for f in files]
         out = select_file(args, "give --out with --policies")
     except (ValueError, OSError) as e:
         return fail(e)
@@ -189,6 +190,7 @@ def main(argv=None) -> int:
     print(f"best: {rows[best]['policy']}")
     out.parent.mkdir(parents=True, exist_ok=True)
     data = {"episodes": args.episodes, "seed": args.seed, "single_floor": args.single_floor,
+            "goal_horizon": args.goal_horizon,
             "single_heights": sorted({c["height"] for c in rows[0]["cells"] if c["stairs"] == 1}),
             "best": rows[best]["policy"], "policies": rows}
     out.write_text(json.dumps(data, indent=1))

@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from eval import baseline, episode, parallel
-from eval.run import (POLICY_HELP, SCRIPTED, add_gait_flags, add_physics_flags, add_worker_flags, load_beside_crawls,
-                      scripted, scripted_policies)
+from eval.run import (POLICY_HELP, SCRIPTED, add_gait_flags, add_goal_horizon_flag, add_physics_flags, add_worker_flags,
+                      load_beside_crawls, scripted, scripted_policies)
 from jaxstep.cli import ArgumentParser, fail, pyplot, require_positive
 from models import stairs
 
@@ -232,6 +232,7 @@ def main(argv=None) -> int:
     p.add_argument("--tread", type=float, default=0.3, help=f"tread of the flights [m] ({stairs.MIN_TREAD} to {stairs.MAX_TREAD})")
     add_physics_flags(p, frictions=True)
     add_gait_flags(p)
+    add_goal_horizon_flag(p)
     p.add_argument("--episodes", type=int, default=20, help="episodes per height (per cell)")
     p.add_argument("--backend", choices=("mjx", "cpu"), default="mjx")
     p.add_argument("--seed", type=int, default=0)

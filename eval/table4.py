@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 from eval import episode, parallel
-from eval.run import POLICY_HELP, add_gait_flags, add_worker_flags, load_beside_crawls, scripted_policies
+from eval.run import POLICY_HELP, add_gait_flags, add_goal_horizon_flag, add_worker_flags, load_beside_crawls, scripted_policies
 from jaxstep.cli import ArgumentParser, fail, require_positive
 
 PAPER = {0.07: 0.98, 0.10: 0.93, 0.13: 0.65}  # Table 4: CoppeliaSim, SAC trained on a fixed 10 cm stair
@@ -52,6 +52,7 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", dest="json_out", default=None)
     add_gait_flags(p)
+    add_goal_horizon_flag(p)
     add_worker_flags(p)
     args = p.parse_args(argv)
     try:

@@ -274,3 +274,48 @@ def test_select_refuses_bad_arguments_with_one_line(args, words):
                          timeout=120)
     lines = res.stderr.strip().splitlines()
     assert res.returncode == 2 and len(lines) == 1 and words in lines[0], res.stderr
+
+
+def test_a_nearer_goal_horizon_changes_what_the_actor_reads_of_a_far_goal_only():
+    from eval.policy import Policy
+    from jaxstep import task
+
+    pol = load_policy("sac")
+    near = pol.with_goal_horizon(1.5)
+    assert (pol.goal_horizon, near.goal_horizon) == (3.0, 1.5) and near.name == "sac_h1.5"
+    assert near.header["policy_input"]["goal_horizon"] == 1.5 and pol.header["policy_input"]["goal_horizon"] == 3.0
+    goal = task.obs_slice("goal")
+    obs = np.zeros((2, 22))
+    obs[:, goal] = [[2.5, 0.0, 0.1], [1.0, 0.0, 0.1]]  # a goal 2.5 m and one 1 m ahead of the CoM
+    assert pol.features(obs)[0, goal][0] == pytest.approx(2.5) and near.features(obs)[0, goal][0] == pytest.approx(1.5)
+    assert not np.allclose(pol.act(obs[0]), near.act(obs[0]))
+    np.testing.assert_array_equal(pol.act(obs[1]), near.act(obs[1]))  # within both horizons: the same action
+    with pytest.raises(ValueError, match="> 0"):
+        pol.with_goal_horizon(0.0)
+    world = Policy(pol.weights, pol.biases, pol.obs_mean, pol.obs_std, {**pol.header, "policy_input": {"frame": "world"}})
+    with pytest.raises(ValueError, match="body-frame"):
+        world.with_goal_horizon(1.5)
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--policy", "baseline", "--goal-horizon", "1.5"], "scripted crawl"),
+    (["--goal-horizon", "-1"], "> 0"),
+])
+def test_eval_run_refuses_a_goal_horizon_it_cannot_apply_with_one_line(args, words, capsys):
+    from eval import run
+
+    assert run.main([*args, "--episodes", "1", "--workers", "1"]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and words in lines[0], lines
+
+
+def test_the_goal_horizon_flag_reaches_the_episodes_and_their_records(tmp_path):
+    from eval import run
+
+    out = tmp_path / "run.json"
+    assert run.main(["--goal-horizon", "1.5", "--height", "0.05", "--episodes", "1", "--workers", "1",
+                     "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["goal_horizon"] == 1.5
+    assert sweep.main(["--goal-horizon", "1.5", "--heights", "0.05", "--compare", "", "--episodes", "1",
+                       "--backend", "cpu", "--workers", "1", "--progress", "false", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "sweep.csv").read_text().splitlines()[1].startswith("sac_h1.5,")
