@@ -19,7 +19,8 @@ with --replot it is drawn from an existing --out file, without running an episod
 
     python -m eval.select --out runs/fl/select.json --replot --plot runs/fl/select.png
 
-The training success
+--goal-horizon H runs every file with its body-frame goal read within H m instead of its trained horizon
+(`eval.policy.Policy.with_goal_horizon`); OUT records H (null: each file's own). The training success
 of a checkpoint counts the stochastic actor on the drawn courses; this is the deterministic policy a user
 would ship.
 """

@@ -9,7 +9,9 @@ import sys
 
 def main(path: str, bin_steps: int = 20_000) -> None:
     rows = collections.defaultdict(lambda: collections.defaultdict(list))
-    for e in json.load(open(path)):
+    with open(path) as f:
+        episodes = json.load(f)
+    for e in episodes:
         group = "1-4" if e["stairs"] <= 4 else ("5-7" if e["stairs"] <= 7 else "8-10")
         rows[e["env_step"] // bin_steps][group].append(e["success"])
     print("env steps      " + "".join(f"{g:>16}" for g in ("1-4", "5-7", "8-10")))
