@@ -37,7 +37,7 @@ from brax.envs import base as brax_base
 from brax.envs.wrappers import training as brax_training
 from mujoco import mjx
 
-from jaxstep import gait, task
+from jaxstep import curriculum, gait, task
 from jaxstep.stable_step import measure, stable_step
 from models import stairs
 from models.stairs import Physics
@@ -61,6 +61,7 @@ class EnvConfig:
     focus_height: tuple[float, float] | None = None  # [m] their height range; None: [height_min, height_max]
     focus_steps: tuple[int, int] | None = None  # their steps range; None: `flights`
     focus_tread: tuple[float, float] | None = None  # [m] their tread range; None: `treads`
+    curriculum_levels: int = 0  # levels of the adaptive curriculum (`jaxstep.curriculum`); 0: off
 
     def __post_init__(self):
         self.courses.check(self.stairs)
@@ -80,7 +81,8 @@ class EnvConfig:
         """The ranges each episode's course is drawn from."""
         return stairs.Courses(heights=(self.height_min, self.height_max), treads=self.treads, flights=self.flights,
                               focus_share=self.focus_share, focus_heights=self.focus_height,
-                              focus_flights=self.focus_steps, focus_treads=self.focus_tread)
+                              focus_flights=self.focus_steps, focus_treads=self.focus_tread,
+                              levels=self.curriculum_levels)
 
     @property
     def episode_steps(self) -> int:
@@ -159,13 +161,33 @@ class StairClimbEnv(brax_base.Env):
         return task.observation(goal, meas.com, meas.feet, meas.foot_fz, info.get("footholds")), meas, goal
 
     def reset(self, rng: jax.Array) -> brax_base.State:
-        cfg = self.cfg
+        """A fresh episode (at curriculum level 0 where `cfg.curriculum_levels` is set: `reset_at`)."""
+        if self.cfg.curriculum_levels:
+            return self.reset_at(rng, jnp.zeros((), jnp.int32))
         rng, k_h, k_t, k_n, k_f, k_p, k_start = jax.random.split(rng, 7)
         height, tread, steps = self._draw_course(k_h, k_t, k_n)
         physics = self._draw_physics(k_f, k_p)
         model = self.episode_model(physics)
         return self.state_from(self.start_data(k_start, height, tread, steps, model), height, rng, tread, steps,
                                physics)
+
+    def reset_at(self, rng: jax.Array, level: jax.Array) -> brax_base.State:
+        """A fresh episode at curriculum level `level` () int: its course and grip from that level's band of
+        difficulty (`jaxstep.curriculum.course_at`), its payload as `cfg.physics` draws it."""
+        courses, frictions = self.cfg.courses, self.cfg.physics.friction
+        rng, k_u, k_side, k_f, k_p, k_start = jax.random.split(rng, 6)
+        d = curriculum.difficulty(level, jax.random.uniform(k_u, (4,)), courses.levels)
+        height, tread, steps, friction = curriculum.course_at(d, jax.random.uniform(k_side, ()), courses.heights,
+                                                              courses.flights, courses.treads, frictions)
+        physics = self._draw_physics(k_f, k_p)
+        if friction is not None:
+            physics["friction"] = friction
+        model = self.episode_model(physics)
+        state = self.state_from(self.start_data(k_start, height, tread, steps, model), height, rng, tread, steps,
+                                physics)
+        state.info["level"] = jnp.asarray(level, jnp.int32)
+        state.metrics["level"] = jnp.asarray(level, jnp.float32)
+        return state
 
     def _draw_course(self, k_h, k_t, k_n):
         """(height [m], tread [m], steps) of one episode: from the focus ranges in a `focus_share` of the
@@ -236,6 +258,8 @@ class StairClimbEnv(brax_base.Env):
                        stairs=info["stairs"].astype(jnp.float32), friction=info["friction"],
                        payload=info["payload"], com_x=v.com[0],
                        physics_steps=res.physics_steps.astype(jnp.float32))
+        if "level" in info:
+            metrics["level"] = info["level"].astype(jnp.float32)
         info = {**info, "passed": v.passed.astype(jnp.int32), "best_x": v.best_x, "ep_steps": steps}
         return state.replace(pipeline_state=data, obs=obs, reward=v.reward, done=done.astype(jnp.float32),
                              metrics=metrics, info=info)
@@ -267,7 +291,16 @@ class FreshAutoResetWrapper(brax_training.Wrapper):
         state = self.env.step(state, action)
         done = state.done
         finished = _finished(state, done)
-        fresh = self.env.reset(jax.vmap(lambda k: jax.random.split(k)[1])(state.info["rng"]))
+        keys = jax.vmap(lambda k: jax.random.split(k)[1])(state.info["rng"])
+        levels = self.env.unwrapped.cfg.curriculum_levels
+        if levels:  # promote on a success, demote on a fall; a fresh episode at the env's new level
+            redraw = jax.vmap(lambda k: jax.random.uniform(jax.random.fold_in(k, 1), ()))(keys)
+            level = curriculum.next_level(state.info["level"], state.metrics["success"] > 0,
+                                          state.metrics["fell"] > 0, redraw, levels)
+            level = jnp.where(done > 0, level, state.info["level"])
+            fresh = jax.vmap(self.env.unwrapped.reset_at)(keys, level)
+        else:
+            fresh = self.env.reset(keys)
 
         def pick(new, old):
             return jnp.where(jnp.reshape(done, done.shape + (1,) * (old.ndim - done.ndim)) > 0, new, old)
@@ -275,7 +308,8 @@ class FreshAutoResetWrapper(brax_training.Wrapper):
         pipeline_state = jax.tree.map(pick, fresh.pipeline_state, state.pipeline_state)
         obs = pick(fresh.obs, state.obs)
         info = dict(state.info)
-        for k in ("height", "tread", "stairs", "friction", "payload", "passed", "best_x", "ep_steps", "footholds"):
+        for k in ("height", "tread", "stairs", "friction", "payload", "passed", "best_x", "ep_steps", "footholds",
+                  "level"):
             if k in state.info:
                 info[k] = pick(fresh.info[k], state.info[k])
         info["rng"] = pick(fresh.info["rng"], jax.vmap(lambda k: jax.random.split(k)[0])(state.info["rng"]))
@@ -289,7 +323,8 @@ def _finished(state, done):
     return {"done": done, "success": state.metrics["success"] * done, "fell": state.metrics["fell"] * done,
             "blowup": state.metrics["blowup"] * done, "return": em.get("sum_reward", zeros) * done,
             "length": em.get("length", zeros) * done, "height": state.info["height"] * done,
-            "tread": state.info["tread"] * done, "stairs": state.info["stairs"] * done}
+            "tread": state.info["tread"] * done, "stairs": state.info["stairs"] * done,
+            "level": state.info.get("level", jnp.zeros_like(done, jnp.int32)) * done}
 
 
 def wrap_for_training(env: StairClimbEnv, episode_length: int | None = None) -> brax_training.Wrapper:

@@ -153,6 +153,7 @@ class Courses:
     focus_heights: tuple[float, float] | None = None  # None: `heights`
     focus_flights: tuple[int, int] | None = None  # None: `flights`
     focus_treads: tuple[float, float] | None = None  # None: `treads`
+    levels: int = 0  # levels of the adaptive curriculum (`jaxstep.curriculum`); 0: every course drawn from the full ranges
 
     @property
     def focus(self) -> tuple[tuple[float, float], tuple[float, float], tuple[int, int]]:
@@ -165,6 +166,9 @@ class Courses:
         (f_lo, f_hi), (ft_lo, ft_hi), (fn_lo, fn_hi) = self.focus
         if not 0.0 <= self.focus_share <= 1.0:
             raise ValueError(f"need 0 <= focus share <= 1, got {self.focus_share}")
+        if self.levels < 0 or (self.levels and self.focus_share):
+            raise ValueError(f"curriculum levels must be >= 0 and go without a focus share, got {self.levels} levels "
+                             f"and focus share {self.focus_share}")
         if self.focus_share > 0 and not (lo <= f_lo <= f_hi <= hi and t_lo <= ft_lo <= ft_hi <= t_hi
                                          and n_lo <= fn_lo <= fn_hi <= n_hi):
             raise ValueError(f"the focus courses (heights [{f_lo}, {f_hi}] m, treads [{ft_lo}, {ft_hi}] m, steps "
@@ -181,6 +185,15 @@ class Courses:
     def farthest_target_x(self, layout: StairsConfig) -> float:
         """[m] x of the goal of the longest course (most steps at the longest tread)."""
         return float(last_riser_x(np.float64(self.treads[1]), layout, np.int64(self.flights[1])) + layout.target_past)
+
+    def draw_at(self, rng: np.random.Generator, level: int, frictions: tuple[float, float] | None = None):
+        """(height [m], tread [m], steps, friction (None without `frictions`)) of one episode at curriculum
+        `level` (`jaxstep.curriculum`), drawn from `rng` (NumPy; the MJX env draws its own)."""
+        from jaxstep import curriculum
+
+        d = curriculum.difficulty(np.int64(level), rng.uniform(size=4), self.levels)
+        h, t, n, f = curriculum.course_at(d, rng.uniform(), self.heights, self.flights, self.treads, frictions)
+        return float(h), float(t), int(n), None if f is None else float(f)
 
     def draw(self, rng: np.random.Generator) -> tuple[float, float, int]:
         """(height [m], tread [m], steps) of one episode, drawn from `rng` (NumPy; the MJX env draws its own)."""

@@ -21,16 +21,32 @@ class TrainConfig:
     batched steps of edge-aware crawl demonstrations in the replay buffer, and eq. 2's fall at -3. The
     paper's / Brax's setup: `--init-alpha 1 --critic-layer-norm false --demo-steps 0 --r-fall -0.3`."""
 
-    num_envs: int = dataclasses.field(default=64, metadata={"help": "parallel environments"})
+    # --- run ---
+    preset: str = dataclasses.field(default="", metadata={"help": "the named recipe these fields start from (train.presets); '': none, the fields as given"})
     backend: str = dataclasses.field(default="auto", metadata={"help": "where the envs step: 'mjx' (MJX, on the JAX device), 'cpu' (the CPU MuJoCo twin in --workers processes; in-flight episodes restart on --resume) or 'auto' (mjx on a GPU, else cpu)"})
     workers: int = dataclasses.field(default=0, metadata={"help": "worker processes of --backend cpu; 0: one per core, at most --num-envs"})
+    num_envs: int = dataclasses.field(default=64, metadata={"help": "parallel environments"})
     num_timesteps: int = dataclasses.field(default=200_000, metadata={"help": "environment (macro-)steps to train for"})
+    seed: int = dataclasses.field(default=0, metadata={"help": "random seed"})
+    out: str = dataclasses.field(default="runs/sac", metadata={"help": "run directory (checkpoints, events, policy, plots)"})
+    resume: bool = dataclasses.field(default=False, metadata={"help": "continue from the latest checkpoint in --out"})
+    steps_per_chunk: int = dataclasses.field(default=8, metadata={"help": "batched env steps per jitted chunk (one log line each)"})
+    overlap: bool = dataclasses.field(default=True, metadata={"help": "--backend cpu: run each batched step's gradient updates while the workers step (the updates then draw from the buffer before that step's transitions arrive); false: one after the other, as with MJX"})
+    checkpoint_every: int = dataclasses.field(default=50_000, metadata={"help": "env steps between checkpoints"})
+    checkpoint_minutes: float = dataclasses.field(default=5.0, metadata={"help": "wall time between checkpoints [min], besides --checkpoint-every; 0: off"})
+    keep_checkpoints: int = dataclasses.field(default=3, metadata={"help": "checkpoints kept on disk"})
+    save_buffer: bool = dataclasses.field(default=True, metadata={"help": "include the replay buffer in checkpoints when it is under --max-buffer-mb"})
+    max_buffer_mb: float = dataclasses.field(default=512.0, metadata={"help": "largest replay buffer saved with a checkpoint [MB]"})
+    max_minutes: float = dataclasses.field(default=0.0, metadata={"help": "stop (with a checkpoint) after this wall time; 0: no limit"})
+    progress: bool = dataclasses.field(default=True, metadata={"help": "show a progress bar"})
+    # --- course ---
     height_min: float = dataclasses.field(default=0.05, metadata={"help": "lowest stair height [m]"})
     height_max: float = dataclasses.field(default=0.15, metadata={"help": "highest stair height [m]"})
     flight_min: int = dataclasses.field(default=1, metadata={"help": "fewest steps of a flight, drawn per episode (1: the paper's single stair)"})
     flight_max: int = dataclasses.field(default=1, metadata={"help": f"most steps of a flight, drawn per episode (<= {MAX_FLIGHT})"})
     tread_min: float = dataclasses.field(default=0.3, metadata={"help": "shortest tread of a flight, drawn per episode [m]"})
     tread_max: float = dataclasses.field(default=0.3, metadata={"help": "longest tread of a flight, drawn per episode [m]"})
+    curriculum_levels: int = dataclasses.field(default=0, metadata={"help": "levels of the adaptive course curriculum (jaxstep.curriculum); 0 draws every course from the full ranges"})
     focus_share: float = dataclasses.field(default=0.0, metadata={"help": "share of the episodes whose height, tread and steps come from the focus ranges below instead (a static curriculum towards the courses learnt slowest; 0: off)"})
     focus_height_min: float = dataclasses.field(default=0.12, metadata={"help": "lowest stair height of the focus courses [m] (with --focus-share > 0; within the height range)"})
     focus_height_max: float = dataclasses.field(default=0.15, metadata={"help": "highest stair height of the focus courses [m]"})
@@ -38,30 +54,30 @@ class TrainConfig:
     focus_flight_max: int = dataclasses.field(default=4, metadata={"help": "most steps of a focus flight"})
     focus_tread_min: float = dataclasses.field(default=MIN_TREAD, metadata={"help": "shortest tread of a focus flight [m] (clipped to the --tread range; the defaults: all of it)"})
     focus_tread_max: float = dataclasses.field(default=MAX_TREAD, metadata={"help": "longest tread of a focus flight [m] (clipped to the --tread range)"})
+    start_xy_noise: float = dataclasses.field(default=0.02, metadata={"help": "uniform perturbation of the start position, each axis [m]"})
+    start_yaw_noise: float = dataclasses.field(default=0.03, metadata={"help": "uniform perturbation of the start heading [rad]"})
+    # --- physics ---
     friction_min: float = dataclasses.field(default=1.0, metadata={"help": "lowest sliding friction of feet, stairs and floor, drawn per episode (1.0 and 1.0: the model's, not drawn)"})
     friction_max: float = dataclasses.field(default=1.0, metadata={"help": "highest sliding friction, drawn per episode"})
     payload_min: float = dataclasses.field(default=0.0, metadata={"help": "lightest payload on the trunk [kg], drawn per episode (0 and 0: none)"})
     payload_max: float = dataclasses.field(default=0.0, metadata={"help": "heaviest payload on the trunk [kg] (the robot is 12.5 kg)"})
-    start_xy_noise: float = dataclasses.field(default=0.02, metadata={"help": "uniform perturbation of the start position, each axis [m]"})
-    start_yaw_noise: float = dataclasses.field(default=0.03, metadata={"help": "uniform perturbation of the start heading [rad]"})
-    seed: int = dataclasses.field(default=0, metadata={"help": "random seed"})
-    out: str = dataclasses.field(default="runs/sac", metadata={"help": "run directory (checkpoints, events, policy, plots)"})
-    resume: bool = dataclasses.field(default=False, metadata={"help": "continue from the latest checkpoint in --out"})
-    init_policy: str = dataclasses.field(default="", metadata={"help": "a policy file (eval.policy format, e.g. models/sac_policy.npz) whose actor and observation normaliser start this run (on --resume only the --bc-weight anchor reads it): fine-tuning a shipped policy, whose critic is not in the file; its nets and policy input must be those of these flags; '': fresh networks"})
-    actor_hold: int = dataclasses.field(default=0, metadata={"help": "gradient updates in which the actor and alpha stay as they are while the critic learns: with --init-policy, a fresh critic first learns the loaded actor's values (at a fixed --init-alpha) instead of pulling it at random; 0: none"})
-    bc_weight: float = dataclasses.field(default=0.0, metadata={"help": "weight of a behaviour-cloning term in the actor's loss: the squared distance of its mean action from --init-policy's (TD3+BC), an anchor while a fresh critic is young; needs --init-policy; 0: off"})
-    bc_decay: int = dataclasses.field(default=0, metadata={"help": "gradient updates after the --actor-hold over which --bc-weight falls linearly to 0; 0: it stays"})
-    hidden: int = dataclasses.field(default=512, metadata={"help": "width of each hidden layer (paper: 512)"})
-    layers: int = dataclasses.field(default=4, metadata={"help": "hidden layers of actor and critic (paper: 4)"})
-    obs_frame: str = dataclasses.field(default="world", metadata={"help": "frame the policy and critic read the observation in (jaxstep.task.policy_input): 'world' (the paper) or 'body' (goal, CoM and feet relative to the CoM, goal clipped to --goal-horizon: every stair of a flight looks alike)"})
-    goal_horizon: float = dataclasses.field(default=0.5, metadata={"help": "--obs-frame body: each component of goal - CoM is clipped to +-this [m]"})
-    goal_rise: float = dataclasses.field(default=10.0, metadata={"help": "--obs-frame body: the goal's height over the CoM is capped at this [m] as well (at or above --goal-horizon: no cap beyond it); a tall, long flight's climb ahead then reads as a shorter one's"})
-    obs_footholds: bool = dataclasses.field(default=False, metadata={"help": "the observation goes on with each foot's previous foothold, where it stood before its last swing (jaxstep.task.update_footholds): a blind robot's memory that lets a rear foot follow a front one onto a stair whose edge it cannot see; the policy file records it"})
+    # --- gait ---
     pitch_gain: float = dataclasses.field(default=0.0, metadata={"help": "the stable step pitches the trunk by this share of the slope from the rear to the front feet (jaxstep.gait.feet_pitch; 0: level; the shipped policy and `make train`: 0.7); on a flight a level trunk asks the rear legs for more than their reach"})
     max_pitch: float = dataclasses.field(default=0.35, metadata={"help": "largest trunk pitch the stable step commands [rad] (with --pitch-gain > 0)"})
     stand_height: float = dataclasses.field(default=StableStepConfig().stand_height, metadata={"help": "trunk height the stable step holds over the feet's mean height [m] (the shipped policy: 0.27); lower leaves the rear legs more reach on a flight (the edge-aware crawl climbs 15 cm flights at 0.23, docs/RESULTS.md), but a policy trained at one height falls at another"})
     stand_drop: float = dataclasses.field(default=StableStepConfig().stand_drop, metadata={"help": f"the stable step lowers the trunk by this share of the front feet's rise over the rear feet, down to {MIN_STAND_HEIGHT} m (jaxstep.gait.stand_z; 0: --stand-height always); on a flight it gives the rear legs the reach a lower trunk gives, and keeps the nominal height on flat ground"})
     edge_nz: float = dataclasses.field(default=StableStepConfig().edge_nz, metadata={"help": "a swing foot whose touchdown contact normal has a z under this stands on a stair's nose: the stable step lifts it and sets it down again edge_shift further on (jaxstep.gait.replace_target; 0: off); blind, it reads the foot's force direction"})
+    # --- observation ---
+    obs_frame: str = dataclasses.field(default="world", metadata={"help": "frame the policy and critic read the observation in (jaxstep.task.policy_input): 'world' (the paper) or 'body' (goal, CoM and feet relative to the CoM, goal clipped to --goal-horizon: every stair of a flight looks alike)"})
+    goal_horizon: float = dataclasses.field(default=0.5, metadata={"help": "--obs-frame body: each component of goal - CoM is clipped to +-this [m]"})
+    goal_rise: float = dataclasses.field(default=10.0, metadata={"help": "--obs-frame body: the goal's height over the CoM is capped at this [m] as well (at or above --goal-horizon: no cap beyond it); a tall, long flight's climb ahead then reads as a shorter one's"})
+    obs_footholds: bool = dataclasses.field(default=False, metadata={"help": "the observation goes on with each foot's previous foothold, where it stood before its last swing (jaxstep.task.update_footholds): a blind robot's memory that lets a rear foot follow a front one onto a stair whose edge it cannot see; the policy file records it"})
+    # --- reward ---
+    r_fall: float = dataclasses.field(default=-3.0, metadata={"help": "eq. 2's reward for a fall (paper: -0.3, which makes falling cheaper than 3 steps without progress)"})
+    stair_bonus: str = dataclasses.field(default="each", metadata={"help": "how eq. 6 pays on a flight: each (r_stair / steps for every stair passed), top (once, for the top platform), rate (the k-th stair, at step s, pays r_stair k / s: the steps per stair so far); the same on a single stair"})
+    # --- sac ---
+    hidden: int = dataclasses.field(default=512, metadata={"help": "width of each hidden layer (paper: 512)"})
+    layers: int = dataclasses.field(default=4, metadata={"help": "hidden layers of actor and critic (paper: 4)"})
     learning_rate: float = dataclasses.field(default=3e-4, metadata={"help": "Adam learning rate of the critic, and of the actor unless --actor-learning-rate is set"})
     actor_learning_rate: float = dataclasses.field(default=0.0, metadata={"help": "Adam learning rate of the actor; 0: --learning-rate. Fine-tuning a loaded actor (--init-policy) against a young critic wants it far lower (offline-to-online RL)"})
     discounting: float = dataclasses.field(default=0.97, metadata={"help": "discount factor"})
@@ -71,24 +87,25 @@ class TrainConfig:
     tau: float = dataclasses.field(default=0.005, metadata={"help": "target-network averaging rate"})
     replay_size: int = dataclasses.field(default=1_000_000, metadata={"help": "replay buffer capacity [transitions]"})
     min_replay: int = dataclasses.field(default=4096, metadata={"help": "transitions collected before the first update"})
-    steps_per_chunk: int = dataclasses.field(default=8, metadata={"help": "batched env steps per jitted chunk (one log line each)"})
-    checkpoint_every: int = dataclasses.field(default=50_000, metadata={"help": "env steps between checkpoints"})
-    keep_checkpoints: int = dataclasses.field(default=3, metadata={"help": "checkpoints kept on disk"})
-    save_buffer: bool = dataclasses.field(default=True, metadata={"help": "include the replay buffer in checkpoints when it is under --max-buffer-mb"})
-    max_buffer_mb: float = dataclasses.field(default=512.0, metadata={"help": "largest replay buffer saved with a checkpoint [MB]"})
     init_alpha: float = dataclasses.field(default=0.01, metadata={"help": "initial entropy temperature alpha (Brax SAC: 1.0; FastSAC 0.001, SimbaV2 0.01); tuned automatically from there"})
     fixed_alpha: float = dataclasses.field(default=0.0, metadata={"help": "hold the entropy temperature at this value throughout, a resume included (SAC with a fixed temperature): a fine-tune whose automatic alpha climbs while its tanh-squashed actions saturate; 0: tuned automatically from --init-alpha (Brax)"})
     target_entropy: float = dataclasses.field(default=-0.5, metadata={"help": "entropy the automatic alpha steers the policy towards [nats per action dimension] (Brax: -0.5, -2 nats for the 4 actions); a tanh-squashed policy whose actions saturate estimates far less (the shipped one about -2 per dimension), so Brax's target only ever raises its alpha; ignored with --fixed-alpha"})
     critic_layer_norm: bool = dataclasses.field(default=True, metadata={"help": "LayerNorm in the critic's hidden layers (Brax's q_network_layer_norm; RLPD, FastSAC; Brax's default: false)"})
-    overlap: bool = dataclasses.field(default=True, metadata={"help": "--backend cpu: run each batched step's gradient updates while the workers step (the updates then draw from the buffer before that step's transitions arrive); false: one after the other, as with MJX"})
+    # --- demonstrations ---
     demo_steps: int = dataclasses.field(default=64, metadata={"help": "batched env steps of scripted demonstrations (--demo-policies, split over the envs) recorded before a fresh run (a resume restores them); 0: none (the paper's setup)"})
     demo_policies: str = dataclasses.field(default="edge-aware", metadata={"help": "comma list of the scripted crawls that demonstrate (eval.run names: baseline, edge-aware); the envs are split evenly between them"})
     demo_ratio: float = dataclasses.field(default=0.0, metadata={"help": "share of every gradient batch drawn from a separate demo buffer that is never overwritten (RLPD: 0.5); 0: the demonstrations go into the FIFO replay buffer, where online data overwrites them"})
-    r_fall: float = dataclasses.field(default=-3.0, metadata={"help": "eq. 2's reward for a fall (paper: -0.3, which makes falling cheaper than 3 steps without progress)"})
-    stair_bonus: str = dataclasses.field(default="each", metadata={"help": "how eq. 6 pays on a flight: each (r_stair / steps for every stair passed), top (once, for the top platform), rate (the k-th stair, at step s, pays r_stair k / s: the steps per stair so far); the same on a single stair"})
-    checkpoint_minutes: float = dataclasses.field(default=5.0, metadata={"help": "wall time between checkpoints [min], besides --checkpoint-every; 0: off"})
-    max_minutes: float = dataclasses.field(default=0.0, metadata={"help": "stop (with a checkpoint) after this wall time; 0: no limit"})
-    progress: bool = dataclasses.field(default=True, metadata={"help": "show a progress bar"})
+    # --- fine-tuning ---
+    init_policy: str = dataclasses.field(default="", metadata={"help": "a policy file (eval.policy format, e.g. models/sac_policy.npz) whose actor and observation normaliser start this run (on --resume only the --bc-weight anchor reads it): fine-tuning a shipped policy, whose critic is not in the file; its nets and policy input must be those of these flags; '': fresh networks"})
+    actor_hold: int = dataclasses.field(default=0, metadata={"help": "gradient updates in which the actor and alpha stay as they are while the critic learns: with --init-policy, a fresh critic first learns the loaded actor's values (at a fixed --init-alpha) instead of pulling it at random; 0: none"})
+    bc_weight: float = dataclasses.field(default=0.0, metadata={"help": "weight of a behaviour-cloning term in the actor's loss: the squared distance of its mean action from --init-policy's (TD3+BC), an anchor while a fresh critic is young; needs --init-policy; 0: off"})
+    bc_decay: int = dataclasses.field(default=0, metadata={"help": "gradient updates after the --actor-hold over which --bc-weight falls linearly to 0; 0: it stays"})
+    # --- evaluation ---
+    eval_every: int = dataclasses.field(default=0, metadata={"help": "env steps between runs of the current actor on the evaluation grid in the CPU twin; 0 turns them off"})
+    eval_episodes: int = dataclasses.field(default=10, metadata={"help": "deterministic episodes per cell of the evaluation grid"})
+    eval_heights: str = dataclasses.field(default="0.05,0.10,0.15", metadata={"help": "stair heights of the evaluation grid [m], a comma list or lo:hi:step"})
+    eval_stairs: str = dataclasses.field(default="1,2,3,4", metadata={"help": "flight lengths of the evaluation grid, a comma list"})
+    eval_treads: str = dataclasses.field(default="0.3", metadata={"help": "treads of the evaluation grid [m], a comma list"})
 
     @property
     def goal_rise_cap(self) -> float | None:
@@ -200,10 +217,41 @@ class TrainConfig:
             raise ValueError(f"--bc-weight and --bc-decay must be >= 0, got {self.bc_weight} and {self.bc_decay}")
         if self.bc_weight > 0 and not self.init_policy:
             raise ValueError("--bc-weight needs --init-policy: the policy whose actions the actor is held near")
+        self.validate_curriculum()
         if self.actor_hold < 0:
             raise ValueError(f"--actor-hold must be >= 0 gradient updates, got {self.actor_hold}")
         if self.init_policy and (not self.resume or self.bc_weight > 0):  # a resume restores the actor it had
             self.check_init_policy()  # reached, but the BC anchor is read from the file again
+
+    def validate_curriculum(self) -> None:
+        """Raises ValueError naming the first invalid field of the preset, the curriculum or the evaluation grid."""
+        from train import presets
+
+        if self.preset and self.preset not in presets.PRESETS:
+            raise ValueError(f"--preset must be one of {', '.join(presets.PRESETS)}, got {self.preset!r}")
+        if not 0 <= self.curriculum_levels <= 100:
+            raise ValueError(f"--curriculum-levels must be in [0, 100] (0: off), got {self.curriculum_levels}")
+        if self.curriculum_levels and self.focus_share:
+            raise ValueError("--curriculum-levels replaces --focus-share: give one of them")
+        if self.eval_every < 0:
+            raise ValueError(f"--eval-every must be >= 0 env steps (0: off), got {self.eval_every}")
+        if self.eval_episodes <= 0:
+            raise ValueError(f"--eval-episodes must be > 0, got {self.eval_episodes}")
+        self.eval_grid()
+
+    def eval_grid(self) -> tuple[list[float], list[int], list[float]]:
+        """(heights [m], flight lengths, treads [m]) of the evaluation grid; ValueError naming a bad flag."""
+        from eval.select import parse_treads
+        from eval.sweep import parse_flights, parse_heights
+
+        try:
+            heights = [float(h) for h in parse_heights(self.eval_heights, "--eval-heights")]
+            flights, treads = parse_flights(self.eval_stairs), parse_treads(self.eval_treads)
+        except ValueError as e:
+            raise ValueError(f"the evaluation grid: {str(e).replace('--stairs', '--eval-stairs').replace('--treads', '--eval-treads')}") from None
+        if max(flights) > MAX_FLIGHT:
+            raise ValueError(f"--eval-stairs: at most {MAX_FLIGHT} steps, got {self.eval_stairs!r}")
+        return heights, flights, treads
 
     def check_init_policy(self):
         """`init_policy` loaded (an `eval.policy.Policy`) if its actor fits these flags (observation layout,
@@ -240,31 +288,124 @@ class TrainConfig:
         return int(round(self.demo_ratio * self.batch_size))
 
 
+# the flags' groups, in the order `--help` shows them
+GROUPS = {
+    "run": ("preset", "backend", "workers", "num_envs", "num_timesteps", "seed", "out", "resume", "steps_per_chunk",
+              "overlap", "checkpoint_every", "checkpoint_minutes", "keep_checkpoints", "save_buffer", "max_buffer_mb",
+              "max_minutes", "progress"),
+    "course": ("height_min", "height_max", "flight_min", "flight_max", "tread_min", "tread_max", "curriculum_levels",
+                 "focus_share", "focus_height_min", "focus_height_max", "focus_flight_min", "focus_flight_max",
+                 "focus_tread_min", "focus_tread_max", "start_xy_noise", "start_yaw_noise"),
+    "physics": ("friction_min", "friction_max", "payload_min", "payload_max"),
+    "gait": ("pitch_gain", "max_pitch", "stand_height", "stand_drop", "edge_nz"),
+    "observation": ("obs_frame", "goal_horizon", "goal_rise", "obs_footholds"),
+    "reward": ("r_fall", "stair_bonus"),
+    "sac": ("hidden", "layers", "learning_rate", "actor_learning_rate", "discounting", "batch_size",
+              "grad_updates_per_step", "reward_scaling", "tau", "replay_size", "min_replay", "init_alpha", "fixed_alpha",
+              "target_entropy", "critic_layer_norm"),
+    "demonstrations": ("demo_steps", "demo_policies", "demo_ratio"),
+    "fine-tuning": ("init_policy", "actor_hold", "bc_weight", "bc_decay"),
+    "evaluation": ("eval_every", "eval_episodes", "eval_heights", "eval_stairs", "eval_treads"),
+}
+
 BACKENDS = ("auto", "mjx", "cpu")
 DEMO_POLICIES = ("baseline", "edge-aware")  # scripted crawls that can demonstrate (eval.baseline)
 
 
 
+LIKE_SKIPS = ("out", "resume", "progress")  # where and how a run goes, not what it trains: --like leaves them
+
+
+def _kind(f: dataclasses.Field):
+    """argparse type of a TrainConfig field."""
+    name = f.type if isinstance(f.type, str) else f.type.__name__
+    return parse_bool if name == "bool" else {"int": int, "float": float, "str": str}[name]
+
+
+def _shown_default(name: str, default) -> str:
+    """The default `--help` shows: the default preset's value (per backend where it differs), else the field's."""
+    from train import presets
+
+    cpu, mjx = (presets.preset_fields(presets.DEFAULT, b).get(name, default) for b in ("cpu", "mjx"))
+    return f"{cpu}" if cpu == mjx else f"{cpu} on the CPU, {mjx} with MJX"
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = ArgumentParser(prog="python -m train.sac",
-                description="Train SAC (Brax) over the MJX stable step to climb randomised stairs.")
-    for f in dataclasses.fields(TrainConfig):
-        flag = "--" + f.name.replace("_", "-")
-        if f.type in ("bool", bool):  # `--flag` alone means true; `--flag false` also works
-            p.add_argument(flag, type=parse_bool, nargs="?", const=True, default=f.default, metavar="BOOL",
-                           help=f"{f.metadata['help']} (default: {f.default})")
-        else:
-            kind = {"int": int, "float": float, "str": str}[f.type if isinstance(f.type, str) else f.type.__name__]
-            p.add_argument(flag, type=kind, default=f.default, help=f"{f.metadata['help']} (default: {f.default})")
+    """The command line: a flag per TrainConfig field, in the groups of `GROUPS`, plus --like. A flag that is
+    not given is absent from the parsed namespace (argparse.SUPPRESS), so that only given flags override."""
+    from train import presets
+
+    p = ArgumentParser(prog="python -m train.sac", argument_default=argparse.SUPPRESS,
+                       description="Train SAC (Brax) over the MJX stable step to climb randomised stairs. "
+                                   f"Presets: {', '.join(presets.PRESETS)} (default: {presets.DEFAULT}); "
+                                   "a given flag overrides the preset's field.")
+    fields = {f.name: f for f in dataclasses.fields(TrainConfig)}
+    for group, names in GROUPS.items():
+        g = p.add_argument_group(group)
+        for name in names:
+            f, flag = fields[name], "--" + name.replace("_", "-")
+            text = f"{f.metadata['help']} (default: {_shown_default(name, f.default)})"
+            if _kind(f) is parse_bool:  # `--flag` alone means true; `--flag false` also works
+                g.add_argument(flag, type=parse_bool, nargs="?", const=True, metavar="BOOL", help=text)
+            else:
+                g.add_argument(flag, type=_kind(f), help=text)
+        if group == "run":
+            g.add_argument("--like", metavar="FILE", help="retrain with the config a policy file's header records "
+                           "(train_config), instead of a preset")
     return p
+
+
+def like_fields(path: str) -> dict:
+    """The TrainConfig fields a policy file's header records (`train_config`), less `LIKE_SKIPS`; raises
+    ValueError naming the file unless every recorded field is one of today's."""
+    from eval.policy import Policy
+
+    recorded = Policy.load(path).header.get("train_config")
+    if not isinstance(recorded, dict):
+        raise ValueError(f"--like {path}: the file records no train_config")
+    unknown = sorted(set(recorded) - {f.name for f in dataclasses.fields(TrainConfig)})
+    if unknown:
+        raise ValueError(f"--like {path}: its train_config has fields train.sac no longer takes: {', '.join(unknown)}")
+    fields = {f.name: f for f in dataclasses.fields(TrainConfig)}
+    for k, v in recorded.items():
+        kind = _kind(fields[k])
+        want = bool if kind is parse_bool else (int, float) if kind is float else kind
+        if not isinstance(v, want) or (kind is int and isinstance(v, bool)):
+            raise ValueError(f"--like {path}: train_config field {k} is {v!r}, not a {getattr(kind, '__name__', 'bool')}")
+    return {k: v for k, v in recorded.items() if k not in LIKE_SKIPS}
+
+
+def detect_backend() -> str:
+    """'mjx' where JAX has an accelerator, else 'cpu' (the twin, measured faster on a CPU). Imports JAX."""
+    import jax
+
+    return "cpu" if jax.default_backend() == "cpu" else "mjx"
+
+
+def resolve(given: dict) -> TrainConfig:
+    """The TrainConfig of the parsed flags `given` (only those on the command line): --like's recorded config
+    or the preset's fields on the backend ('auto': `detect_backend`), with the given flags over them."""
+    from train import presets
+
+    given = dict(given)
+    like = given.pop("like", None)
+    if like is not None:
+        if "preset" in given:
+            raise ValueError("--like and --preset both choose the config: give one")
+        return TrainConfig(**{**like_fields(like), **given})
+    backend = given.get("backend", "auto")
+    if backend not in BACKENDS:
+        raise ValueError(f"--backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    backend = detect_backend() if backend == "auto" else backend
+    return presets.resolve(TrainConfig, given.pop("preset", presets.DEFAULT), backend, given)
 
 
 def parse_args(argv=None) -> TrainConfig:
     """CLI -> validated TrainConfig; bad input exits with status 2 and one line."""
     ns = build_parser().parse_args(argv)
-    cfg = TrainConfig(**vars(ns))
     try:
+        cfg = resolve(vars(ns))
         cfg.validate()
-    except ValueError as e:
+    except (ValueError, TypeError) as e:
         raise SystemExit(fail(e))
     return cfg

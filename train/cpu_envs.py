@@ -22,10 +22,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from jaxstep import task
+from jaxstep import curriculum, task
 from models import stairs
 
-FINISHED_FIELDS = ("done", "success", "fell", "blowup", "return", "length", "height", "tread", "stairs")
+FINISHED_FIELDS = ("done", "success", "fell", "blowup", "return", "length", "height", "tread", "stairs", "level")
 
 
 class BatchStep(NamedTuple):
@@ -37,6 +37,7 @@ class BatchStep(NamedTuple):
     truncation: np.ndarray  # (N,) 1.0 where it ended at the step limit only (Brax's EpisodeWrapper)
     ep_steps: np.ndarray  # (N,) macro-steps of each env's current episode (0 after a reset)
     course: np.ndarray  # (N, 2) tread [m] and number of steps of each env's current course (the new one where done)
+    level: np.ndarray  # (N,) each env's curriculum level (`jaxstep.curriculum`; the new one where done; 0 without)
     metrics: dict  # METRIC_NAMES -> (N,)
     finished: dict  # FINISHED_FIELDS -> (N,), zero where no episode ended
 
@@ -65,17 +66,26 @@ class _Envs:
         self.nominal_friction = float(self.tasks.friction[0])
         self.ret = np.zeros(spec.n)
         self.obs = np.zeros((spec.n, task.obs_size(spec.episode.task.footholds)))
+        self.level = np.zeros(spec.n, dtype=np.int64)
 
     def reset(self, i: int) -> None:
-        height, tread, steps = self.spec.courses.draw(self.rng)
+        courses, ph, friction = self.spec.courses, self.spec.physics, None
+        if courses.levels:
+            height, tread, steps, friction = courses.draw_at(self.rng, self.level[i], ph.friction)
+        else:
+            height, tread, steps = courses.draw(self.rng)
         xy, yaw = self.episode.draw_start_noise(self.spec.episode, self.rng)
-        ph = self.spec.physics
         physics = ph.draw(self.rng, self.nominal_friction) if ph.randomised else None
+        if friction is not None:  # the curriculum's grip; the payload stays as drawn
+            physics = (friction, physics[1])
         self.obs[i] = self.tasks.reset(i, height, xy, yaw, tread, steps, physics)
         self.ret[i] = 0.0
 
-    def reset_all(self) -> tuple[np.ndarray, np.ndarray]:
-        """Fresh episodes in every env: (first observations (n, obs size), courses (n, 2))."""
+    def reset_all(self, level: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Fresh episodes in every env, at curriculum levels `level` (n,) (None: as they are): (first
+        observations (n, obs size), courses (n, 2))."""
+        if level is not None:
+            self.level[:] = level
         for i in range(self.spec.n):
             self.reset(i)
         return self.obs.copy(), self.course()
@@ -87,7 +97,7 @@ class _Envs:
     def step(self, actions: np.ndarray) -> BatchStep:
         heights, treads = self.tasks.height.copy(), self.tasks.tread.copy()
         friction, payload = self.tasks.friction.copy(), self.tasks.payload.copy()
-        flights = self.tasks.stairs.astype(float)
+        flights, levels = self.tasks.stairs.astype(float), self.level.astype(float)
         out = self.tasks.step(actions)
         v = out.verdict
         self.ret += v.reward
@@ -103,13 +113,16 @@ class _Envs:
                     "fell": (v.fell & done).astype(float), "blowup": (v.blowup & done).astype(float),
                     "return": np.where(done, self.ret, 0.0), "length": np.where(done, self.tasks.steps, 0).astype(float),
                     "height": np.where(done, heights, 0.0), "tread": np.where(done, treads, 0.0),
-                    "stairs": np.where(done, flights, 0.0)}
+                    "stairs": np.where(done, flights, 0.0), "level": np.where(done, levels, 0.0)}
+        if self.spec.courses.levels:
+            self.level[done] = curriculum.next_level(self.level[done], v.success[done], v.fell[done],
+                                                     self.rng.uniform(size=int(done.sum())), self.spec.courses.levels)
         self.obs[:] = out.obs
         for i in np.flatnonzero(done):
             self.reset(i)
         return BatchStep(obs=self.obs.copy(), reward=np.asarray(v.reward, dtype=float), done=done.astype(float),
                          truncation=(limit & ~ended).astype(float), ep_steps=self.tasks.steps.copy(),
-                         course=self.course(), metrics=metrics, finished=finished)
+                         course=self.course(), level=self.level.copy(), metrics=metrics, finished=finished)
 
 
 def _worker(conn, spec: WorkerSpec) -> None:
@@ -117,7 +130,7 @@ def _worker(conn, spec: WorkerSpec) -> None:
     while True:
         cmd, arg = conn.recv()
         if cmd == "reset":
-            conn.send(envs.reset_all())
+            conn.send(envs.reset_all(arg))
         elif cmd == "step":
             conn.send(envs.step(arg))
         else:
@@ -143,6 +156,7 @@ class CpuEnvPool:
         self._starts = [0] * workers
         self.ep_steps = np.zeros(num_envs, dtype=np.int64)
         self.course = np.zeros((num_envs, 2))  # tread [m] and steps of each env's current course
+        self.level = np.zeros(num_envs, dtype=np.int64)  # each env's curriculum level
         for w in range(workers):
             self._start(w)
 
@@ -157,10 +171,13 @@ class CpuEnvPool:
         child.close()
         self._procs[w], self._conns[w] = proc, parent
 
-    def reset(self) -> np.ndarray:
-        """Fresh episodes in every env; (N, obs size) first observations."""
-        for c in self._conns:
-            c.send(("reset", None))
+    def reset(self, level: np.ndarray | None = None) -> np.ndarray:
+        """Fresh episodes in every env, at curriculum levels `level` (N,) (None: as they are, e.g. restored
+        on a resume); (N, obs size) first observations."""
+        if level is not None:
+            self.level = np.asarray(level, dtype=np.int64).copy()
+        for c, sl in zip(self._conns, self.slices):
+            c.send(("reset", self.level[sl]))
         self.ep_steps[:] = 0
         parts = [self._recv(w, None) for w in range(len(self._conns))]
         self.course = np.concatenate([c for _, c in parts])
@@ -177,7 +194,7 @@ class CpuEnvPool:
         self.restarts += 1
         self._procs[w].join(timeout=5)
         self._start(w)
-        self._conns[w].send(("reset", None))
+        self._conns[w].send(("reset", self.level[self.slices[w]]))
         obs, course = self._conns[w].recv()
         if sent_actions is None:
             return obs, course
@@ -189,9 +206,9 @@ class CpuEnvPool:
         metrics.update({"reward/fall": r_fall, "fell": ones})
         finished = {"done": ones, "success": zeros, "fell": ones, "blowup": zeros,
                     "return": r_fall, "length": (self.ep_steps[sl] + 1).astype(float), "height": zeros,
-                    "tread": zeros, "stairs": zeros}
+                    "tread": zeros, "stairs": zeros, "level": zeros}
         return BatchStep(obs=obs, reward=r_fall, done=ones, truncation=zeros, ep_steps=np.zeros(n, dtype=np.int64),
-                         course=course, metrics=metrics, finished=finished)
+                         course=course, level=self.level[sl].copy(), metrics=metrics, finished=finished)
 
     def step(self, actions: np.ndarray) -> BatchStep:
         """One stable step of every env for actions (N, 4); finished envs restart."""
@@ -217,9 +234,10 @@ class CpuEnvPool:
                         truncation=np.concatenate([p.truncation for p in parts]),
                         ep_steps=np.concatenate([p.ep_steps for p in parts]),
                         course=np.concatenate([p.course for p in parts]),
+                        level=np.concatenate([p.level for p in parts]),
                         metrics={k: np.concatenate([p.metrics[k] for p in parts]) for k in parts[0].metrics},
                         finished={k: np.concatenate([p.finished[k] for p in parts]) for k in FINISHED_FIELDS})
-        self.ep_steps, self.course = out.ep_steps.copy(), out.course.copy()
+        self.ep_steps, self.course, self.level = out.ep_steps.copy(), out.course.copy(), out.level.copy()
         return out
 
     def kill_worker(self, w: int) -> None:

@@ -53,11 +53,40 @@ def export_policy(path: str | Path, normalizer_params, policy_params, train_cfg,
               "obs_std": np.asarray(normalizer_params.std, np.float32)}
     for i, (w, b) in enumerate(layers):
         arrays[f"w{i}"], arrays[f"b{i}"] = w.astype(np.float32), b.astype(np.float32)
+    return _save(path, arrays)
+
+
+def _save(path: str | Path, arrays: dict) -> Path:
+    """np.savez to `path` through a temporary file and a rename (a reader never sees half a file)."""
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp.npz")
     np.savez(tmp, **arrays)
     tmp.replace(path)
     return path
+
+
+def rewrite_header(src: str | Path, dst: str | Path, fields: dict) -> Path:
+    """Copies the policy file `src` to `dst` with `fields` added to (or replacing those of) its header."""
+    with np.load(src, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    header = json.loads(str(arrays["header"]))
+    arrays["header"] = np.array(json.dumps({**header, **fields}))
+    return _save(dst, arrays)
+
+
+def git_commit(root: Path = Path(__file__).resolve().parents[1]) -> str | None:
+    """The commit the code runs from ('+dirty' where tracked files differ from it); None outside git."""
+    import subprocess
+
+    try:
+        sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=10)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
+                               capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    if sha.returncode != 0:
+        return None
+    return sha.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
 
 
 def actor_from_file(policy_params, normalizer_params, train_cfg):

@@ -69,7 +69,7 @@ def env_config(cfg: TrainConfig) -> EnvConfig:
                      stairs=StairsConfig(n_steps=cfg.flight_max, tread=cfg.tread_min),
                      tread_range=(cfg.tread_min, cfg.tread_max), steps_range=(cfg.flight_min, cfg.flight_max),
                      physics=cfg.physics, start_xy_noise=cfg.start_xy_noise, start_yaw_noise=cfg.start_yaw_noise,
-                     step=cfg.step, **focus_config(cfg),
+                     step=cfg.step, curriculum_levels=cfg.curriculum_levels, **focus_config(cfg),
                      task=dataclasses.replace(TaskConfig(), r_fall=cfg.r_fall, stair_bonus=cfg.stair_bonus,
                                               footholds=cfg.obs_footholds))
 
@@ -376,7 +376,7 @@ def make_chunk(parts: SacParts):
         env_state, transitions = acting.actor_step(env, rs.env, policy, k_act, extra_fields=("truncation",))
         rs, sgd_metrics, ready = observe_and_learn(parts, rs._replace(env=env_state, key=key), transitions, k_sgd)
         logs = {"finished": env_state.info["finished"], "sgd": sgd_metrics, "learned": ready,
-                "reward": jnp.mean(transitions.reward),
+                "reward": jnp.mean(transitions.reward), "level": env_state.info.get("level", jnp.zeros(cfg.num_envs)),
                 "env": jax.tree.map(jnp.mean, env_state.metrics)}
         return rs, logs
 
@@ -453,8 +453,8 @@ def make_cpu_chunk(parts: SacParts, pool):
             rs = store(rs._replace(env=jnp.asarray(out.obs, jnp.float32)), transitions)  # own buffer: rs is donated
             if not cfg.overlap:
                 rs, sgd_metrics, ready = learn_now(rs, k_sgd)
-            logs.append({"finished": out.finished, "sgd": sgd_metrics, "learned": ready,
-                         "reward": np.mean(out.reward), "env": {k: np.mean(v) for k, v in out.metrics.items()}})
+            logs.append({"finished": out.finished, "sgd": sgd_metrics, "learned": ready, "reward": np.mean(out.reward),
+                         "level": out.level, "env": {k: np.mean(v) for k, v in out.metrics.items()}})
         return rs, jax.tree.map(lambda *x: np.stack([np.asarray(v) for v in x]), *logs)
 
     return chunk

@@ -40,7 +40,8 @@ def _episodes_from_logs(logs, start_env_step: int, num_envs: int, wall_s: float)
                      "success": bool(fin["success"][t, i] > 0), "fell": bool(fin["fell"][t, i] > 0),
                      "blowup": bool(fin["blowup"][t, i] > 0), "return": float(fin["return"][t, i]),
                      "length": int(fin["length"][t, i]), "height": float(fin["height"][t, i]),
-                     "tread": round(float(fin["tread"][t, i]), 4), "stairs": int(fin["stairs"][t, i])})
+                     "tread": round(float(fin["tread"][t, i]), 4), "stairs": int(fin["stairs"][t, i]),
+                     "level": int(fin["level"][t, i])})
     return rows
 
 
@@ -150,90 +151,169 @@ def start_cpu_envs(cfg: TrainConfig, env_cfg):
     return CpuEnvPool(cfg.num_envs, workers, cfg.seed, env_cfg.courses, ep, env_cfg.episode_steps, env_cfg.physics)
 
 
-def _train(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path, t0: float) -> dict:
-    import jax
+@dataclasses.dataclass
+class Run:
+    """What a run carries between chunks besides the jitted state `rs`."""
+
+    rs: object  # train.loop.RunState
+    episodes: list  # every finished episode (`_episodes_from_logs`)
+    wall0: float = 0.0  # training wall time of the runs before this one (resume) [s]
+    demo_transitions: int = 0  # scripted transitions put into the replay buffer before training
+    levels: list = dataclasses.field(default_factory=list)  # curriculum rows: [env step, envs at each level]
+    evaluations: list = dataclasses.field(default_factory=list)  # `train.evaluator.Score.record()` of each
+    best: dict | None = None  # the record of best_policy.npz
+    commit: str | None = None  # the code's commit (`train.export.git_commit`)
+
+
+def start_run(cfg: TrainConfig, backend: str, parts, mngr, pool) -> Run:
+    """A fresh run (fresh or --init-policy networks, then the demonstrations), or the latest checkpoint's."""
     import jax.numpy as jnp
 
     from train import checkpoint as ckpt
     from train import loop
-    from train.export import export_policy, load_actor
+    from train.export import git_commit, load_actor
 
     rs = loop.init_state(parts, cfg.seed, None if pool is None else jnp.asarray(pool.reset(), jnp.float32))
     if cfg.init_policy and not cfg.resume:
         rs = rs._replace(training=load_actor(rs.training, cfg))
-    episodes: list[dict] = []
-    wall0 = 0.0  # training wall time of the runs before this one (resume) [s]
-    demo_transitions = 0  # scripted transitions put into the replay buffer before training
+    run = Run(rs=rs, episodes=[], commit=git_commit())
     if cfg.resume:
         saved = ckpt.latest_meta(mngr)
         check_resumable(cfg, saved.get("config", {}))
         if saved.get("backend", backend) != backend:
             raise ValueError(f"--resume: the checkpoint was trained with --backend {saved['backend']}, not {backend}")
         rs, meta, _ = ckpt.restore(mngr, rs)
-        episodes = meta.get("episodes", [])
-        wall0 = float(meta.get("wall_s", 0.0))
-        demo_transitions = int(meta.get("demo_transitions", 0))
+        run = Run(rs=rs, episodes=meta.get("episodes", []), wall0=float(meta.get("wall_s", 0.0)),
+                  demo_transitions=int(meta.get("demo_transitions", 0)), levels=meta.get("levels", []),
+                  evaluations=meta.get("evaluations", []), best=meta.get("best"), commit=run.commit)
         if cfg.demo_steps:
             print("--demo-steps: ignored on --resume (the restored run keeps its own buffer)", file=sys.stderr)
         if cfg.init_policy:
             print("--init-policy: ignored on --resume (the restored run keeps its own actor)", file=sys.stderr)
         if pool is not None:  # the CPU envs' simulator states are not saved: their episodes start afresh
-            rs = rs._replace(env=jnp.asarray(pool.reset(), jnp.float32))
+            level = meta.get("env_levels")
+            run.rs = rs._replace(env=jnp.asarray(pool.reset(None if level is None else np.asarray(level)), jnp.float32))
     elif cfg.demo_steps:
         demo = loop.demo_policy(cfg)
         prefill = (loop.make_prefill(parts, demo, cfg.demo_steps) if pool is None
                    else loop.make_cpu_prefill(parts, pool, demo, cfg.demo_steps))
-        rs = prefill(rs)
-        demo_transitions = cfg.demo_steps * cfg.num_envs
-    (out / "config.json").write_text(json.dumps({**dataclasses.asdict(cfg), "resolved_backend": backend}, indent=1))
+        run.rs = prefill(rs)
+        run.demo_transitions = cfg.demo_steps * cfg.num_envs
+    return run
+
+
+def lineage(cfg: TrainConfig, run: Run, step: int, complete: bool) -> dict:
+    """What a policy file records of the run that wrote it, besides its train_config (every field)."""
+    import jax.numpy as jnp
+
+    return {"preset": cfg.preset, "commit": run.commit, "env_steps": step, "complete": complete,
+            "alpha": float(jnp.exp(run.rs.training.alpha_params))}  # alpha: for --init-alpha of a fine-tune
+
+
+def record_levels(cfg: TrainConfig, run: Run, step: int, levels, logger) -> None:
+    """The curriculum's level distribution after a chunk: a row of `run.levels`, and TensorBoard scalars."""
+    from jaxstep.curriculum import level_counts
+
+    if not cfg.curriculum_levels:
+        return
+    counts = level_counts(levels, cfg.curriculum_levels)
+    run.levels.append([step, *map(int, counts)])
+    logger.writer.add_scalar("curriculum/top_share", counts[-1] / max(counts.sum(), 1), step)
+    logger.writer.add_scalar("curriculum/mean_level", float(np.mean(levels)), step)
+    logger.writer.add_histogram("curriculum/level", np.asarray(levels), step)
+
+
+def record_scores(run: Run, scores, logger) -> None:
+    """Finished evaluations on the grid: into `run` (and `best`) and TensorBoard."""
+    for s in scores:
+        run.evaluations.append(s.record())
+        logger.writer.add_scalar("eval/mean_success", s.mean_success, s.env_step)
+        logger.writer.add_scalar("eval/worst_cell", s.worst["success_rate"], s.env_step)
+        print(json.dumps({"evaluated": s.env_step, "mean_success": round(s.mean_success, 3),
+                          "worst": s.worst}), file=sys.stderr, flush=True)
+
+
+def _train(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path, t0: float) -> dict:
+    import jax
+
+    from train import checkpoint as ckpt
+    from train import loop
+    from train.evaluator import GridEvaluator, Score
+    from train.export import export_policy
+    from train.plots import plot_curriculum
+
+    run = start_run(cfg, backend, parts, mngr, pool)
+    (out / "config.json").write_text(json.dumps({**dataclasses.asdict(cfg), "resolved_backend": backend,
+                                                 "commit": run.commit}, indent=1))
     chunk = loop.make_chunk(parts) if pool is None else loop.make_cpu_chunk(parts, pool)
-    step = loop.env_steps(rs)
+    step = loop.env_steps(run.rs)
     logger = Logger(cfg, out, step)
     last_ckpt, last_ckpt_time, wall_limit = step, time.time(), cfg.max_minutes * 60.0
-    with_buffer = cfg.save_buffer and ckpt.buffer_megabytes(rs) <= cfg.max_buffer_mb
+    with_buffer = cfg.save_buffer and ckpt.buffer_megabytes(run.rs) <= cfg.max_buffer_mb
+    evaluator = None
+    if cfg.eval_every:
+        best = run.best and Score(run.best["env_step"], Path(run.best["policy"]), run.best["mean_success"],
+                                  run.best["worst"], run.best["by_steps"])
+        evaluator = GridEvaluator(cfg, out, best)
+    last_eval, env_levels = step, None
+
+    def export(path: Path, complete: bool) -> Path:
+        ts = run.rs.training
+        return export_policy(path, ts.normalizer_params, ts.policy_params, cfg, cfg.seed, cfg.step,
+                             extra=lineage(cfg, run, step, complete))
 
     def save(complete=False):
         """Checkpoint, and export the policy, episode records and curves so far (usable while training runs)."""
-        meta = {"config": dataclasses.asdict(cfg), "backend": backend, "env_steps": step, "episodes": episodes,
-                "wall_s": wall0 + time.time() - t0, "demo_transitions": demo_transitions}
-        ckpt.save(mngr, step, rs, meta, with_buffer)
-        ckpt.dump_json(out / "episodes.json", episodes)
-        export_policy(out / "policy.npz", rs.training.normalizer_params, rs.training.policy_params, cfg, cfg.seed,
-                      cfg.step, extra={"env_steps": step, "complete": complete,
-                                       "alpha": float(jnp.exp(rs.training.alpha_params))})  # for --init-alpha of a fine-tune
+        meta = {"config": dataclasses.asdict(cfg), "backend": backend, "env_steps": step, "episodes": run.episodes,
+                "wall_s": run.wall0 + time.time() - t0, "demo_transitions": run.demo_transitions,
+                "levels": run.levels, "evaluations": run.evaluations,
+                "best": evaluator.best.record() if evaluator and evaluator.best else run.best,
+                "env_levels": None if env_levels is None else [int(x) for x in env_levels]}
+        ckpt.save(mngr, step, run.rs, meta, with_buffer)
+        ckpt.dump_json(out / "episodes.json", run.episodes)
+        export(out / "policy.npz", complete)
         (out / "policies").mkdir(exist_ok=True)
         shutil.copyfile(out / "policy.npz", out / "policies" / f"policy_{step:010d}.npz")
-        plot_curves(episodes, out)
+        plot_curves(run.episodes, out)
+        if cfg.curriculum_levels:
+            plot_curriculum(run.levels, cfg.curriculum_levels, out / "curriculum.png")
 
-    marks = learning_marks(episodes)  # landmarks reached before a resume are not announced again
+    marks = learning_marks(run.episodes)  # landmarks reached before a resume are not announced again
     stopped_early, stop = False, StopSignal()
     steady = None  # (env steps, time) after the first chunk, which compiles: the steady rate counts from there
     while step < cfg.num_timesteps and not stop.received:
         t = time.time()
-        rs, logs = chunk(rs)
-        new_step = loop.env_steps(rs)  # syncs
+        run.rs, logs = chunk(run.rs)
+        new_step = loop.env_steps(run.rs)  # syncs
         dt = time.time() - t
         steady = steady or (new_step, time.time())
-        episodes.extend(_episodes_from_logs(logs, step, cfg.num_envs, wall0 + time.time() - t0))
-        recent_s = [e["success"] for e in episodes[-50:]]
-        recent_r = [e["return"] for e in episodes[-100:]]
+        run.episodes.extend(_episodes_from_logs(logs, step, cfg.num_envs, run.wall0 + time.time() - t0))
+        recent_s = [e["success"] for e in run.episodes[-50:]]
+        recent_r = [e["return"] for e in run.episodes[-100:]]
         sgd = jax.tree.map(lambda x: float(np.mean(np.asarray(x))), logs["sgd"])
-        scalars = {"train/env_steps_per_s": (new_step - step) / dt, "train/episodes": len(episodes),
+        scalars = {"train/env_steps_per_s": (new_step - step) / dt, "train/episodes": len(run.episodes),
                    "train/worker_restarts": pool.restarts if pool is not None else 0,
                    **{f"sgd/{k}": v for k, v in sgd.items()},
                    **{f"env/{k}": float(np.mean(np.asarray(v))) for k, v in logs["env"].items()}}
         if recent_s:
             scalars.update({"episode/success_rate_50": float(np.mean(recent_s)),
                             "episode/return_100": float(np.mean(recent_r))})
-        for name, mark in learning_marks(episodes).items():
+        for name, mark in learning_marks(run.episodes).items():
             if mark is not None and marks.get(name) is None:
                 marks[name] = mark
                 print(json.dumps({"reached": name, **mark}), file=sys.stderr, flush=True)
-        postfix = {"sps": f"{(new_step - step) / dt:.0f}", "eps": len(episodes),
+        postfix = {"sps": f"{(new_step - step) / dt:.0f}", "eps": len(run.episodes),
                    "succ": f"{np.mean(recent_s):.2f}" if recent_s else "-",
                    "ret": f"{np.mean(recent_r):.1f}" if recent_r else "-"}
         logger.log(new_step, new_step - step, scalars, postfix)
         step = new_step
+        env_levels = np.asarray(logs["level"])[-1].astype(np.int64)
+        record_levels(cfg, run, step, env_levels, logger)
+        if evaluator is not None:
+            record_scores(run, evaluator.poll(), logger)
+            if step - last_eval >= cfg.eval_every and not evaluator.busy:
+                evaluator.submit(export(out / "evals" / "current.npz", False), step)
+                last_eval = step
         if (step - last_ckpt >= cfg.checkpoint_every
                 or (cfg.checkpoint_minutes and time.time() - last_ckpt_time >= 60.0 * cfg.checkpoint_minutes)):
             save()
@@ -243,18 +323,27 @@ def _train(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path, t0: flo
             break
     stopped_early = stopped_early or (stop.received is not None and step < cfg.num_timesteps)
     loop_end = time.time()
+    if evaluator is not None:  # the last policy is scored too, unless a signal stopped the run
+        record_scores(run, evaluator.close(wait=stop.received is None), logger)
+        if not stop.received and step - last_eval > 0:
+            evaluator.submit(export(out / "evals" / "current.npz", not stopped_early), step)
+            record_scores(run, evaluator.close(wait=True), logger)
     save(complete=not stopped_early)
     stop.restore()
     logger.close()
-    recent = episodes[-200:]
-    summary = {"env_steps": step, "episodes": len(episodes), "wall_s": wall0 + time.time() - t0, "backend": backend,
+    recent = run.episodes[-200:]
+    summary = {"env_steps": step, "episodes": len(run.episodes), "wall_s": run.wall0 + time.time() - t0,
+               "backend": backend, "preset": cfg.preset, "commit": run.commit,
                "worker_restarts": pool.restarts if pool is not None else 0,
-               "gradient_steps": loop.as_int(rs.training.gradient_steps), "demo_transitions": demo_transitions,
+               "gradient_steps": loop.as_int(run.rs.training.gradient_steps), "demo_transitions": run.demo_transitions,
                "stopped_early": stopped_early, "stopped_by": stop.received,
                "env_steps_per_s": (step - steady[0]) / max(loop_end - steady[1], 1e-9) if steady else None,
                "success_rate_last_200": float(np.mean([e["success"] for e in recent])) if recent else None,
                "return_last_200": float(np.mean([e["return"] for e in recent])) if recent else None,
-               **learning_marks(episodes)}
+               "curriculum_top_share": (run.levels[-1][-1] / max(sum(run.levels[-1][1:]), 1)) if run.levels else None,
+               "evaluations": run.evaluations,
+               "best": evaluator.best.record() if evaluator and evaluator.best else run.best,
+               **learning_marks(run.episodes)}
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     print(json.dumps(summary), flush=True)
     return summary

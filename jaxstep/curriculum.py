@@ -1,0 +1,59 @@
+"""An adaptive per-env terrain curriculum over course difficulty, as legged_gym's terrain levels.
+
+Every training env holds a level k in [0, levels). An episode at level k draws each axis of its course
+(riser height, steps of the flight, tread, grip) from the k-th band of that axis's difficulty,
+d in [k / levels, (k + 1) / levels): d = 0 is the easiest course of the training ranges (the lowest riser,
+one step, the tread nearest `EASY_TREAD`, the highest grip) and d -> 1 the hardest (the tallest riser, the
+longest flight, the tread at either end of its range, the lowest grip). After the episode the env moves up
+a level on a success and down one on a fall (a time-out keeps it); an env that succeeds at the top level is
+sent back to a level drawn uniformly, so that the whole range stays in the experience.
+
+The functions are pure and take their uniform draws as arguments, so that the same maths serves the MJX
+env (`xp` = jax.numpy, inside the vmapped reset) and the CPU twin's worker processes (`xp` = numpy).
+"""
+
+from __future__ import annotations
+
+from jaxstep.kinematics import xp_of
+
+EASY_TREAD = 0.3  # [m] the tread of difficulty 0 (clipped into the tread range): the paper's and Table 4's
+
+
+def difficulty(level, u, levels: int):
+    """level (...) int, u (..., A) uniform in [0, 1) -> (..., A) difficulty in [level / levels, (level + 1) / levels)."""
+    xp = xp_of(u)
+    return (xp.asarray(level)[..., None] + u) / levels
+
+
+def course_at(d, side, heights, flights, treads, frictions=None):
+    """The course of difficulties d (..., 4) (height, steps, tread, grip axes) in the training ranges
+    heights [m], flights (steps, both ends included), treads [m] and frictions (None: grip not drawn).
+
+    side (...) uniform in [0, 1): below 0.5 the tread is shorter than `EASY_TREAD`, else longer.
+    Returns (height [m], tread [m], steps (int), friction (None without `frictions`)), each (...)."""
+    xp = xp_of(d)
+    (h_lo, h_hi), (n_lo, n_hi), (t_lo, t_hi) = heights, flights, treads
+    height = h_lo + d[..., 0] * (h_hi - h_lo)
+    steps = xp.minimum(n_lo + xp.floor(d[..., 1] * (n_hi - n_lo + 1)), n_hi).astype(xp.int32)
+    t0 = min(max(EASY_TREAD, t_lo), t_hi)
+    tread = xp.where(side < 0.5, t0 - d[..., 2] * (t0 - t_lo), t0 + d[..., 2] * (t_hi - t0))
+    friction = None if frictions is None else frictions[1] - d[..., 3] * (frictions[1] - frictions[0])
+    return height, tread, steps, friction
+
+
+def next_level(level, success, fell, redraw, levels: int):
+    """Each env's level after an episode: level, success, fell (...) and redraw (...) uniform in [0, 1)
+    -> (...) int. Up one on a success, down one on a fall (not below 0), unchanged on a time-out; a success
+    at the top level sends the env to the level floor(redraw x levels)."""
+    xp = xp_of(redraw)
+    level = xp.asarray(level)
+    moved = xp.clip(level + xp.asarray(success, level.dtype) - xp.asarray(fell, level.dtype), 0, levels - 1)
+    top = xp.asarray(success, bool) & (level == levels - 1)
+    return xp.where(top, xp.floor(redraw * levels).astype(level.dtype), moved)
+
+
+def level_counts(level, levels: int):
+    """level (N,) int -> (levels,) envs at each level (NumPy)."""
+    import numpy as np
+
+    return np.bincount(np.asarray(level, dtype=np.int64).ravel(), minlength=levels)[:levels]
