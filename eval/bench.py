@@ -27,10 +27,13 @@ import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
+
+import jaxstep  # noqa: F401  (first: quiets mujoco.mjx's warp notice, jaxstep.compat.quiet_warp_notice)
 from mujoco import mjx
 
 from eval import baseline, cpu_step
 from jaxstep import gait
+from jaxstep.cli import check_writable, fail, write_atomic
 from jaxstep.stable_step import stable_step
 from models import stairs
 
@@ -140,6 +143,11 @@ def main(argv=None) -> int:
     p.add_argument("--skip-raw", action="store_true", help="skip the raw mjx.step measurements")
     p.add_argument("--json", dest="json_out", default=None, help="write results here")
     args = p.parse_args(argv)
+    if args.json_out:
+        try:
+            check_writable(args.json_out, "--json")
+        except ValueError as e:
+            return fail(e)
     batches = [int(b) for b in args.batch.split(",")]
     layout, cfg = stairs.StairsConfig(), gait.StableStepConfig(unroll_substeps=args.unroll)
     m = stairs.build_model(layout)
@@ -170,8 +178,7 @@ def main(argv=None) -> int:
             out["cpu_twin"]["rows"].append(row)
             print(json.dumps({"cpu_twin": row}), flush=True)
     if args.json_out:
-        with open(args.json_out, "w") as f:
-            json.dump(out, f, indent=1)
+        write_atomic(args.json_out, json.dumps(out, indent=1))
     return 0
 
 

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxstep.cli import ArgumentParser, fail, require_positive
+from jaxstep.cli import ArgumentParser, check_writable, fail, require_positive, require_seed, write_atomic
 from train.curves import first_reaching
 
 EVAL_HEIGHTS = (0.07, 0.10, 0.13)
@@ -109,6 +109,8 @@ def main(argv=None) -> int:
     try:
         for flag in ("minutes", "eval_episodes", "sb3_threads", "workers"):
             require_positive("--" + flag.replace("_", "-"), getattr(args, flag))
+        require_seed("--seed", args.seed)
+        check_writable(Path(args.out) / "peer.json", "--out")
     except ValueError as e:
         return fail(e)
     out = Path(args.out)
@@ -128,7 +130,7 @@ def main(argv=None) -> int:
     for name in policies:
         report[name] = {**_side(name, out, walls[name]),
                         "eval": {f"{h:.2f}": evals[(name, h)] for h in EVAL_HEIGHTS}}
-    (out / "peer.json").write_text(json.dumps(report, indent=1))
+    write_atomic(out / "peer.json", json.dumps(report, indent=1))
     print(format_report(report))
     return 0
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from jaxstep.cli import ArgumentParser, fail, require_positive
+from jaxstep.cli import ArgumentParser, check_writable, fail, require_positive, require_seed
 
 
 def train_sb3(minutes: float, out: Path, height_min: float, height_max: float, seed: int, threads: int) -> dict:
@@ -93,6 +93,8 @@ def main(argv=None) -> int:
     try:
         require_positive("--minutes", args.minutes)
         require_positive("--threads", args.threads)
+        require_seed("--seed", args.seed)
+        check_writable(Path(args.out) / "summary.json", "--out")
     except ValueError as e:
         return fail(e)
     summary = train_sb3(args.minutes, Path(args.out), args.height_min, args.height_max, args.seed, args.threads)

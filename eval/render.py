@@ -9,6 +9,7 @@ Writes an animated GIF (Pillow; no video encoder needed), or a folder of PNG fra
 from __future__ import annotations
 
 import argparse
+import io
 import os
 import sys
 from pathlib import Path
@@ -19,7 +20,7 @@ import mujoco  # noqa: E402
 
 from eval import episode  # noqa: E402
 from eval.run import POLICY_HELP, add_goal_horizon_flag, load_policy  # noqa: E402
-from jaxstep.cli import ArgumentParser, fail, require_positive  # noqa: E402
+from jaxstep.cli import ArgumentParser, check_writable, fail, require_positive, require_seed, write_atomic  # noqa: E402
 from models import stairs  # noqa: E402
 
 
@@ -78,6 +79,8 @@ def main(argv=None) -> int:
         if not 0.0 <= args.height <= layout.max_height:
             raise ValueError(f"--height must be in [0, {layout.max_height}] m, got {args.height}")
         require_positive("--every", args.every)
+        require_seed("--seed", args.seed)
+        out = check_writable(args.out, "--out", directory=Path(args.out).suffix.lower() != ".gif")
         if not args.speed > 0:
             raise ValueError(f"--speed must be > 0, got {args.speed}")
         policy = load_policy(args.policy, layout, goal_horizon=args.goal_horizon)
@@ -87,16 +90,19 @@ def main(argv=None) -> int:
                                     args.every, width, height)
     from PIL import Image
 
-    out = Path(args.out)
     images = [Image.fromarray(f) for f in frames]
     if out.suffix.lower() == ".gif":  # 128 colours without dithering: a few MB less than PIL's default
         images = [im.quantize(colors=128, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE) for im in images]
-        images[0].save(out, save_all=True, append_images=images[1:], duration=20 * args.every / args.speed,
-                       loop=0, optimize=True)
+        buf = io.BytesIO()
+        images[0].save(buf, format="GIF", save_all=True, append_images=images[1:],
+                       duration=20 * args.every / args.speed, loop=0, optimize=True)
+        write_atomic(out, buf.getvalue())
     else:
         out.mkdir(parents=True, exist_ok=True)
         for i, im in enumerate(images):
-            im.save(out / f"frame_{i:05d}.png")
+            buf = io.BytesIO()
+            im.save(buf, format="PNG")
+            write_atomic(out / f"frame_{i:05d}.png", buf.getvalue())
     print(f"wrote {out}: {len(frames)} frames; success={record['success']} fell={record['fell']} "
           f"steps={record['steps']}")
     return 0

@@ -22,7 +22,7 @@ from pathlib import Path
 
 from eval import baseline, episode, parallel
 from jaxstep import gait
-from jaxstep.cli import ArgumentParser, fail, parse_bool, require_positive
+from jaxstep.cli import ArgumentParser, check_writable, fail, parse_bool, require_positive, require_seed, write_atomic
 from models import stairs
 
 
@@ -180,6 +180,9 @@ def main(argv=None) -> int:
     try:
         require_positive("--episodes", args.episodes)
         require_positive("--workers", args.workers)
+        require_seed("--seed", args.seed)
+        if args.json_out:
+            check_writable(args.json_out, "--json")
         if not math.isfinite(args.height):
             raise ValueError(f"--height must be a number, got {args.height}")
         scfg = stairs.StairsConfig(n_steps=args.stairs, tread=args.tread)
@@ -199,7 +202,7 @@ def main(argv=None) -> int:
                **{k: result[k] for k in ("episodes", "success_rate", "falls", "mean_steps")}}
     print(json.dumps(summary))
     if args.json_out:
-        Path(args.json_out).write_text(json.dumps({**summary, "records": result["records"]}, indent=1))
+        write_atomic(args.json_out, json.dumps({**summary, "records": result["records"]}, indent=1))
     return 0
 
 

@@ -39,7 +39,8 @@ import numpy as np
 from eval import episode, parallel, sweep
 from eval.run import add_goal_horizon_flag, add_worker_flags, load_policy
 from eval.sweep import parse_flights, parse_heights
-from jaxstep.cli import ArgumentParser, fail, pyplot, require_positive
+from jaxstep.cli import (ArgumentParser, check_figure, check_writable, fail, pyplot, require_positive, require_seed,
+                         write_atomic)
 from models import stairs
 
 
@@ -166,6 +167,7 @@ def main(argv=None) -> int:
     try:
         require_positive("--episodes", args.episodes)
         require_positive("--workers", args.workers)
+        require_seed("--seed", args.seed)
         if not 0.0 <= args.single_floor <= 1.0:
             raise ValueError(f"--single-floor: a success rate from 0 to 1, got {args.single_floor}")
         run = Path(args.run) if args.run else None
@@ -174,8 +176,10 @@ def main(argv=None) -> int:
         n_grid = len(cfgs)
         if args.single_heights:
             cfgs += extra_singles(parse_heights(args.single_heights, "--single-heights"), cfgs)
+        out = check_writable(select_file(args, "give --out with --policies"), "--out")
+        if args.plot:
+            check_figure(args.plot, "--plot")
         policies = [load_policy(str(f), goal_horizon=args.goal_horizon) for f in files]
-        out = select_file(args, "give --out with --policies")
     except (ValueError, OSError) as e:
         return fail(e)
     jobs = [(pol, c, range(args.seed, args.seed + args.episodes)) for pol in policies for c in cfgs]
@@ -189,12 +193,11 @@ def main(argv=None) -> int:
               f"{100 * w['success_rate']:.0f} % ({w['stairs']} x {100 * w['height']:g} cm, tread {w['tread']:g})"
               f"  single >= {100 * single_stair_low(r):.0f} %")
     print(f"best: {rows[best]['policy']}")
-    out.parent.mkdir(parents=True, exist_ok=True)
     data = {"episodes": args.episodes, "seed": args.seed, "single_floor": args.single_floor,
             "goal_horizon": args.goal_horizon,
             "single_heights": sorted({c["height"] for c in rows[0]["cells"] if c["stairs"] == 1}),
             "best": rows[best]["policy"], "policies": rows}
-    out.write_text(json.dumps(data, indent=1))
+    write_atomic(out, json.dumps(data, indent=1))
     if args.plot:
         plot(data, Path(args.plot))
         print(f"wrote {out} and {args.plot}")
@@ -215,6 +218,7 @@ def replot(args) -> int:
     try:
         if not args.plot:
             raise ValueError("--replot draws --plot: give --plot PNG")
+        check_figure(args.plot, "--plot")
         plot(json.loads(select_file(args, "--replot: give --out (the select file) or --run").read_text()),
              Path(args.plot))
     except (ValueError, OSError, KeyError, json.JSONDecodeError) as e:

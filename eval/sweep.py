@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import io
 import sys
 from pathlib import Path
 
@@ -29,7 +30,8 @@ import numpy as np
 from eval import baseline, episode, parallel
 from eval.run import (POLICY_HELP, SCRIPTED, add_gait_flags, add_goal_horizon_flag, add_physics_flags, add_worker_flags,
                       load_beside_crawls, scripted, scripted_policies)
-from jaxstep.cli import ArgumentParser, fail, pyplot, require_positive
+from jaxstep.cli import (ArgumentParser, check_writable, fail, pyplot, require_positive, require_seed, save_figure,
+                         write_atomic)
 from models import stairs
 
 
@@ -179,7 +181,7 @@ def plot(rows: list[dict], path: Path, train_range=(0.05, 0.15)) -> None:
     ax.set(xlabel="stair height [cm]", ylabel="% of episodes", ylim=(-3, 103), title="Height generalisation")
     ax.legend(fontsize=8, loc="center left")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     plt.close(fig)
 
 
@@ -217,7 +219,7 @@ def heat_map(rows: list[dict], path: Path, plt, ylabel: str | None = None, title
     if title:
         fig.suptitle(title, y=1.0 + 0.12 / (1.6 + 0.5 * len(flights)))
     fig.colorbar(im, ax=axes[0].tolist(), label="success [%]", shrink=0.9)
-    fig.savefig(path, dpi=120, bbox_inches="tight")
+    save_figure(fig, path, dpi=120, bbox_inches="tight")
     plt.close(fig)
 
 
@@ -249,6 +251,10 @@ def main(argv=None) -> int:
                  for layout in layouts for f in frictions]
         require_positive("--episodes", args.episodes)
         require_positive("--workers", args.workers)
+        require_seed("--seed", args.seed)
+        out = check_writable(args.out, "--out", directory=True)
+        for name in ("sweep.csv", "sweep.png"):
+            check_writable(out / name, "--out")
         policy, crawl_step = load_beside_crawls(args.policy, args, layouts[0])
         scripted_policies(args.compare, exclude=args.policy)  # names checked before any work
     except (ValueError, OSError) as e:
@@ -262,13 +268,12 @@ def main(argv=None) -> int:
                                                  args.progress)]
     order = list(dict.fromkeys(r["policy"] for r in rows))  # the policy first, then the crawls
     rows.sort(key=lambda r: (order.index(r["policy"]), r["stairs"], r["friction"], r["height"]))
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    with open(out / "sweep.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    tc = getattr(policy, "header", {}).get("train_config", {})
+    text = io.StringIO(newline="")
+    w = csv.DictWriter(text, fieldnames=list(rows[0]))
+    w.writeheader()
+    w.writerows(rows)
+    write_atomic(out / "sweep.csv", text.getvalue())
+    tc = getattr(policy, "header", {}).get("train_config") or {}
     plot(rows, out / "sweep.png", (tc.get("height_min", 0.05), tc.get("height_max", 0.15)))
     for r in rows:
         print(f"{r['policy']:>10} {100 * r['height']:5.1f} cm x {r['stairs']:2d}  mu {r['friction']:4.2f}  "

@@ -15,11 +15,10 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 
 from eval import episode, parallel
 from eval.run import POLICY_HELP, add_gait_flags, add_goal_horizon_flag, add_worker_flags, load_beside_crawls, scripted_policies
-from jaxstep.cli import ArgumentParser, fail, require_positive
+from jaxstep.cli import ArgumentParser, check_writable, fail, require_positive, require_seed, write_atomic
 
 PAPER = {0.07: 0.98, 0.10: 0.93, 0.13: 0.65}  # Table 4: CoppeliaSim, SAC trained on a fixed 10 cm stair
 
@@ -58,6 +57,9 @@ def main(argv=None) -> int:
     try:
         require_positive("--episodes", args.episodes)
         require_positive("--workers", args.workers)
+        require_seed("--seed", args.seed)
+        if args.json_out:
+            check_writable(args.json_out, "--json")
         policy, crawl_step = load_beside_crawls(args.policy, args)
         policies = [policy] + scripted_policies(args.compare, args.policy, step_cfg=crawl_step)
     except (ValueError, OSError) as e:
@@ -65,7 +67,7 @@ def main(argv=None) -> int:
     rows = table(policies, args.episodes, args.seed, args.workers, args.progress)
     print(format_rows(rows))
     if args.json_out:
-        Path(args.json_out).write_text(json.dumps(rows, indent=1))
+        write_atomic(args.json_out, json.dumps(rows, indent=1))
     return 0
 
 

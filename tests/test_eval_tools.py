@@ -163,7 +163,8 @@ def test_render_writes_frames(tmp_path):
 def test_render_refuses_bad_sizes_and_speeds_with_one_line(args):
     res = subprocess.run([sys.executable, "-m", "eval.render", *args, "--out", "unused.gif"], cwd=ROOT,
                          capture_output=True, text=True, timeout=120)
-    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert res.returncode == 2 and len(lines) == 1 and args[0] in lines[0], res.stderr
 
 
 def test_select_compares_policy_files_over_a_grid_and_names_the_best(tmp_path):
@@ -233,12 +234,13 @@ def test_select_heat_map_puts_each_flight_in_its_treads_panel_and_single_stairs_
     assert two.shape[1] > 1.3 * one.shape[1]  # a panel per tread (and one colour bar)
 
 
-@pytest.mark.parametrize("args", [["--out", "nowhere.json", "--replot", "--plot", "unused.png"],
-                                  ["--out", "unused.json", "--replot"]])
-def test_select_replot_refuses_a_missing_file_or_plot_with_one_line(args):
+@pytest.mark.parametrize("args, words", [(["--out", "nowhere.json", "--replot", "--plot", "unused.png"], "nowhere.json"),
+                                         (["--out", "unused.json", "--replot"], "--plot")])
+def test_select_replot_refuses_a_missing_file_or_plot_with_one_line(args, words):
     res = subprocess.run([sys.executable, "-m", "eval.select", *args], cwd=ROOT, capture_output=True, text=True,
                          timeout=120)
-    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert res.returncode == 2 and len(lines) == 1 and words in lines[0], res.stderr
 
 
 def _row(mean, singles):
@@ -319,3 +321,76 @@ def test_the_goal_horizon_flag_reaches_the_episodes_and_their_records(tmp_path):
     assert sweep.main(["--goal-horizon", "1.5", "--heights", "0.05", "--compare", "", "--episodes", "1",
                        "--backend", "cpu", "--workers", "1", "--progress", "false", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "sweep.csv").read_text().splitlines()[1].startswith("sac_h1.5,")
+
+
+# --- output paths: checked before any episode, written whole --------------------------------------------------
+
+def _bad_outputs(tmp_path):
+    """(tool, args, flag, path) for every output flag of the eval tools, each given a path it cannot write:
+    a directory where a file goes, a file where a directory goes, a path under a file, an unknown figure type."""
+    from tests.test_reliability import _tool_args
+
+    blocker = tmp_path / "a_file"
+    blocker.write_text("in the way")
+    under = str(blocker / "x.json")
+    cases = [("run", "--json", str(tmp_path)), ("run", "--json", under), ("table4", "--json", str(tmp_path)),
+             ("table4", "--json", str(blocker / "t4.json")), ("sweep", "--out", str(blocker)),
+             ("sweep", "--out", str(blocker / "sweep")), ("select", "--out", under), ("select", "--out", str(tmp_path)),
+             ("select", "--plot", str(tmp_path)), ("select", "--plot", str(blocker / "s.png")),
+             ("select", "--plot", str(tmp_path / "s.nope")), ("render", "--out", str(blocker / "climb.gif")),
+             ("render", "--out", str(blocker / "frames"))]
+    return [(tool, [*_tool_args(tool, "baseline" if tool != "select" else SHIPPED_FILE, tmp_path), flag, path], flag, path)
+            for tool, flag, path in cases]
+
+
+def test_every_eval_tool_refuses_an_output_path_it_cannot_write_before_any_episode(tmp_path, monkeypatch, capsys):
+    from tests.test_reliability import _main, _no_episodes
+
+    _no_episodes(monkeypatch)  # an episode run before the check fails the test
+    for tool, args, flag, path in _bad_outputs(tmp_path):
+        assert _main(tool)(args) == 2, (tool, flag, path)
+        out = capsys.readouterr()
+        lines = out.err.strip().splitlines()
+        assert len(lines) == 1 and f"{flag} {path}" in lines[0], (tool, out.err)
+        assert out.out == ""  # no table, no summary: nothing ran
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]  # nothing made on the way
+
+
+def test_a_bad_output_path_costs_no_episode_from_the_command_line(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("in the way")
+    res = subprocess.run([sys.executable, "-m", "eval.run", "--policy", "baseline", "--episodes", "200", "--workers", "1",
+                          "--json", str(blocker / "x.json")], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    lines = res.stderr.strip().splitlines()
+    assert res.returncode == 2 and len(lines) == 1 and "--json" in lines[0] and str(blocker) in lines[0], res.stderr
+    assert res.stdout == ""
+
+
+def test_check_writable_accepts_new_directories_and_makes_nothing(tmp_path):
+    from jaxstep.cli import check_writable
+
+    assert check_writable(tmp_path / "new" / "deeper" / "x.json", "--json") == tmp_path / "new" / "deeper" / "x.json"
+    assert check_writable(tmp_path / "out", "--out", directory=True) == tmp_path / "out"
+    assert check_writable(tmp_path, "--out", directory=True) == tmp_path
+    assert list(tmp_path.iterdir()) == []
+    (tmp_path / "f").write_text("")
+    for path, directory, words in ((tmp_path, False, "is a directory"), (tmp_path / "f", True, "is a file"),
+                                   (tmp_path / "f" / "x", False, "not a directory")):
+        with pytest.raises(ValueError, match=words) as e:
+            check_writable(path, "--flag", directory)
+        assert str(e.value).startswith(f"--flag {path}: ")
+
+
+def test_write_atomic_replaces_a_file_whole_or_not_at_all(tmp_path):
+    from jaxstep.cli import write_atomic
+
+    path = tmp_path / "sub" / "r.json"
+    write_atomic(path, "first")
+    write_atomic(path, b"second")
+    assert path.read_text() == "second"
+    umask = os.umask(0)
+    os.umask(umask)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~umask  # as open() would make it, not a private temp file
+    with pytest.raises(TypeError):
+        write_atomic(path, 12)  # fails half way: the old contents stay, no temporary file is left
+    assert path.read_text() == "second" and [p.name for p in path.parent.iterdir()] == ["r.json"]
