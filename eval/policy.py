@@ -46,6 +46,130 @@ class PolicyFileError(ValueError):
     """The file is not a policy this version can run (missing, corrupt, or of another layout)."""
 
 
+def _read_arrays(path: Path) -> dict:
+    """The arrays of the .npz archive `path` as {name: array}; PolicyFileError naming what is wrong."""
+    if not path.is_file():
+        raise PolicyFileError(f"policy file not found: {path}")
+    if not zipfile.is_zipfile(path):
+        raise PolicyFileError(f"{path}: not a readable .npz policy file (not a zip archive)")
+    arrays, name = {}, None
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            for name in z.files:
+                arrays[name] = z[name]
+                if not isinstance(arrays[name], np.ndarray):  # a member that is not a .npy file
+                    raise PolicyFileError(f"{path}: archive member {name!r} is not a NumPy array")
+    except ValueError as e:
+        if "allow_pickle" in str(e):  # an object array: not something an exported policy holds
+            raise PolicyFileError(f"{path}: array {name!r} holds Python objects, not numbers") from None
+        raise PolicyFileError(f"{path}: not a readable .npz policy file (array {name!r}: {e})") from None
+    except (OSError, zipfile.BadZipFile, EOFError, KeyError) as e:
+        raise PolicyFileError(f"{path}: not a readable .npz policy file ({type(e).__name__}: {e})") from None
+    return arrays
+
+
+def _read_header(path: Path, arrays: dict) -> dict:
+    """The JSON object of the archive's `header` array, of this format and version; PolicyFileError otherwise."""
+    if "header" not in arrays:
+        raise PolicyFileError(f"{path}: no header: not a {FORMAT} file")
+    text = arrays["header"]
+    if text.dtype.kind not in "US" or text.ndim != 0:
+        raise PolicyFileError(f"{path}: header: expected a JSON string, got an array of {text.dtype} {text.shape}")
+    try:
+        header = json.loads(str(text.item().decode() if text.dtype.kind == "S" else text.item()))
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise PolicyFileError(f"{path}: corrupt header ({e})") from None
+    if not isinstance(header, dict):
+        raise PolicyFileError(f"{path}: header: expected a JSON object, got a {type(header).__name__}")
+    if header.get("format") != FORMAT:
+        raise PolicyFileError(f"{path}: format {header.get('format')!r}, expected {FORMAT!r}")
+    if header.get("version") != VERSION:
+        raise PolicyFileError(f"{path}: format version {header.get('version')}, this jaxstep reads {VERSION}")
+    return header
+
+
+def _number(value) -> bool:
+    """True for a finite JSON number (not a bool)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and np.isfinite(value)
+
+
+def _field(header: dict, name: str, default):
+    """header[name], or `default` where it is absent or null."""
+    value = header.get(name)
+    return default if value is None else value
+
+
+def _check_header_fields(path: Path, header: dict) -> None:
+    """PolicyFileError naming the header field that `Policy` cannot run on: `name`, `n_layers`,
+    `policy_input` (frame, goal_horizon > 0 m as `--goal-horizon`, goal_rise), `gait` (`GAIT_LIMITS`, as the
+    gait flags), `train_config` (an object; its height range numbers)."""
+    def bad(field, problem):
+        return PolicyFileError(f"{path}: header field {field}: {problem}")
+
+    if not isinstance(header.get("name", ""), str):
+        raise bad("name", f"expected a string, got {header['name']!r}")
+    n = header.get("n_layers")
+    if not (isinstance(n, int) and not isinstance(n, bool) and n > 0):
+        raise bad("n_layers", f"expected an integer > 0, got {n!r}")
+    spec = _field(header, "policy_input", {"frame": "world"})  # absent (older files): the world frame
+    if not isinstance(spec, dict):
+        raise bad("policy_input", f"expected a JSON object, got {spec!r}")
+    if spec.get("frame") not in task.POLICY_FRAMES:
+        raise PolicyFileError(f"{path}: policy input frame {spec.get('frame')!r}, this jaxstep reads {task.POLICY_FRAMES}")
+    horizon = spec.get("goal_horizon", 0.5)
+    if not (_number(horizon) and horizon > 0):
+        raise bad("policy_input.goal_horizon", f"must be > 0 m, got {horizon!r}")
+    if not (spec.get("goal_rise") is None or _number(spec["goal_rise"])):
+        raise bad("policy_input.goal_rise", f"expected a number of metres or null, got {spec['goal_rise']!r}")
+    spec = _field(header, "gait", {})  # absent (older files): the default gait
+    if not isinstance(spec, dict):
+        raise bad("gait", f"expected a JSON object, got {spec!r}")
+    for name in GAIT_FIELDS:
+        if name in spec and not _number(spec[name]):
+            raise bad(f"gait.{name}", f"expected a number, got {spec[name]!r}")
+    try:
+        gait.check_gait(step_config(header), flags=False)
+    except ValueError as e:
+        raise bad("gait", e) from None
+    tc = _field(header, "train_config", {})
+    if not isinstance(tc, dict):
+        raise bad("train_config", f"expected a JSON object, got {tc!r}")
+    for name in ("height_min", "height_max"):
+        if name in tc and not _number(tc[name]):
+            raise bad(f"train_config.{name}", f"expected a number, got {tc[name]!r}")
+
+
+def _mlp_arrays(path: Path, arrays: dict, n: int, obs_size: int, out_size: int):
+    """(weights, biases, obs_mean, obs_std) of an `n`-layer MLP obs_size -> out_size, in float64; PolicyFileError
+    naming the array that is missing, not numeric, not finite or of the wrong shape, or an obs_std not > 0."""
+    def get(name, ndim):
+        if name not in arrays:
+            raise PolicyFileError(f"{path}: missing array '{name}'")
+        a = arrays[name]
+        if a.dtype.kind not in "biuf" or a.ndim != ndim:
+            raise PolicyFileError(f"{path}: array {name}: expected a {ndim}-D array of numbers, got {a.dtype} {a.shape}")
+        a = a.astype(np.float64)
+        if not np.all(np.isfinite(a)):
+            raise PolicyFileError(f"{path}: array {name}: non-finite parameters")
+        return a
+
+    weights, biases = [get(f"w{i}", 2) for i in range(n)], [get(f"b{i}", 1) for i in range(n)]
+    mean, std = get("obs_mean", 1), get("obs_std", 1)
+    width = obs_size
+    for i, (w, b) in enumerate(zip(weights, biases)):
+        want = (width, out_size if i == n - 1 else w.shape[1])
+        if w.shape != want or b.shape != (w.shape[1],):
+            raise PolicyFileError(f"{path}: arrays w{i} {w.shape} and b{i} {b.shape}: array shapes do not form a "
+                                  f"{obs_size} -> {out_size} MLP (w{i} should be {want}, b{i} ({want[1]},))")
+        width = w.shape[1]
+    for name, a in (("obs_mean", mean), ("obs_std", std)):
+        if a.shape != (obs_size,):
+            raise PolicyFileError(f"{path}: array {name}: shape {a.shape}, expected ({obs_size},) (the observation)")
+    if not np.all(std > 0):
+        raise PolicyFileError(f"{path}: array obs_std: must be > 0, got {std.min():g} at index {int(np.argmin(std))}")
+    return weights, biases, mean, std
+
+
 class Policy:
     """Deterministic actor: `act(obs, step)` -> action (4,) in [-1, 1]."""
 
@@ -61,50 +185,24 @@ class Policy:
 
     @classmethod
     def load(cls, path: str | Path, expect_obs_layout=None, expect_action_size=None) -> "Policy":
+        """The policy of file `path`; PolicyFileError (one line naming the file and what is wrong with it) for
+        anything this version cannot run: not a .npz archive, a header that is not a JSON object of this
+        format, fields out of the limits their flags have (the gait: `jaxstep.gait.GAIT_LIMITS`;
+        goal_horizon > 0), arrays that are missing, not finite or do not chain into an obs -> 2 x action
+        MLP, an `obs_std` that is not > 0."""
+        path = Path(path)
+        arrays = _read_arrays(path)
+        header = _read_header(path, arrays)
         layouts = [[list(x) for x in task.obs_layout(f)] for f in (False, True)]
         expect_action_size = expect_action_size or task.ACTION_SIZE
-        path = Path(path)
-        if not path.is_file():
-            raise PolicyFileError(f"policy file not found: {path}")
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                arrays = {k: z[k] for k in z.files}
-        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as e:
-            raise PolicyFileError(f"{path}: not a readable .npz policy file ({type(e).__name__}: {e})") from None
-        if "header" not in arrays:
-            raise PolicyFileError(f"{path}: no header: not a {FORMAT} file")
-        try:
-            header = json.loads(str(arrays["header"]))
-        except json.JSONDecodeError as e:
-            raise PolicyFileError(f"{path}: corrupt header ({e})") from None
-        if header.get("format") != FORMAT:
-            raise PolicyFileError(f"{path}: format {header.get('format')!r}, expected {FORMAT!r}")
-        if header.get("version") != VERSION:
-            raise PolicyFileError(f"{path}: format version {header.get('version')}, this jaxstep reads {VERSION}")
         if header.get("obs_layout") not in ([expect_obs_layout] if expect_obs_layout else layouts):
             raise PolicyFileError(f"{path}: observation layout {header.get('obs_layout')} is none of "
                                   f"this jaxstep's {expect_obs_layout or layouts}")
         if header.get("action_size") != expect_action_size:
             raise PolicyFileError(f"{path}: action size {header.get('action_size')}, expected {expect_action_size}")
-        frame = input_frame(header)[0]
-        if frame not in task.POLICY_FRAMES:
-            raise PolicyFileError(f"{path}: policy input frame {frame!r}, this jaxstep reads {task.POLICY_FRAMES}")
-        n = int(header.get("n_layers", -1))
-        try:
-            weights = [arrays[f"w{i}"].astype(np.float64) for i in range(n)]
-            biases = [arrays[f"b{i}"].astype(np.float64) for i in range(n)]
-            mean, std = arrays["obs_mean"].astype(np.float64), arrays["obs_std"].astype(np.float64)
-        except KeyError as e:
-            raise PolicyFileError(f"{path}: missing array {e}") from None
+        _check_header_fields(path, header)
         obs_size = sum(w for _, w, _ in header["obs_layout"])
-        shapes_ok = n > 0 and weights[0].shape[0] == obs_size and weights[-1].shape[1] == 2 * expect_action_size
-        shapes_ok &= all(w.shape[1] == b.shape[0] for w, b in zip(weights, biases))
-        shapes_ok &= all(a.shape[1] == b.shape[0] for a, b in zip(weights[:-1], weights[1:]))
-        shapes_ok &= mean.shape == (obs_size,) and std.shape == (obs_size,)
-        if not shapes_ok:
-            raise PolicyFileError(f"{path}: array shapes do not form a {obs_size} -> {2 * expect_action_size} MLP")
-        if not all(np.all(np.isfinite(a)) for a in weights + biases + [mean, std]):
-            raise PolicyFileError(f"{path}: non-finite parameters")
+        weights, biases, mean, std = _mlp_arrays(path, arrays, header["n_layers"], obs_size, 2 * expect_action_size)
         return cls(weights, biases, mean, std, header)
 
     def with_goal_horizon(self, horizon: float) -> "Policy":

@@ -135,3 +135,137 @@ def test_cpu_evaluation_runs_without_jax():
     res = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert json.loads(res.stdout.strip().splitlines()[-1])["episodes"] == 1
+
+
+# --- bad policy files: one strict loader, one line naming the file and the field, exit 2 everywhere -----------
+
+def _policy_arrays():
+    with np.load(ROOT / "models" / "sac_policy.npz") as z:
+        arrays = {k: z[k] for k in z.files}
+    return arrays, json.loads(str(arrays["header"]))
+
+
+def _bad_header(change):
+    def make(arrays, header):
+        return {**arrays, "header": np.array(json.dumps(change(header)))}
+    return make
+
+
+def _with(**over):
+    def make(arrays, header):
+        return {**arrays, **{k: f(arrays[k]) for k, f in over.items()}}
+    return make
+
+
+BAD_POLICY_FILES = {  # name: (how the shipped file is changed, words the one line names)
+    "header_list": (_bad_header(lambda h: [h]), "JSON object"),
+    "obs_std_zero": (_with(obs_std=np.zeros_like), "obs_std"),
+    "obs_std_short": (_with(obs_std=lambda a: a[:5]), "obs_std"),
+    "pitch_gain": (_bad_header(lambda h: {**h, "gait": {**h["gait"], "pitch_gain": 5}}), "pitch_gain"),
+    "stand_height": (_bad_header(lambda h: {**h, "gait": {**h["gait"], "stand_height": 0.05}}), "stand_height"),
+    "gait_text": (_bad_header(lambda h: {**h, "gait": {**h["gait"], "max_pitch": "high"}}), "max_pitch"),
+    "goal_horizon_0": (_bad_header(lambda h: {**h, "policy_input": {**h["policy_input"], "goal_horizon": 0}}),
+                       "goal_horizon"),
+    "goal_horizon_neg": (_bad_header(lambda h: {**h, "policy_input": {**h["policy_input"], "goal_horizon": -1}}),
+                         "goal_horizon"),
+    "policy_input_text": (_bad_header(lambda h: {**h, "policy_input": "body"}), "policy_input"),
+    "n_layers_text": (_bad_header(lambda h: {**h, "n_layers": "two"}), "n_layers"),
+    "train_config_list": (_bad_header(lambda h: {**h, "train_config": []}), "train_config"),
+    "nan_bias": (_with(b1=lambda a: a * np.nan), "b1"),
+    "w1_text": (_with(w1=lambda a: np.array("weights")), "w1"),
+    "w0_rows": (_with(w0=lambda a: a[:5]), "w0"),
+}
+
+
+def _write_bad_policy(tmp_path, name) -> Path:
+    path = tmp_path / f"{name}.npz"
+    if name == "text":  # a text file renamed .npz
+        path.write_text("not a policy\n" * 20)
+    else:
+        arrays, header = _policy_arrays()
+        np.savez(path, **BAD_POLICY_FILES[name][0](arrays, header))
+    return path
+
+
+def _words(name):
+    return "zip archive" if name == "text" else BAD_POLICY_FILES[name][1]
+
+
+def test_every_bad_policy_file_is_one_policy_file_error_naming_the_file_and_the_field(tmp_path):
+    from eval.policy import Policy, PolicyFileError
+
+    for name in [*BAD_POLICY_FILES, "text"]:
+        path = _write_bad_policy(tmp_path, name)
+        try:
+            Policy.load(path)
+        except PolicyFileError as e:
+            message = str(e)
+        else:
+            raise AssertionError(f"{name}: loaded")
+        assert str(path) in message and _words(name) in message and "\n" not in message, (name, message)
+        assert "allow_pickle" not in message, message
+    Policy.load(ROOT / "models" / "sac_policy.npz")  # the shipped one still loads
+
+
+def _no_episodes(monkeypatch):
+    """Makes any episode an eval tool would run fail the test."""
+    from eval import parallel, render
+
+    def ran(*a, **k):
+        raise AssertionError("an episode ran")
+
+    for name in ("run_seeds", "run_jobs"):
+        monkeypatch.setattr(parallel, name, ran)
+    monkeypatch.setattr(render, "render_episode", ran)
+
+
+def _tool_args(tool, policy, tmp_path):
+    """A short command line of eval tool `tool` running the policy file `policy`."""
+    return {"run": ["--policy", policy, "--episodes", "1", "--workers", "1"],
+            "table4": ["--policy", policy, "--compare", "", "--episodes", "1", "--workers", "1"],
+            "sweep": ["--policy", policy, "--compare", "", "--heights", "0.05", "--episodes", "1", "--backend", "cpu",
+                      "--workers", "1", "--out", str(tmp_path / "sweep")],
+            "select": ["--policies", policy, "--heights", "0.05", "--stairs", "1", "--treads", "0.3", "--episodes", "1",
+                       "--workers", "1", "--out", str(tmp_path / "select.json")],
+            "render": ["--policy", policy, "--out", str(tmp_path / "climb.gif")]}[tool]
+
+
+def _main(tool):
+    import importlib
+
+    return importlib.import_module(f"eval.{tool}").main
+
+
+EVAL_TOOLS = ("run", "table4", "sweep", "select", "render")
+
+
+def test_the_eval_tools_refuse_bad_policy_files_with_exit_2_and_one_line(tmp_path, monkeypatch, capsys):
+    _no_episodes(monkeypatch)
+    for tool in EVAL_TOOLS:
+        for name in ("header_list", "pitch_gain", "goal_horizon_0", "n_layers_text", "obs_std_zero", "text"):
+            path = _write_bad_policy(tmp_path, name)
+            assert _main(tool)(_tool_args(tool, str(path), tmp_path)) == 2, (tool, name)
+            out = capsys.readouterr()
+            lines = out.err.strip().splitlines()
+            assert len(lines) == 1 and str(path) in lines[0] and _words(name) in lines[0], (tool, name, out.err)
+            assert out.out == ""
+    assert not (tmp_path / "sweep").exists() and not (tmp_path / "select.json").exists()
+
+
+def test_train_init_policy_refuses_a_header_that_is_not_an_object_with_one_line(tmp_path):
+    path = _write_bad_policy(tmp_path, "header_list")
+    res = subprocess.run([sys.executable, "-m", "train.sac", "--init-policy", str(path), "--out", str(tmp_path / "run")],
+                         cwd=ROOT, capture_output=True, text=True, timeout=120)
+    lines = res.stderr.strip().splitlines()
+    assert res.returncode == 2 and len(lines) == 1 and str(path) in lines[0] and "JSON object" in lines[0], res.stderr
+
+
+def test_the_eval_tools_refuse_a_negative_seed_naming_it(tmp_path, monkeypatch, capsys):
+    _no_episodes(monkeypatch)
+    for tool in EVAL_TOOLS:
+        assert _main(tool)([*_tool_args(tool, "baseline", tmp_path), "--seed", "-1"]) == 2, tool
+        lines = capsys.readouterr().err.strip().splitlines()
+        assert len(lines) == 1 and "--seed" in lines[0] and "-1" in lines[0], (tool, lines)
+    res = subprocess.run([sys.executable, "-m", "eval.run", "--policy", "baseline", "--seed", "-1"], cwd=ROOT,
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and res.stderr.startswith("error: --seed") and "Traceback" not in res.stderr, res.stderr
