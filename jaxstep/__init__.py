@@ -17,3 +17,7 @@ def _register_gymnasium() -> None:
 
 
 _register_gymnasium()
+
+from jaxstep import compat as _compat  # noqa: E402  (imports no JAX)
+
+_compat.quiet_warp_notice()  # before any `from mujoco import mjx`: its warp notice off stdout
