@@ -93,13 +93,27 @@ def test_same_rewards_terminations_observations_as_brax_env():
         assert g_r == pytest.approx(float(state.reward), abs=1e-3)
 
 
-@pytest.mark.skipif(os.environ.get("MUJOCO_GL") not in ("egl", "osmesa"), reason="needs an offscreen GL backend")
+def _offscreen_gl_error() -> str | None:
+    """Why no offscreen OpenGL context can be made on this machine (None: one can)."""
+    if os.environ.get("MUJOCO_GL") not in ("egl", "osmesa"):
+        return f"MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}, not egl or osmesa"
+    try:
+        import mujoco
+
+        ctx = mujoco.GLContext(16, 16)
+        ctx.make_current()
+        ctx.free()
+    except Exception as e:  # no EGL/OSMesa library or device
+        return f"{type(e).__name__}: {e}"
+    return None
+
+
 def test_rgb_array_render():
+    missing = _offscreen_gl_error()
+    if missing:  # only a machine without a GL backend skips; a render error past this point fails the test
+        pytest.skip(f"needs an offscreen GL backend: {missing}")
     env = gymnasium.make("jaxstep/StairClimb-v0", render_mode="rgb_array", width=160, height=90)
     env.reset(seed=0)
-    try:
-        frame = env.render()
-    except Exception as e:  # no EGL/OSMesa library on this machine
-        pytest.skip(f"offscreen rendering unavailable: {e}")
+    frame = env.render()
     assert frame.shape == (90, 160, 3) and frame.dtype == np.uint8 and frame.std() > 0
     env.close()
