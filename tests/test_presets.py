@@ -1,0 +1,208 @@
+"""Presets, --like and the lineage in a policy file, the course curriculum, and the in-training evaluator."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from jaxstep import curriculum
+from models import stairs
+from train import presets
+from train.config import GROUPS, LIKE_SKIPS, TrainConfig, parse_args
+
+ROOT = Path(__file__).resolve().parents[1]
+SHIPPED = ROOT / "models" / "sac_policy.npz"
+
+
+def one_line_exit_2(argv, words, capsys):
+    with pytest.raises(SystemExit) as e:
+        parse_args(argv)
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
+
+
+# --- presets ---------------------------------------------------------------------------------------------
+
+def test_the_default_preset_is_the_recipe_with_the_backends_sizes():
+    cfg = parse_args(["--backend", "cpu"])
+    assert cfg.preset == presets.DEFAULT == "stairs"
+    for name, value in {**presets.PRESETS["stairs"], **presets.SIZES["stairs"]["cpu"]}.items():
+        assert getattr(cfg, name) == value, name
+    mjx = parse_args(["--backend", "mjx"])
+    assert (mjx.num_envs, mjx.batch_size, mjx.grad_updates_per_step) == (1024, 512, 256)
+    # the GPU and CPU variants differ only in sizes
+    differ = {f.name for f in dataclasses.fields(TrainConfig) if getattr(cfg, f.name) != getattr(mjx, f.name)}
+    assert differ <= set(presets.SIZES["stairs"]["mjx"]) | set(presets.SIZES["stairs"]["cpu"]) | {"backend"}
+
+
+def test_a_given_flag_overrides_its_field_and_only_that_one():
+    base = parse_args(["--backend", "cpu"])
+    cfg = parse_args(["--backend", "cpu", "--hidden", "64", "--stair-bonus", "each", "--num-envs", "8"])
+    assert (cfg.hidden, cfg.stair_bonus, cfg.num_envs) == (64, "each", 8)  # "each" is TrainConfig's default too
+    same = {f.name for f in dataclasses.fields(TrainConfig)} - {"hidden", "stair_bonus", "num_envs"}
+    assert all(getattr(cfg, n) == getattr(base, n) for n in same)
+    assert cfg.layers == 2 and cfg.batch_size == 256  # the preset's and the backend's, not TrainConfig's
+
+
+def test_the_paper_preset_is_the_papers_setup():
+    cfg = parse_args(["--preset", "paper", "--backend", "cpu"])
+    assert (cfg.height_min, cfg.height_max, cfg.flight_min, cfg.flight_max) == (0.10, 0.10, 1, 1)
+    assert (cfg.obs_frame, cfg.hidden, cfg.layers) == ("world", 512, 4)
+    assert (cfg.init_alpha, cfg.critic_layer_norm, cfg.demo_steps, cfg.r_fall) == (1.0, False, 0, -0.3)
+    assert cfg.curriculum_levels == 0 and cfg.pitch_gain == 0.0
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--preset", "best"], "--preset"),
+    (["--curriculum-levels", "-1"], "--curriculum-levels"),
+    (["--curriculum-levels", "5", "--focus-share", "0.3"], "--curriculum-levels"),
+    (["--eval-every", "-5"], "--eval-every"),
+    (["--eval-episodes", "0"], "--eval-episodes"),
+    (["--eval-stairs", "1,11"], "--eval-stairs"),
+    (["--eval-heights", "tall"], "--eval-heights"),
+    (["--like", "/nonexistent/policy.npz"], "policy.npz"),
+    (["--like", str(SHIPPED), "--preset", "paper"], "--like"),
+])
+def test_bad_presets_curricula_and_like_files_exit_2_with_one_line(args, words, tmp_path, capsys):
+    one_line_exit_2([*args, "--backend", "cpu", "--out", str(tmp_path / "run")], words, capsys)
+
+
+def test_a_text_file_as_like_exits_2_naming_it(tmp_path, capsys):
+    bad = tmp_path / "notes.npz"
+    bad.write_text("not a policy")
+    one_line_exit_2(["--like", str(bad)], "notes.npz", capsys)
+
+
+def test_the_flags_come_in_groups_that_hold_every_field_once():
+    names = [n for g in GROUPS.values() for n in g]
+    assert sorted(names) == sorted(f.name for f in dataclasses.fields(TrainConfig))
+    assert len(names) == len(set(names))
+    assert {"course", "physics", "gait", "observation", "sac", "demonstrations", "run"} <= set(GROUPS)
+
+
+# --- lineage ---------------------------------------------------------------------------------------------
+
+def tiny_policy_file(path: Path, cfg: TrainConfig, extra: dict | None = None) -> Path:
+    """A policy file of `cfg` with random weights (export_policy's format), without building the networks."""
+    from train.export import export_policy
+
+    rng = np.random.default_rng(0)
+    widths = [22] + [cfg.hidden] * cfg.layers + [8]
+    params = {"params": {f"hidden_{i}": {"kernel": rng.normal(size=(a, b)) * 0.1, "bias": np.zeros(b)}
+                         for i, (a, b) in enumerate(zip(widths[:-1], widths[1:]))}}
+    norm = SimpleNamespace(mean=np.zeros(22), std=np.ones(22))
+    return export_policy(path, norm, params, cfg, cfg.seed, cfg.step, extra=extra)
+
+
+def test_like_retrains_with_the_files_config_field_by_field(tmp_path):
+    cfg = parse_args(["--preset", "grid", "--backend", "cpu", "--hidden", "16", "--seed", "3", "--tread-max", "0.4",
+                      "--out", str(tmp_path / "a")])
+    path = tiny_policy_file(tmp_path / "p.npz", cfg, extra={"preset": cfg.preset, "env_steps": 123})
+    header = json.loads(str(np.load(path)["header"]))
+    assert header["train_config"] == dataclasses.asdict(cfg) and header["preset"] == "grid"
+    again = parse_args(["--like", str(path), "--out", str(tmp_path / "b")])
+    for f in dataclasses.fields(TrainConfig):
+        if f.name not in LIKE_SKIPS:
+            assert getattr(again, f.name) == getattr(cfg, f.name), f.name
+    assert again.out == str(tmp_path / "b")
+    assert parse_args(["--like", str(path), "--seed", "7"]).seed == 7  # a given flag still overrides
+
+
+def test_like_refuses_a_file_whose_config_has_fields_of_another_version(tmp_path, capsys):
+    cfg = TrainConfig(hidden=16, layers=2, obs_frame="body")
+    path = tiny_policy_file(tmp_path / "p.npz", cfg)
+    from train.export import rewrite_header
+
+    header = json.loads(str(np.load(path)["header"]))
+    rewrite_header(path, tmp_path / "old.npz", {"train_config": {**header["train_config"], "retired_flag": 1}})
+    one_line_exit_2(["--like", str(tmp_path / "old.npz")], "retired_flag", capsys)
+    rewrite_header(path, tmp_path / "typed.npz", {"train_config": {**header["train_config"], "num_envs": "many"}})
+    one_line_exit_2(["--like", str(tmp_path / "typed.npz")], "num_envs", capsys)
+
+
+# --- the curriculum --------------------------------------------------------------------------------------
+
+def test_the_curriculum_promotes_on_success_demotes_on_a_fall_and_redraws_at_the_top():
+    level = np.array([0, 3, 3, 3, 0, 9, 9])
+    success = np.array([1, 1, 0, 0, 0, 1, 0], bool)
+    fell = np.array([0, 0, 1, 0, 1, 0, 1], bool)
+    redraw = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.45, 0.0])
+    np.testing.assert_array_equal(curriculum.next_level(level, success, fell, redraw, 10), [1, 4, 2, 3, 0, 4, 8])
+
+
+def test_the_curriculum_runs_the_same_in_jax():
+    import jax.numpy as jnp
+
+    level, u = np.array([0, 5, 9]), np.random.default_rng(1).uniform(size=(3, 4))
+    side = np.array([0.2, 0.7, 0.9])
+    ranges = ((0.03, 0.18), (1, 10), (0.2, 0.45), (0.5, 1.2))
+    d = curriculum.difficulty(level, u, 10)
+    want = curriculum.course_at(d, side, *ranges)
+    got = curriculum.course_at(curriculum.difficulty(jnp.asarray(level), jnp.asarray(u), 10), jnp.asarray(side), *ranges)
+    for a, b in zip(want, got):
+        np.testing.assert_allclose(np.asarray(b), a, rtol=1e-5, atol=1e-6)
+    moved = curriculum.next_level(jnp.asarray(level), jnp.array([1, 0, 1], bool), jnp.array([0, 1, 0], bool),
+                                  jnp.array([0.0, 0.0, 0.15]), 10)
+    np.testing.assert_array_equal(np.asarray(moved), [1, 4, 1])
+
+
+def test_the_curriculum_levels_cover_the_ranges_from_easy_to_hard():
+    heights, flights, treads, frictions = (0.03, 0.18), (1, 10), (0.2, 0.45), (0.5, 1.2)
+    rng = np.random.default_rng(0)
+    seen = {k: curriculum.course_at(curriculum.difficulty(np.full(4000, k), rng.uniform(size=(4000, 4)), 10),
+                                    rng.uniform(size=4000), heights, flights, treads, frictions) for k in range(10)}
+    h0, t0, n0, f0 = seen[0]
+    assert h0.max() < 0.03 + 0.015 + 1e-9 and set(n0) == {1} and f0.min() > 1.2 - 0.07 - 1e-9
+    assert np.all(np.abs(t0 - 0.3) <= 0.015 + 1e-9)
+    h9, t9, n9, f9 = seen[9]
+    assert h9.min() >= 0.18 - 0.015 - 1e-9 and set(n9) == {10} and f9.max() <= 0.57 + 1e-9
+    assert t9.min() < 0.21 and t9.max() > 0.44
+    every = [np.concatenate([seen[k][i] for k in range(10)]) for i in range(4)]
+    assert every[0].min() == pytest.approx(0.03, abs=1e-3) and every[0].max() == pytest.approx(0.18, abs=1e-3)
+    assert set(every[2]) == set(range(1, 11))
+    assert every[1].min() == pytest.approx(0.2, abs=2e-3) and every[1].max() == pytest.approx(0.45, abs=2e-3)
+    means = [seen[k][0].mean() for k in range(10)]
+    assert means == sorted(means)  # a higher level is a taller riser
+
+
+def test_a_cpu_worker_draws_each_envs_course_at_its_level():
+    from eval import episode
+    from train.cpu_envs import WorkerSpec, _Envs
+
+    courses = stairs.Courses(heights=(0.03, 0.18), treads=(0.2, 0.45), flights=(1, 4), levels=4)
+    ep = episode.EpisodeConfig(stairs=stairs.StairsConfig(n_steps=4))
+    envs = _Envs(WorkerSpec(n=2, seed=0, courses=courses, episode=ep, episode_steps=40,
+                            physics=stairs.Physics(friction=(0.5, 1.2), payload=(0.0, 3.0))))
+    envs.reset_all(np.array([0, 3]))
+    assert envs.tasks.height[0] < 0.03 + 0.15 / 4 + 1e-9 <= envs.tasks.height[1]
+    assert envs.tasks.stairs[0] == 1 and envs.tasks.stairs[1] == 4
+    assert envs.tasks.friction[0] > envs.tasks.friction[1]
+
+
+# --- the in-training evaluator ---------------------------------------------------------------------------
+
+def test_the_evaluator_keeps_the_better_of_two_policy_files_without_blocking(tmp_path):
+    from train.evaluator import GridEvaluator
+
+    cfg = TrainConfig(eval_every=1, eval_episodes=2, eval_heights="0.07", eval_stairs="1", eval_treads="0.3")
+    weak = tiny_policy_file(tmp_path / "weak.npz", parse_args(["--backend", "cpu", "--preset", "grid"]))
+    ev = GridEvaluator(cfg, tmp_path / "run")
+    for step, policy in ((100, SHIPPED), (200, weak)):
+        t = time.time()
+        assert ev.submit(policy, step)
+        assert time.time() - t < 2.0 and ev.busy  # returns at once, the episodes run in another process
+        assert not ev.submit(policy, step + 1)  # one at a time
+        while ev.busy:
+            time.sleep(0.2)
+        assert len(ev.poll()) == 1
+    assert [s.env_step for s in ev.scores] == [100, 200]
+    assert ev.scores[0].mean_success == 1.0 and ev.scores[1].mean_success < 1.0
+    picked = json.loads(str(np.load(tmp_path / "run" / "best_policy.npz")["header"]))["picked_by"]
+    assert picked["env_step"] == 100 and picked["mean_success"] == 1.0 and picked["grid"]["heights"] == "0.07"
