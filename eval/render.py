@@ -19,7 +19,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 
 from eval import episode  # noqa: E402
-from eval.run import POLICY_HELP, add_goal_horizon_flag, load_policy  # noqa: E402
+from eval.run import POLICY_HELP, add_goal_horizon_flag, flight, load_policy  # noqa: E402
 from jaxstep.cli import ArgumentParser, check_writable, fail, require_positive, require_seed, write_atomic  # noqa: E402
 from models import stairs  # noqa: E402
 
@@ -75,7 +75,7 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     try:
         width, height = _size(args.size)
-        layout = stairs.StairsConfig(n_steps=args.stairs, tread=args.tread)
+        layout = flight(args.stairs, args.tread)
         if not 0.0 <= args.height <= layout.max_height:
             raise ValueError(f"--height must be in [0, {layout.max_height}] m, got {args.height}")
         require_positive("--every", args.every)

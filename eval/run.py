@@ -57,6 +57,24 @@ def add_physics_flags(p: argparse.ArgumentParser, frictions: bool = False) -> No
                    help=f"point mass on the trunk [kg] ({stairs.PAYLOAD_LIMITS[0]:g} to {stairs.PAYLOAD_LIMITS[1]:g}; the robot is 12.5 kg)")
 
 
+def flight(n_steps: int, tread: float) -> stairs.StairsConfig:
+    """The flight of --stairs steps of --tread [m]; ValueError naming the flag out of its range."""
+    if not 1 <= n_steps <= stairs.MAX_FLIGHT:
+        raise ValueError(f"--stairs must be 1 to {stairs.MAX_FLIGHT} steps, got {n_steps}")
+    if not stairs.MIN_TREAD <= tread <= stairs.MAX_TREAD:
+        raise ValueError(f"--tread must be in [{stairs.MIN_TREAD}, {stairs.MAX_TREAD}] m, got {tread}")
+    return stairs.StairsConfig(n_steps=n_steps, tread=tread)
+
+
+def check_physics(friction: float | None, payload: float) -> None:
+    """ValueError naming --friction or --payload where it is out of `stairs.FRICTION_LIMITS` / `PAYLOAD_LIMITS`."""
+    (f_lo, f_hi), (p_lo, p_hi) = stairs.FRICTION_LIMITS, stairs.PAYLOAD_LIMITS
+    if friction is not None and not f_lo <= friction <= f_hi:
+        raise ValueError(f"--friction must be in [{f_lo}, {f_hi}], got {friction}")
+    if not p_lo <= payload <= p_hi:
+        raise ValueError(f"--payload must be in [{p_lo:g}, {p_hi:g}] kg, got {payload}")
+
+
 def add_gait_flags(p: argparse.ArgumentParser) -> None:
     """--pitch-gain, --max-pitch, --stand-height, --stand-drop and --edge-nz (`gait.GAIT_LIMITS`): the stable step of the scripted
     crawls, shared by the evaluation tools."""
@@ -185,7 +203,8 @@ def main(argv=None) -> int:
             check_writable(args.json_out, "--json")
         if not math.isfinite(args.height):
             raise ValueError(f"--height must be a number, got {args.height}")
-        scfg = stairs.StairsConfig(n_steps=args.stairs, tread=args.tread)
+        scfg = flight(args.stairs, args.tread)
+        check_physics(args.friction, args.payload)
         if not 0.0 <= args.height <= scfg.max_height:
             raise ValueError(f"--height must be in [0, {scfg.max_height}] m, got {args.height}")
         cfg = episode.EpisodeConfig(height=args.height, stairs=scfg, friction=args.friction, payload=args.payload)

@@ -29,7 +29,7 @@ import numpy as np
 
 from eval import baseline, episode, parallel
 from eval.run import (POLICY_HELP, SCRIPTED, add_gait_flags, add_goal_horizon_flag, add_physics_flags, add_worker_flags,
-                      load_beside_crawls, scripted, scripted_policies)
+                      check_physics, flight, load_beside_crawls, scripted, scripted_policies)
 from jaxstep.cli import (ArgumentParser, check_writable, fail, pyplot, require_positive, require_seed, save_figure,
                          write_atomic)
 from models import stairs
@@ -243,8 +243,9 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     try:
         heights = parse_heights(args.heights)
-        layouts = [stairs.StairsConfig(n_steps=n, tread=args.tread) for n in parse_flights(args.stairs)]
+        layouts = [flight(n, args.tread) for n in parse_flights(args.stairs)]
         frictions = parse_frictions(args.frictions)
+        check_physics(None, args.payload)
         if len(layouts) > 1 and len(frictions) > 1:
             raise ValueError("--stairs and --frictions: a heat map varies one of them, give the other one value")
         bases = [episode.EpisodeConfig(stairs=layout, friction=f, payload=args.payload)

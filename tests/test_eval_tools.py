@@ -1,5 +1,6 @@
 """eval.sweep (MJX and CPU backends agree), eval.table4, eval.render."""
 
+import contextlib
 import json
 import os
 import subprocess
@@ -394,3 +395,26 @@ def test_write_atomic_replaces_a_file_whole_or_not_at_all(tmp_path):
     with pytest.raises(TypeError):
         write_atomic(path, 12)  # fails half way: the old contents stay, no temporary file is left
     assert path.read_text() == "second" and [p.name for p in path.parent.iterdir()] == ["r.json"]
+
+
+@pytest.mark.parametrize("tool, args, flag", [
+    ("run", ["--stairs", "11"], "--stairs"), ("run", ["--tread", "0.1"], "--tread"), ("sweep", ["--tread", "nan"], "--tread"),
+    ("render", ["--stairs", "0"], "--stairs"), ("sweep", ["--payload", "11"], "--payload"),
+    ("sweep", ["--stairs", "1,0"], "--stairs"), ("sweep", ["--stairs", "two"], "--stairs"),
+    ("run", ["--friction", "0"], "--friction"), ("run", ["--payload", "11"], "--payload"),
+    ("sweep", ["--frictions", "0.5,4"], "--frictions"), ("sweep", ["--frictions", "slippery"], "--frictions"),
+    ("sweep", ["--stairs", "1,2", "--frictions", "0.5,1"], "--stairs and --frictions"),
+    ("run", ["--pitch-gain", "2"], "--pitch-gain"), ("sweep", ["--max-pitch", "-0.1"], "--max-pitch"),
+    ("run", ["--policy", "sac", "--pitch-gain", "0.5"], "--pitch-gain"), ("table4", ["--stand-height", "0.1"], "--stand-height"),
+    ("run", ["--policy", "sac", "--stand-height", "0.25"], "--stand-height"),
+    ("run", ["--episodes", "0"], "--episodes"), ("table4", ["--workers", "0"], "--workers"),
+    ("run", ["--height", "nan"], "--height"), ("run", ["--nope", "1"], "--nope"),
+])
+def test_a_bad_flag_is_refused_with_one_line_that_names_it(tool, args, flag, monkeypatch, capsys):
+    from tests.test_reliability import _main, _no_episodes
+
+    _no_episodes(monkeypatch)
+    with pytest.raises(SystemExit) if args[0] == "--nope" else contextlib.nullcontext():  # argparse's own exit
+        assert _main(tool)(["--policy", "baseline", *args]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and flag in lines[0], lines
