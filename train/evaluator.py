@@ -32,11 +32,17 @@ class Score(NamedTuple):
                 "worst": self.worst, "by_steps": self.by_steps}
 
 
+def eval_workers(backend: str) -> int:
+    """Processes of an evaluation: one beside the CPU twin's training workers; on a GPU machine, whose CPU
+    cores are otherwise idle, half of them (at most 8)."""
+    return 1 if backend == "cpu" else max(1, min(8, (os.cpu_count() or 2) // 2))
+
+
 def select_command(cfg, policy: Path, out: Path) -> list[str]:
     """The `eval.select` command line that scores `policy` on `cfg`'s evaluation grid into `out` (JSON)."""
     return [sys.executable, "-m", "eval.select", "--policies", str(policy), "--heights", cfg.eval_heights,
             "--stairs", cfg.eval_stairs, "--treads", cfg.eval_treads, "--episodes", str(cfg.eval_episodes),
-            "--seed", "0", "--workers", "1", "--progress", "false", "--out", str(out)]
+            "--seed", "0", "--workers", str(eval_workers(cfg.backend)), "--progress", "false", "--out", str(out)]
 
 
 class GridEvaluator:
