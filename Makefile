@@ -29,6 +29,7 @@ train: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest $(PYTEST_ARGS)
+	$(BIN)/python -m eval.report --check
 
 picture: $(STAMP)
 	MUJOCO_GL=egl $(BIN)/python -m models.picture --out docs/robot_stairs.png
