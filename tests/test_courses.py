@@ -107,7 +107,7 @@ class CourseEcho:
 def test_demonstrations_on_drawn_flights_are_told_each_episodes_course(backend):
     from train import config, loop, sac
 
-    cfg = config.parse_args(["--backend", backend, "--num-envs", "6", "--workers", "2", "--flight-min", "1",
+    cfg = config.parse_args(["--preset", "base", "--backend", backend, "--num-envs", "6", "--workers", "2", "--flight-min", "1",
                              "--flight-max", "4", "--tread-min", "0.22", "--tread-max", "0.4", "--hidden", "8",
                              "--layers", "1"])
     parts = loop.build(cfg, with_env=backend == "mjx")

@@ -16,7 +16,7 @@ from jaxstep import gait, task
 from train.config import TrainConfig, parse_args
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = ["--num-envs", "4", "--hidden", "16", "--layers", "2", "--min-replay", "8", "--batch-size", "8",
+TINY = ["--preset", "base", "--num-envs", "4", "--hidden", "16", "--layers", "2", "--min-replay", "8", "--batch-size", "8",
         "--grad-updates-per-step", "2", "--steps-per-chunk", "2", "--checkpoint-every", "8",
         "--replay-size", "512", "--demo-steps", "0", "--progress", "false"]
 
@@ -432,7 +432,7 @@ def test_the_target_entropy_sets_which_way_the_automatic_alpha_goes():
 
 def test_an_init_policy_that_does_not_fit_the_flags_exits_2_with_one_line(tmp_path, capsys):
     path = _tiny_policy_file(tmp_path)
-    base = ["--init-policy", str(path), "--out", str(tmp_path / "run")]
+    base = ["--preset", "base", "--init-policy", str(path), "--out", str(tmp_path / "run")]
     for extra, words in ((["--hidden", "32", "--layers", "2"], "hidden layers"),
                          (["--hidden", "16", "--layers", "3"], "hidden layers"),
                          (["--hidden", "16", "--layers", "2", "--obs-frame", "body"], "frame"),

@@ -26,6 +26,8 @@ RECIPE = {
 }
 
 PRESETS: dict[str, dict] = {
+    # TrainConfig's own field defaults and no recipe: the start of a recipe of one's own (and of the tests)
+    "base": {},
     # the courses users meet, learnt through the adaptive curriculum; its grid is the shipping rule's
     "stairs": {**RECIPE, "height_min": 0.03, "height_max": 0.18, "flight_min": 1, "flight_max": 10,
                "tread_min": 0.2, "tread_max": 0.45, "friction_min": 0.5, "friction_max": 1.2,
@@ -49,6 +51,7 @@ _CPU = {"num_envs": 32, "batch_size": 256, "grad_updates_per_step": 8, "min_repl
 _MJX = {"num_envs": 1024, "batch_size": 512, "grad_updates_per_step": 256, "min_replay": 16384,
         "steps_per_chunk": 4, "num_timesteps": 1_200_000, "eval_every": 100_000, "checkpoint_minutes": 2.0}
 SIZES: dict[str, dict[str, dict]] = {
+    "base": {"cpu": {}, "mjx": {}},
     "stairs": {"cpu": _CPU, "mjx": _MJX},
     "grid": {"cpu": _CPU, "mjx": _MJX},
     "paper": {"cpu": {**_CPU, "batch_size": 256}, "mjx": {**_MJX, "batch_size": 256}},
