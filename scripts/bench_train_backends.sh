@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Training throughput of `train.sac --backend mjx` against `--backend cpu` on this machine, one after the
-# other in one run, with the same nets and flags (issue: "The CPU path at the physics' speed").
+# other in one run, with the same nets and flags (the CPU path against the physics' speed).
 # Three runs: mjx, cpu (the twin, learner overlapped with the workers: --overlap true, the default) and
 # cpu_serial (--overlap false). Each trains for MINUTES of wall time from a fresh start; the figure is summary.json's
 # env_steps_per_s, the steady rate after the first chunk (which compiles). Writes OUT/backends.json.

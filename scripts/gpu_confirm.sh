@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The confirming GPU run of the learning recipe, for the `device` tool (first of three calls):
+# The confirming GPU run of the learning recipe, on a GPU machine without network access (the first of three 10-minute commands):
 #   1. `train.profile`: where a training step's time goes at 1024 and 4096 envs, for the old recipe
 #      (256 updates of batch 512, as H100 run 1) and the new one (updates of batch 8192, LayerNorm critic,
 #      alpha0 0.01, FIFO demonstrations of the edge-aware crawl, r_fall -3), into $OUT/profile.json;
