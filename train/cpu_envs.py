@@ -9,15 +9,20 @@ observation), rewards, `done` (fall, success or the episode limit), Brax's `trun
 per-step metrics of `jaxstep.task.METRIC_NAMES` and each finished episode's summary. The task is the one
 the MJX env uses (`jaxstep.task`), so only where the physics runs differs.
 
-A worker that dies is replaced by a fresh one: its envs' episodes end as falls (reward r_fall, done),
-they start again, and `restarts` counts the event. A physics blow-up inside a worker ends that
-episode as a fall, as in MJX (`task.judge_step`).
+A worker that dies, or does not answer a step within `timeout` seconds (it is then killed), is replaced by
+a fresh one: its envs' episodes end as falls (reward r_fall, done), they start again, and `restarts` counts
+the event. A physics blow-up inside a worker ends that episode as a fall, as in MJX (`task.judge_step`).
+
+The workers ignore SIGINT and SIGTERM: a Ctrl-C, which the terminal sends to the whole process group, is
+the main process's to handle (`train.sac.StopSignal`); it stops them with `close`.
 """
 
 from __future__ import annotations
 
+import atexit
 import dataclasses
 import multiprocessing
+import signal
 from typing import NamedTuple
 
 import numpy as np
@@ -125,10 +130,19 @@ class _Envs:
                          course=self.course(), level=self.level.copy(), metrics=metrics, finished=finished)
 
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)  # the main process's to handle: the workers ignore them
+
+
 def _worker(conn, spec: WorkerSpec) -> None:
+    for sig in STOP_SIGNALS:  # first: one sent while this process started (blocked until now) is dropped
+        signal.signal(sig, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
     envs = _Envs(spec)
     while True:
-        cmd, arg = conn.recv()
+        try:
+            cmd, arg = conn.recv()
+        except (EOFError, ConnectionError, OSError):  # the main process is gone
+            return
         if cmd == "reset":
             conn.send(envs.reset_all(arg))
         elif cmd == "step":
@@ -138,16 +152,21 @@ def _worker(conn, spec: WorkerSpec) -> None:
             return
 
 
+START_TIMEOUT = 600.0  # [s] the longest a worker may take to start and answer its first reset
+
+
 class CpuEnvPool:
-    """`num_envs` CPU-twin envs split over `workers` processes (spawned, so the caller may hold JAX)."""
+    """`num_envs` CPU-twin envs split over `workers` processes (spawned, so the caller may hold JAX).
+    `timeout` [s]: the longest a worker may take to answer a step before it is killed and replaced."""
 
     def __init__(self, num_envs: int, workers: int, seed: int, courses, episode_cfg, episode_steps: int,
-                 physics: stairs.Physics = stairs.Physics()):
+                 physics: stairs.Physics = stairs.Physics(), timeout: float = 120.0):
         if not 1 <= workers <= num_envs:
             raise ValueError(f"--workers must be in [1, --num-envs], got {workers}")
         bounds = np.linspace(0, num_envs, workers + 1).round().astype(int)
         self.slices = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
-        self.num_envs, self.seed, self.restarts = num_envs, seed, 0
+        self.num_envs, self.seed, self.restarts, self.timeout = num_envs, seed, 0, timeout
+        self._closed = False
         self.episode_cfg = episode_cfg
         self._specs = [WorkerSpec(n=s.stop - s.start, seed=0, courses=courses, physics=physics,
                                   episode=episode_cfg, episode_steps=episode_steps) for s in self.slices]
@@ -159,15 +178,24 @@ class CpuEnvPool:
         self.level = np.zeros(num_envs, dtype=np.int64)  # each env's curriculum level
         for w in range(workers):
             self._start(w)
+        # after the first start, which registers multiprocessing's own exit handler: this one runs before it
+        # (that one would wait forever for a worker that ignores its SIGTERM)
+        atexit.register(self.close)
 
     def _start(self, w: int) -> None:
-        """(Re)starts worker w with a seed of its own for each start."""
+        """(Re)starts worker w with a seed of its own for each start. SIGINT and SIGTERM stay blocked while it
+        starts, so that it is born with them blocked until `_worker` ignores them (no KeyboardInterrupt in its
+        start-up); this process receives any that came meanwhile once they are unblocked here."""
         seed = int(np.random.SeedSequence([self.seed, w, self._starts[w]]).generate_state(1)[0])
         spec = dataclasses.replace(self._specs[w], seed=seed)
         self._starts[w] += 1
         parent, child = self._ctx.Pipe()
         proc = self._ctx.Process(target=_worker, args=(child, spec), daemon=True)
-        proc.start()
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+        try:
+            proc.start()
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
         child.close()
         self._procs[w], self._conns[w] = proc, parent
 
@@ -179,22 +207,31 @@ class CpuEnvPool:
         for c, sl in zip(self._conns, self.slices):
             c.send(("reset", self.level[sl]))
         self.ep_steps[:] = 0
-        parts = [self._recv(w, None) for w in range(len(self._conns))]
+        parts = [self._recv(w, None, START_TIMEOUT) for w in range(len(self._conns))]
         self.course = np.concatenate([c for _, c in parts])
         return np.concatenate([o for o, _ in parts])
 
-    def _recv(self, w: int, sent_actions):
+    def _recv(self, w: int, sent_actions, timeout: float | None = None):
+        """Worker w's answer; a fresh worker's (`_replace`) where it died or gave none within `timeout` [s]
+        (None: `self.timeout`)."""
+        conn = self._conns[w]
         try:
-            return self._conns[w].recv()
+            if conn.poll(self.timeout if timeout is None else timeout):
+                return conn.recv()
         except (EOFError, ConnectionError, OSError):
             return self._replace(w, sent_actions)
+        return self._replace(w, sent_actions)  # no answer: hung
 
     def _replace(self, w: int, sent_actions):
-        """Worker w died: a fresh one takes its envs; their episodes end as falls."""
+        """Worker w died or hung: it is killed, a fresh one takes its envs, and their episodes end as falls."""
         self.restarts += 1
+        self._conns[w].close()
+        self._procs[w].kill()  # a hung one; a dead one is reaped
         self._procs[w].join(timeout=5)
         self._start(w)
         self._conns[w].send(("reset", self.level[self.slices[w]]))
+        if not self._conns[w].poll(START_TIMEOUT):
+            raise RuntimeError(f"a fresh CPU env worker gave no first observation within {START_TIMEOUT:.0f} s")
         obs, course = self._conns[w].recv()
         if sent_actions is None:
             return obs, course
@@ -246,11 +283,19 @@ class CpuEnvPool:
         self._procs[w].join(timeout=5)
 
     def close(self) -> None:
-        for c, p in zip(self._conns, self._procs):
+        """Stops the workers (asked to end; killed after 5 s). Idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        atexit.unregister(self.close)
+        for c in self._conns:
             try:
                 c.send(("close", None))
             except (BrokenPipeError, ConnectionError, OSError):
                 pass
+        for c, p in zip(self._conns, self._procs):
             p.join(timeout=5)
             if p.is_alive():
                 p.kill()
+                p.join(timeout=5)
+            c.close()
