@@ -269,3 +269,122 @@ def test_the_eval_tools_refuse_a_negative_seed_naming_it(tmp_path, monkeypatch, 
     res = subprocess.run([sys.executable, "-m", "eval.run", "--policy", "baseline", "--seed", "-1"], cwd=ROOT,
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 2 and res.stderr.startswith("error: --seed") and "Traceback" not in res.stderr, res.stderr
+
+
+# --- training: stopped by a signal, refused over another run, a diverging learner, a hung CPU worker ----------
+
+CPU_TINY = [*TINY, "--backend", "cpu", "--workers", "2", "--eval-every", "0", "--checkpoint-minutes", "0"]
+
+
+def _wait_for(condition, proc, timeout=300.0) -> None:
+    deadline = time.time() + timeout
+    while not condition() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.2)
+
+
+def _group_gone(pgid: int, timeout=10.0) -> bool:
+    """Whether every process of group `pgid` has ended within `timeout` [s]."""
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        try:
+            os.killpg(pgid, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def test_ctrl_c_on_the_cpu_backend_stops_cleanly_without_restarts_or_fake_falls(tmp_path):
+    run = tmp_path / "run"
+    env = {**os.environ, "JAX_PLATFORMS": "cpu"}
+    proc = subprocess.Popen([sys.executable, "-m", "train.sac", *CPU_TINY, "--num-timesteps", "100000",
+                             "--out", str(run)], cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)  # its own group, as a terminal's foreground job
+    pgid = os.getpgid(proc.pid)
+    try:
+        _wait_for(lambda: _complete_checkpoints(run), proc)
+        assert _complete_checkpoints(run), "no checkpoint appeared"
+        os.killpg(pgid, signal.SIGINT)  # what Ctrl-C does: the main process and its CPU workers all get it
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, stderr[-2000:]
+    assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr, stderr[-2000:]
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["stopped_by"] == "SIGINT" and summary["worker_restarts"] == 0
+    assert summary["env_steps"] == max(_complete_checkpoints(run))  # the last chunk's state was saved
+    episodes = json.loads((run / "episodes.json").read_text())
+    assert all(e["stairs"] >= 1 for e in episodes)  # a replaced worker's episodes end as falls on no course
+    assert _group_gone(pgid), "a worker outlived the run"
+
+
+def test_an_out_with_another_runs_checkpoints_is_refused_unless_force(tmp_path, capsys):
+    from tests.test_train import expect_one_line_exit_2
+
+    run = tmp_path / "run"
+    (run / "checkpoints" / "96").mkdir(parents=True)  # another run's outputs
+    (run / "policies").mkdir()
+    (run / "policies" / "policy_0000000096.npz").write_bytes(b"old")
+    (run / "notes.txt").write_text("mine")
+    expect_one_line_exit_2([*CPU_TINY, "--out", str(run)], f"--out {run} holds another run's checkpoints", capsys)
+    expect_one_line_exit_2([*CPU_TINY, "--out", str(run), "--resume", "--force"], "give one", capsys)
+    assert (run / "checkpoints" / "96").is_dir()
+    out = run_cli([*CPU_TINY, "--num-timesteps", "16", "--out", str(run), "--force"])
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert _complete_checkpoints(run) == [8, 16] and not (run / "checkpoints" / "96").exists()
+    assert sorted(p.name for p in (run / "policies").iterdir()) == ["policy_0000000008.npz", "policy_0000000016.npz"]
+    assert (run / "notes.txt").read_text() == "mine"  # only the run's own outputs are removed
+
+
+def test_a_negative_seed_is_refused_naming_it_before_anything_is_written(tmp_path, capsys):
+    from tests.test_train import expect_one_line_exit_2
+
+    expect_one_line_exit_2([*CPU_TINY, "--seed", "-1", "--out", str(tmp_path / "run")], "--seed must be >= 0", capsys)
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_diverging_learner_stops_the_run_with_one_line_and_keeps_the_last_finite_checkpoint(tmp_path):
+    import orbax.checkpoint as ocp
+
+    from eval.policy import Policy
+
+    run = tmp_path / "run"
+    # learning starts at 16 transitions, after the checkpoints at env steps 8 and 16; then Adam at 1e30 blows up
+    out = run_cli([*CPU_TINY, "--num-timesteps", "400", "--min-replay", "16", "--learning-rate", "1e30",
+                   "--keep-checkpoints", "1", "--out", str(run)])
+    assert out.returncode == 1, out.stderr[-2000:]
+    errors = [line for line in out.stderr.strip().splitlines() if line.startswith("error")]
+    assert errors == [out.stderr.strip().splitlines()[-1]] and "Traceback" not in out.stderr, out.stderr[-2000:]
+    assert errors[0].startswith("error: the learner diverged at env step ") and "non-finite" in errors[0]
+    assert errors[0].endswith(f"the last finite checkpoint (env step 16) is in {run / 'last-finite'}"), errors[0]
+    assert _complete_checkpoints(run) == [16]  # no checkpoint of the diverged state
+    mngr = ocp.CheckpointManager((run / "last-finite").absolute())
+    assert mngr.latest_step() == 16
+    state = mngr.restore(16, args=ocp.args.Composite(state=ocp.args.StandardRestore()))["state"]
+    assert state and all(np.all(np.isfinite(np.asarray(x))) for x in jax.tree.leaves(state)
+                         if np.issubdtype(np.asarray(x).dtype, np.inexact))
+    pol = Policy.load(run / "policy.npz")  # the last checkpoint's policy, not the diverged one (the loader
+    assert pol.header["env_steps"] == 16   # refuses non-finite weights)
+
+
+def test_a_hung_cpu_worker_is_killed_and_replaced_after_the_timeout():
+    from eval import baseline, episode
+    from models import stairs
+    from train.cpu_envs import CpuEnvPool
+
+    pool = CpuEnvPool(4, 2, 0, stairs.Courses(heights=(0.05, 0.15)), episode.EpisodeConfig(), 120, timeout=1.0)
+    try:
+        crawl = baseline.BaselinePolicy()
+        first = pool.step(crawl.actions(pool.reset(), pool.ep_steps))
+        os.kill(pool._procs[0].pid, signal.SIGSTOP)  # hangs as a worker stuck in a step would
+        t = time.time()
+        out = pool.step(crawl.actions(first.obs, pool.ep_steps))
+        assert pool.restarts == 1 and time.time() - t < 60
+        sl = pool.slices[0]
+        assert np.all(out.done[sl] == 1) and np.all(out.finished["fell"][sl] == 1)
+        assert np.all(out.done[pool.slices[1]] == 0)  # the other worker's envs carry on
+        again = pool.step(crawl.actions(out.obs, pool.ep_steps))
+        assert pool.restarts == 1 and np.all(again.ep_steps[sl] == 1)
+    finally:
+        pool.close()

@@ -7,6 +7,8 @@ so a run killed mid-save leaves at most a temporary directory, which `Checkpoint
 from __future__ import annotations
 
 import json
+import os
+import shutil
 from pathlib import Path
 
 import jax
@@ -16,8 +18,12 @@ import orbax.checkpoint as ocp
 from train.loop import RunState
 
 
-def manager(out: str | Path, keep: int) -> ocp.CheckpointManager:
-    path = (Path(out) / "checkpoints").absolute()
+LAST_FINITE = "last-finite"  # the run directory's copy of its latest checkpoint whose state was all finite
+
+
+def manager(out: str | Path, keep: int, name: str = "checkpoints") -> ocp.CheckpointManager:
+    """The orbax manager of `out/name` (`checkpoints`; `LAST_FINITE` to read that copy)."""
+    path = (Path(out) / name).absolute()
     return ocp.CheckpointManager(path, options=ocp.CheckpointManagerOptions(max_to_keep=keep, create=True))
 
 
@@ -52,6 +58,43 @@ def save(mngr: ocp.CheckpointManager, step: int, rs: RunState, meta: dict, with_
     mngr.save(step, args=ocp.args.Composite(state=ocp.args.StandardSave(_pack(_tree(rs, with_buffer))),
                                             meta=ocp.args.JsonSave(meta)), force=True)
     mngr.wait_until_finished()
+
+
+def _link_or_copy(src: str, dst: str) -> None:
+    """A hard link (a saved checkpoint's files never change), or a copy where the file system has none."""
+    try:
+        os.link(src, dst)
+    except OSError:
+        shutil.copy2(src, dst)
+
+
+def complete_steps(root: Path) -> list[int]:
+    """The steps of the complete checkpoints in an orbax directory (orbax renames a checkpoint into its step
+    number once it is complete)."""
+    if not root.is_dir():
+        return []
+    return sorted(int(p.name) for p in root.iterdir() if p.name.isdigit() and (p / "_CHECKPOINT_METADATA").exists())
+
+
+def keep_last_finite(mngr: ocp.CheckpointManager, step: int, out: Path) -> Path:
+    """Makes `out/last-finite/STEP` the checkpoint `step` of `mngr` (hard-linked: no second write) and removes
+    the older one, so that the rotation of --keep-checkpoints never takes the last state known to be finite.
+    The copy is an orbax directory as `checkpoints/` (`manager(out, 1, LAST_FINITE)` reads it)."""
+    root = Path(out) / LAST_FINITE
+    dst = root / str(step)
+    if step not in complete_steps(root):
+        tmp = root / f".{step}.tmp"
+        shutil.rmtree(tmp, ignore_errors=True)
+        root.mkdir(parents=True, exist_ok=True)
+        shutil.copytree(Path(mngr.directory) / str(step), tmp, copy_function=_link_or_copy)
+        shutil.rmtree(dst, ignore_errors=True)
+        tmp.rename(dst)
+    for p in root.iterdir():
+        if p != dst and p.is_dir():
+            shutil.rmtree(p, ignore_errors=True)
+        elif p != dst:
+            p.unlink(missing_ok=True)
+    return dst
 
 
 def latest_meta(mngr: ocp.CheckpointManager) -> dict:

@@ -30,6 +30,7 @@ class TrainConfig:
     seed: int = dataclasses.field(default=0, metadata={"help": "random seed"})
     out: str = dataclasses.field(default="runs/sac", metadata={"help": "run directory (checkpoints, events, policy, plots)"})
     resume: bool = dataclasses.field(default=False, metadata={"help": "continue from the latest checkpoint in --out"})
+    force: bool = dataclasses.field(default=False, metadata={"help": "start afresh in an --out that holds another run's checkpoints, removing that run's checkpoints, policies, events and records first"})
     steps_per_chunk: int = dataclasses.field(default=8, metadata={"help": "batched env steps per jitted chunk (one log line each)"})
     overlap: bool = dataclasses.field(default=True, metadata={"help": "--backend cpu: run each batched step's gradient updates while the workers step (the updates then draw from the buffer before that step's transitions arrive); false: one after the other, as with MJX"})
     checkpoint_every: int = dataclasses.field(default=50_000, metadata={"help": "env steps between checkpoints"})
@@ -130,6 +131,8 @@ class TrainConfig:
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {getattr(self, name)}")
+        if self.seed < 0:
+            raise ValueError(f"--seed must be >= 0, got {self.seed}")
         for name in ("height_min", "height_max", "focus_share", "focus_height_min", "focus_height_max", "focus_tread_min",
                      "focus_tread_max", "learning_rate", "actor_learning_rate", "discounting", "tau", "max_minutes", "max_buffer_mb",
                      "init_alpha", "fixed_alpha", "target_entropy", "bc_weight", "demo_ratio", "r_fall", "checkpoint_minutes"):
@@ -211,6 +214,11 @@ class TrainConfig:
             raise ValueError(f"--min-replay must be in [0, --replay-size], got {self.min_replay}")
         if self.resume and not (Path(self.out) / "checkpoints").is_dir():
             raise ValueError(f"--resume: no checkpoints in {self.out}")
+        if self.resume and self.force:
+            raise ValueError("--resume continues the run in --out and --force replaces it: give one")
+        if not self.resume and not self.force and _holds_checkpoints(Path(self.out)):
+            raise ValueError(f"--out {self.out} holds another run's checkpoints: give --resume to continue it or "
+                             "--force to start afresh there")
         if self.actor_learning_rate < 0:
             raise ValueError(f"--actor-learning-rate must be >= 0 (0: --learning-rate), got {self.actor_learning_rate}")
         if self.bc_weight < 0 or self.bc_decay < 0:
@@ -290,9 +298,9 @@ class TrainConfig:
 
 # the flags' groups, in the order `--help` shows them
 GROUPS = {
-    "run": ("preset", "backend", "workers", "num_envs", "num_timesteps", "seed", "out", "resume", "steps_per_chunk",
-              "overlap", "checkpoint_every", "checkpoint_minutes", "keep_checkpoints", "save_buffer", "max_buffer_mb",
-              "max_minutes", "progress"),
+    "run": ("preset", "backend", "workers", "num_envs", "num_timesteps", "seed", "out", "resume", "force",
+              "steps_per_chunk", "overlap", "checkpoint_every", "checkpoint_minutes", "keep_checkpoints", "save_buffer",
+              "max_buffer_mb", "max_minutes", "progress"),
     "course": ("height_min", "height_max", "flight_min", "flight_max", "tread_min", "tread_max", "curriculum_levels",
                  "focus_share", "focus_height_min", "focus_height_max", "focus_flight_min", "focus_flight_max",
                  "focus_tread_min", "focus_tread_max", "start_xy_noise", "start_yaw_noise"),
@@ -313,7 +321,13 @@ DEMO_POLICIES = ("baseline", "edge-aware")  # scripted crawls that can demonstra
 
 
 
-LIKE_SKIPS = ("out", "resume", "progress")  # where and how a run goes, not what it trains: --like leaves them
+LIKE_SKIPS = ("out", "resume", "force", "progress")  # where and how a run goes, not what it trains: --like leaves them
+
+
+def _holds_checkpoints(out: Path) -> bool:
+    """Whether `out/checkpoints` holds anything (a run's checkpoints, complete or not)."""
+    ck = out / "checkpoints"
+    return ck.is_dir() and any(ck.iterdir())
 
 
 def _kind(f: dataclasses.Field):

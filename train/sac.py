@@ -6,7 +6,12 @@ the replay buffer), `tb/` (TensorBoard events), `episodes.json` (every finished 
 `policy.npz` (the exported actor for `eval.run`; both rewritten at every checkpoint; a copy of each
 checkpoint's policy stays in `policies/policy_STEP.npz`, to pick among them later), `success_rate.png`
 and `return.png` (the paper's Figs. 8-9), `config.json` and `summary.json`. `--resume` continues from the
-latest complete checkpoint.
+latest complete checkpoint; an --out with another run's checkpoints is refused unless `--force` (which
+removes that run's outputs first).
+
+After every chunk the SGD losses and the learner's parameters are checked: a non-finite one ends the run
+with exit status 1 and one line, with no checkpoint or policy of that state written. `last-finite/` holds
+the latest checkpoint (all finite), whichever --keep-checkpoints rotates out.
 """
 
 from __future__ import annotations
@@ -25,7 +30,7 @@ os.environ.setdefault("XLA_FLAGS", "--xla_gpu_triton_gemm_any=true")  # as MuJoC
 
 import numpy as np  # noqa: E402
 
-from jaxstep.cli import fail  # noqa: E402
+from jaxstep.cli import fail, write_atomic  # noqa: E402
 from train.config import TrainConfig, parse_args  # noqa: E402
 from train.curves import learning_marks  # noqa: E402
 from train.plots import plot_curves  # noqa: E402
@@ -98,6 +103,63 @@ class StopSignal:
         self._old = {}
 
 
+class Diverged(RuntimeError):
+    """The learner's losses or parameters went non-finite (`python -m train.sac` exits 1)."""
+
+
+SGD_METRICS = ("critic_loss", "actor_loss", "alpha_loss", "alpha", "bc_gap")  # checked in this order
+LEARNER_TREES = ("q_params", "policy_params", "target_q_params", "alpha_params", "normalizer_params")
+
+
+def make_finite_check():
+    """jit(training_state) -> {name: all finite} over the `LEARNER_TREES` of a Brax SAC `TrainingState`."""
+    import jax
+    import jax.numpy as jnp
+
+    def finite(tree):
+        leaves = [jnp.all(jnp.isfinite(x)) for x in jax.tree.leaves(tree) if jnp.issubdtype(x.dtype, jnp.inexact)]
+        return jnp.all(jnp.stack(leaves)) if leaves else jnp.bool_(True)
+
+    return jax.jit(lambda ts: {name: finite(getattr(ts, name)) for name in LEARNER_TREES})
+
+
+def non_finite(sgd_logs: dict, finite_trees: dict) -> str | None:
+    """The first non-finite SGD metric of a chunk (`logs["sgd"]`) or learner tree (`make_finite_check`'s
+    result); None where all are finite."""
+    for name in (*SGD_METRICS, *sorted(set(sgd_logs) - set(SGD_METRICS))):
+        if name in sgd_logs and not np.all(np.isfinite(np.asarray(sgd_logs[name]))):
+            return name
+    return next((name for name in LEARNER_TREES if not bool(finite_trees[name])), None)
+
+
+def divergence_message(step: int, what: str, out: Path) -> str:
+    """The one line of a diverged run: where, what, and where its last finite checkpoint is."""
+    from train import checkpoint as ckpt
+
+    saved = ckpt.complete_steps(out / ckpt.LAST_FINITE)
+    where = (f"the last finite checkpoint (env step {saved[-1]}) is in {out / ckpt.LAST_FINITE}" if saved
+             else "no checkpoint was saved before it")
+    return f"the learner diverged at env step {step} (non-finite {what}); {where}"
+
+
+RUN_OUTPUTS = ("checkpoints", "last-finite", "policies", "evals", "tb", "policy.npz", "best_policy.npz",
+               "episodes.json", "config.json", "summary.json", "success_rate.png", "return.png", "curriculum.png")
+
+
+def remove_outputs(out: Path, keep: str = "") -> None:
+    """--force: the files and directories a run writes into `out` (only those) are removed, except the file
+    `keep` (the --init-policy the new run starts from) and a directory holding it."""
+    kept = Path(keep).resolve() if keep else None
+    for name in RUN_OUTPUTS:
+        path = out / name
+        if kept is not None and (kept == path.resolve() or path.resolve() in kept.parents):
+            continue
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path)
+        elif path.exists() or path.is_symlink():
+            path.unlink()
+
+
 SHAPE_FIELDS = ("num_envs", "hidden", "layers", "replay_size", "batch_size", "grad_updates_per_step",
                 "critic_layer_norm", "demo_ratio")  # what fixes the layout of the saved state
 
@@ -121,16 +183,21 @@ def train(cfg: TrainConfig) -> dict:
 
     t0 = time.time()  # wall times count from here: set-up, demonstrations and compilation included
     out = Path(cfg.out)
-    out.mkdir(parents=True, exist_ok=True)
-    backend = resolve_backend(cfg.backend, jax.default_backend())
-    parts = loop.build(cfg, with_env=backend == "mjx")
-    mngr = ckpt.manager(out, cfg.keep_checkpoints)
-    pool = start_cpu_envs(cfg, loop.env_config(cfg)) if backend == "cpu" else None
+    stop = StopSignal()  # from here on a signal stops the run after the step in flight (set-up included)
+    pool = None
     try:
-        return _train(cfg, backend, parts, mngr, pool, out, t0)
+        if cfg.force:
+            remove_outputs(out, keep=cfg.init_policy)
+        out.mkdir(parents=True, exist_ok=True)
+        backend = resolve_backend(cfg.backend, jax.default_backend())
+        parts = loop.build(cfg, with_env=backend == "mjx")
+        mngr = ckpt.manager(out, cfg.keep_checkpoints)
+        pool = start_cpu_envs(cfg, loop.env_config(cfg)) if backend == "cpu" else None
+        return _train(cfg, backend, parts, mngr, pool, out, t0, stop)
     finally:
         if pool is not None:
             pool.close()
+        stop.restore()
 
 
 def resolve_backend(backend: str, jax_backend: str) -> str:
@@ -233,7 +300,7 @@ def record_scores(run: Run, scores, logger) -> None:
                           "worst": s.worst}), file=sys.stderr, flush=True)
 
 
-def _train(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path, t0: float) -> dict:
+def _train(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path, t0: float, stop: StopSignal) -> dict:
     import jax
 
     from train import checkpoint as ckpt
@@ -270,22 +337,32 @@ def _train(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path, t0: flo
                 "best": evaluator.best.record() if evaluator and evaluator.best else run.best,
                 "env_levels": None if env_levels is None else [int(x) for x in env_levels]}
         ckpt.save(mngr, step, run.rs, meta, with_buffer)
+        ckpt.keep_last_finite(mngr, step, out)  # every state saved has passed the check after its chunk
         ckpt.dump_json(out / "episodes.json", run.episodes)
-        export(out / "policy.npz", complete)
-        (out / "policies").mkdir(exist_ok=True)
-        shutil.copyfile(out / "policy.npz", out / "policies" / f"policy_{step:010d}.npz")
+        policy = export(out / "policy.npz", complete)
+        write_atomic(out / "policies" / f"policy_{step:010d}.npz", policy.read_bytes())  # eval.select may read
         plot_curves(run.episodes, out)
         if cfg.curriculum_levels:
             plot_curriculum(run.levels, cfg.curriculum_levels, out / "curriculum.png")
 
+    def diverged(what: str, at: int) -> Diverged:
+        """Ends a diverged run: no checkpoint or policy of its state; an evaluation in flight is stopped."""
+        if evaluator is not None:
+            evaluator.close(wait=False)
+        logger.close()
+        return Diverged(divergence_message(at, what, out))
+
     marks = learning_marks(run.episodes)  # landmarks reached before a resume are not announced again
-    stopped_early, stop = False, StopSignal()
+    stopped_early, finite_check = False, make_finite_check()
     steady = None  # (env steps, time) after the first chunk, which compiles: the steady rate counts from there
     while step < cfg.num_timesteps and not stop.received:
         t = time.time()
         run.rs, logs = chunk(run.rs)
         new_step = loop.env_steps(run.rs)  # syncs
         dt = time.time() - t
+        bad = non_finite(logs["sgd"], finite_check(run.rs.training))
+        if bad is not None:
+            raise diverged(bad, new_step)
         steady = steady or (new_step, time.time())
         run.episodes.extend(_episodes_from_logs(logs, step, cfg.num_envs, run.wall0 + time.time() - t0))
         recent_s = [e["success"] for e in run.episodes[-50:]]
@@ -329,7 +406,6 @@ def _train(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path, t0: flo
             evaluator.submit(export(out / "evals" / "current.npz", not stopped_early), step)
             record_scores(run, evaluator.close(wait=True), logger)
     save(complete=not stopped_early)
-    stop.restore()
     logger.close()
     recent = run.episodes[-200:]
     summary = {"env_steps": step, "episodes": len(run.episodes), "wall_s": run.wall0 + time.time() - t0,
@@ -355,6 +431,9 @@ def main(argv=None) -> int:
         train(cfg)
     except (ValueError, FileNotFoundError) as e:
         return fail(e)
+    except Diverged as e:
+        print(f"error: {e}", file=sys.stderr, flush=True)
+        return 1
     return 0
 
 
