@@ -15,72 +15,75 @@ from models.stairs import FRICTION_LIMITS, MAX_FLIGHT, MAX_TREAD, MIN_TREAD, PAY
 
 @dataclasses.dataclass(frozen=True)
 class TrainConfig:
-    """Brax SAC on the stair task. Every field is a `--flag` of `python -m train.sac`.
+    """Brax SAC on the stair task. Every field is a `--flag` of `python -m train.sac`, in the groups of `GROUPS`.
 
-    The defaults are the recipe of the CPU study (docs/RESULTS.md): alpha0 0.01, a LayerNorm critic, 64
-    batched steps of edge-aware crawl demonstrations in the replay buffer, and eq. 2's fall at -3. The
-    paper's / Brax's setup: `--init-alpha 1 --critic-layer-norm false --demo-steps 0 --r-fall -0.3`."""
+    These defaults are the `base` preset; the command line starts from a named preset (train/presets.py,
+    default `stairs`) or from a policy file's recorded config (`--like`), and the given flags override it."""
 
     # --- run ---
-    preset: str = dataclasses.field(default="", metadata={"help": "the named recipe these fields start from (train.presets); '': none, the fields as given"})
-    backend: str = dataclasses.field(default="auto", metadata={"help": "where the envs step: 'mjx' (MJX, on the JAX device), 'cpu' (the CPU MuJoCo twin in --workers processes; in-flight episodes restart on --resume) or 'auto' (mjx on a GPU, else cpu)"})
-    workers: int = dataclasses.field(default=0, metadata={"help": "worker processes of --backend cpu; 0: one per core, at most --num-envs"})
+    preset: str = dataclasses.field(default="", metadata={"help": "the named recipe (train/presets.py) whose fields the given flags override"})
+    backend: str = dataclasses.field(default="auto", metadata={"help": "where the envs step: mjx (on the JAX device), cpu (the CPU MuJoCo twin in worker processes) or auto"})
+    workers: int = dataclasses.field(default=0, metadata={"help": "worker processes of --backend cpu (0: one per core, at most --num-envs)"})
     num_envs: int = dataclasses.field(default=64, metadata={"help": "parallel environments"})
     num_timesteps: int = dataclasses.field(default=200_000, metadata={"help": "environment (macro-)steps to train for"})
     seed: int = dataclasses.field(default=0, metadata={"help": "random seed"})
     out: str = dataclasses.field(default="runs/sac", metadata={"help": "run directory (checkpoints, events, policy, plots)"})
     resume: bool = dataclasses.field(default=False, metadata={"help": "continue from the latest checkpoint in --out"})
-    force: bool = dataclasses.field(default=False, metadata={"help": "start afresh in an --out that holds another run's checkpoints, removing that run's checkpoints, policies, events and records first"})
+    force: bool = dataclasses.field(default=False, metadata={"help": "start afresh in an --out that holds another run, removing its checkpoints, policies, events and records"})
     steps_per_chunk: int = dataclasses.field(default=8, metadata={"help": "batched env steps per jitted chunk (one log line each)"})
-    overlap: bool = dataclasses.field(default=True, metadata={"help": "--backend cpu: run each batched step's gradient updates while the workers step (the updates then draw from the buffer before that step's transitions arrive); false: one after the other, as with MJX"})
+    overlap: bool = dataclasses.field(default=True, metadata={"help": "with --backend cpu, run each batched step's gradient updates while the workers step"})
     checkpoint_every: int = dataclasses.field(default=50_000, metadata={"help": "env steps between checkpoints"})
-    checkpoint_minutes: float = dataclasses.field(default=5.0, metadata={"help": "wall time between checkpoints [min], besides --checkpoint-every; 0: off"})
+    checkpoint_minutes: float = dataclasses.field(default=5.0, metadata={"help": "wall time between checkpoints besides --checkpoint-every [min] (0: off)"})
     keep_checkpoints: int = dataclasses.field(default=3, metadata={"help": "checkpoints kept on disk"})
     save_buffer: bool = dataclasses.field(default=True, metadata={"help": "include the replay buffer in checkpoints when it is under --max-buffer-mb"})
     max_buffer_mb: float = dataclasses.field(default=512.0, metadata={"help": "largest replay buffer saved with a checkpoint [MB]"})
-    max_minutes: float = dataclasses.field(default=0.0, metadata={"help": "stop (with a checkpoint) after this wall time; 0: no limit"})
+    max_minutes: float = dataclasses.field(default=0.0, metadata={"help": "wall time after which the run stops with a checkpoint [min] (0: no limit)"})
     progress: bool = dataclasses.field(default=True, metadata={"help": "show a progress bar"})
+    devices: int = dataclasses.field(default=0, metadata={"help": "local JAX devices a --backend mjx run spreads its envs, replay and gradients over (0: all)"})
+    coordinator: str = dataclasses.field(default="", metadata={"help": "HOST:PORT of process 0 in a run over several hosts (jax.distributed; with --num-processes > 1)"})
+    num_processes: int = dataclasses.field(default=1, metadata={"help": "processes (hosts) training together, each started with the same flags and its own --process-id"})
+    process_id: int = dataclasses.field(default=0, metadata={"help": "this process's index in [0, --num-processes); only process 0 writes files"})
     # --- course ---
     height_min: float = dataclasses.field(default=0.05, metadata={"help": "lowest stair height [m]"})
     height_max: float = dataclasses.field(default=0.15, metadata={"help": "highest stair height [m]"})
-    flight_min: int = dataclasses.field(default=1, metadata={"help": "fewest steps of a flight, drawn per episode (1: the paper's single stair)"})
+    flight_min: int = dataclasses.field(default=1, metadata={"help": "fewest steps of a flight, drawn per episode (1: a single stair)"})
     flight_max: int = dataclasses.field(default=1, metadata={"help": f"most steps of a flight, drawn per episode (<= {MAX_FLIGHT})"})
     tread_min: float = dataclasses.field(default=0.3, metadata={"help": "shortest tread of a flight, drawn per episode [m]"})
     tread_max: float = dataclasses.field(default=0.3, metadata={"help": "longest tread of a flight, drawn per episode [m]"})
-    curriculum_levels: int = dataclasses.field(default=0, metadata={"help": "levels of the adaptive course curriculum (jaxstep.curriculum); 0 draws every course from the full ranges"})
-    focus_share: float = dataclasses.field(default=0.0, metadata={"help": "share of the episodes whose height, tread and steps come from the focus ranges below instead (a static curriculum towards the courses learnt slowest; 0: off)"})
-    focus_height_min: float = dataclasses.field(default=0.12, metadata={"help": "lowest stair height of the focus courses [m] (with --focus-share > 0; within the height range)"})
+    curriculum_levels: int = dataclasses.field(default=0, metadata={"help": "levels of the adaptive course curriculum, jaxstep/curriculum.py (0: every course from the full ranges)"})
+    focus_share: float = dataclasses.field(default=0.0, metadata={"help": "share of the episodes drawn from the focus ranges below instead, a static curriculum (0: off)"})
+    focus_height_min: float = dataclasses.field(default=0.12, metadata={"help": "lowest stair height of the focus courses [m]"})
     focus_height_max: float = dataclasses.field(default=0.15, metadata={"help": "highest stair height of the focus courses [m]"})
-    focus_flight_min: int = dataclasses.field(default=3, metadata={"help": "fewest steps of a focus flight (within --flight-min/max)"})
+    focus_flight_min: int = dataclasses.field(default=3, metadata={"help": "fewest steps of a focus flight"})
     focus_flight_max: int = dataclasses.field(default=4, metadata={"help": "most steps of a focus flight"})
-    focus_tread_min: float = dataclasses.field(default=MIN_TREAD, metadata={"help": "shortest tread of a focus flight [m] (clipped to the --tread range; the defaults: all of it)"})
-    focus_tread_max: float = dataclasses.field(default=MAX_TREAD, metadata={"help": "longest tread of a focus flight [m] (clipped to the --tread range)"})
+    focus_tread_min: float = dataclasses.field(default=MIN_TREAD, metadata={"help": "shortest tread of a focus flight [m], clipped to the tread range"})
+    focus_tread_max: float = dataclasses.field(default=MAX_TREAD, metadata={"help": "longest tread of a focus flight [m], clipped to the tread range"})
     start_xy_noise: float = dataclasses.field(default=0.02, metadata={"help": "uniform perturbation of the start position, each axis [m]"})
     start_yaw_noise: float = dataclasses.field(default=0.03, metadata={"help": "uniform perturbation of the start heading [rad]"})
     # --- physics ---
-    friction_min: float = dataclasses.field(default=1.0, metadata={"help": "lowest sliding friction of feet, stairs and floor, drawn per episode (1.0 and 1.0: the model's, not drawn)"})
+    friction_min: float = dataclasses.field(default=1.0, metadata={"help": "lowest sliding friction of feet, stairs and floor, drawn per episode (1.0 to 1.0: the model's own)"})
     friction_max: float = dataclasses.field(default=1.0, metadata={"help": "highest sliding friction, drawn per episode"})
-    payload_min: float = dataclasses.field(default=0.0, metadata={"help": "lightest payload on the trunk [kg], drawn per episode (0 and 0: none)"})
-    payload_max: float = dataclasses.field(default=0.0, metadata={"help": "heaviest payload on the trunk [kg] (the robot is 12.5 kg)"})
+    payload_min: float = dataclasses.field(default=0.0, metadata={"help": "lightest trunk payload [kg], drawn per episode (0 to 0: none)"})
+    payload_max: float = dataclasses.field(default=0.0, metadata={"help": "heaviest trunk payload [kg], drawn per episode (the robot weighs 12.5 kg)"})
     # --- gait ---
-    pitch_gain: float = dataclasses.field(default=0.0, metadata={"help": "the stable step pitches the trunk by this share of the slope from the rear to the front feet (jaxstep.gait.feet_pitch; 0: level; the shipped policy and `make train`: 0.7); on a flight a level trunk asks the rear legs for more than their reach"})
-    max_pitch: float = dataclasses.field(default=0.35, metadata={"help": "largest trunk pitch the stable step commands [rad] (with --pitch-gain > 0)"})
-    stand_height: float = dataclasses.field(default=StableStepConfig().stand_height, metadata={"help": "trunk height the stable step holds over the feet's mean height [m] (the shipped policy: 0.27); lower leaves the rear legs more reach on a flight (the edge-aware crawl climbs 15 cm flights at 0.23, docs/RESULTS.md), but a policy trained at one height falls at another"})
-    stand_drop: float = dataclasses.field(default=StableStepConfig().stand_drop, metadata={"help": f"the stable step lowers the trunk by this share of the front feet's rise over the rear feet, down to {MIN_STAND_HEIGHT} m (jaxstep.gait.stand_z; 0: --stand-height always); on a flight it gives the rear legs the reach a lower trunk gives, and keeps the nominal height on flat ground"})
-    edge_nz: float = dataclasses.field(default=StableStepConfig().edge_nz, metadata={"help": "a swing foot whose touchdown contact normal has a z under this stands on a stair's nose: the stable step lifts it and sets it down again edge_shift further on (jaxstep.gait.replace_target; 0: off); blind, it reads the foot's force direction"})
+    pitch_gain: float = dataclasses.field(default=0.0, metadata={"help": "share of the rear-to-front feet slope the stable step pitches the trunk by (0: level)"})
+    max_pitch: float = dataclasses.field(default=0.35, metadata={"help": "largest trunk pitch the stable step commands [rad]"})
+    stand_height: float = dataclasses.field(default=StableStepConfig().stand_height, metadata={"help": "trunk height the stable step holds over the feet's mean height [m]"})
+    stand_drop: float = dataclasses.field(default=StableStepConfig().stand_drop, metadata={"help": "share of the front feet's rise over the rear feet by which the stable step lowers the trunk (0: off)"})
+    edge_nz: float = dataclasses.field(default=StableStepConfig().edge_nz, metadata={"help": "touchdown contact-normal z under which a swing foot counts as on a stair's nose and is set down further on (0: off)"})
     # --- observation ---
-    obs_frame: str = dataclasses.field(default="world", metadata={"help": "frame the policy and critic read the observation in (jaxstep.task.policy_input): 'world' (the paper) or 'body' (goal, CoM and feet relative to the CoM, goal clipped to --goal-horizon: every stair of a flight looks alike)"})
-    goal_horizon: float = dataclasses.field(default=0.5, metadata={"help": "--obs-frame body: each component of goal - CoM is clipped to +-this [m]"})
-    goal_rise: float = dataclasses.field(default=10.0, metadata={"help": "--obs-frame body: the goal's height over the CoM is capped at this [m] as well (at or above --goal-horizon: no cap beyond it); a tall, long flight's climb ahead then reads as a shorter one's"})
-    obs_footholds: bool = dataclasses.field(default=False, metadata={"help": "the observation goes on with each foot's previous foothold, where it stood before its last swing (jaxstep.task.update_footholds): a blind robot's memory that lets a rear foot follow a front one onto a stair whose edge it cannot see; the policy file records it"})
+    obs_frame: str = dataclasses.field(default="world", metadata={"help": "frame the networks read the observation in: world (the paper) or body (relative to the CoM, goal clipped)"})
+    goal_horizon: float = dataclasses.field(default=0.5, metadata={"help": "with --obs-frame body, each component of goal - CoM is clipped to +- this [m]"})
+    goal_rise: float = dataclasses.field(default=10.0, metadata={"help": "with --obs-frame body, the goal's height over the CoM is capped at this [m] (at or above the horizon: no cap)"})
+    obs_footholds: bool = dataclasses.field(default=False, metadata={"help": "append each foot's previous foothold to the observation"})
     # --- reward ---
-    r_fall: float = dataclasses.field(default=-3.0, metadata={"help": "eq. 2's reward for a fall (paper: -0.3, which makes falling cheaper than 3 steps without progress)"})
-    stair_bonus: str = dataclasses.field(default="each", metadata={"help": "how eq. 6 pays on a flight: each (r_stair / steps for every stair passed), top (once, for the top platform), rate (the k-th stair, at step s, pays r_stair k / s: the steps per stair so far); the same on a single stair"})
+    r_fall: float = dataclasses.field(default=-3.0, metadata={"help": "eq. 2's reward for a fall (the paper's -0.3 makes falling cheaper than three steps without progress)"})
+    stair_bonus: str = dataclasses.field(default="each", metadata={"help": "how eq. 6 pays on a flight: each (per stair passed), top (once, at the top) or rate (per stair, scaled by stairs per step)"})
     # --- sac ---
     hidden: int = dataclasses.field(default=512, metadata={"help": "width of each hidden layer (paper: 512)"})
     layers: int = dataclasses.field(default=4, metadata={"help": "hidden layers of actor and critic (paper: 4)"})
     learning_rate: float = dataclasses.field(default=3e-4, metadata={"help": "Adam learning rate of the critic, and of the actor unless --actor-learning-rate is set"})
-    actor_learning_rate: float = dataclasses.field(default=0.0, metadata={"help": "Adam learning rate of the actor; 0: --learning-rate. Fine-tuning a loaded actor (--init-policy) against a young critic wants it far lower (offline-to-online RL)"})
+    actor_learning_rate: float = dataclasses.field(default=0.0, metadata={"help": "Adam learning rate of the actor (0: --learning-rate)"})
     discounting: float = dataclasses.field(default=0.97, metadata={"help": "discount factor"})
     batch_size: int = dataclasses.field(default=512, metadata={"help": "transitions per gradient update"})
     grad_updates_per_step: int = dataclasses.field(default=32, metadata={"help": "gradient updates per batched env step (num_envs transitions)"})
@@ -88,21 +91,21 @@ class TrainConfig:
     tau: float = dataclasses.field(default=0.005, metadata={"help": "target-network averaging rate"})
     replay_size: int = dataclasses.field(default=1_000_000, metadata={"help": "replay buffer capacity [transitions]"})
     min_replay: int = dataclasses.field(default=4096, metadata={"help": "transitions collected before the first update"})
-    init_alpha: float = dataclasses.field(default=0.01, metadata={"help": "initial entropy temperature alpha (Brax SAC: 1.0; FastSAC 0.001, SimbaV2 0.01); tuned automatically from there"})
-    fixed_alpha: float = dataclasses.field(default=0.0, metadata={"help": "hold the entropy temperature at this value throughout, a resume included (SAC with a fixed temperature): a fine-tune whose automatic alpha climbs while its tanh-squashed actions saturate; 0: tuned automatically from --init-alpha (Brax)"})
-    target_entropy: float = dataclasses.field(default=-0.5, metadata={"help": "entropy the automatic alpha steers the policy towards [nats per action dimension] (Brax: -0.5, -2 nats for the 4 actions); a tanh-squashed policy whose actions saturate estimates far less (the shipped one about -2 per dimension), so Brax's target only ever raises its alpha; ignored with --fixed-alpha"})
-    critic_layer_norm: bool = dataclasses.field(default=True, metadata={"help": "LayerNorm in the critic's hidden layers (Brax's q_network_layer_norm; RLPD, FastSAC; Brax's default: false)"})
+    init_alpha: float = dataclasses.field(default=0.01, metadata={"help": "initial entropy temperature, tuned automatically from there (Brax SAC: 1.0)"})
+    fixed_alpha: float = dataclasses.field(default=0.0, metadata={"help": "hold the entropy temperature at this value throughout (0: tuned automatically)"})
+    target_entropy: float = dataclasses.field(default=-0.5, metadata={"help": "entropy the automatic temperature steers towards [nats per action dimension] (Brax: -0.5)"})
+    critic_layer_norm: bool = dataclasses.field(default=True, metadata={"help": "LayerNorm in the critic's hidden layers (Brax's default: false)"})
     # --- demonstrations ---
-    demo_steps: int = dataclasses.field(default=64, metadata={"help": "batched env steps of scripted demonstrations (--demo-policies, split over the envs) recorded before a fresh run (a resume restores them); 0: none (the paper's setup)"})
-    demo_policies: str = dataclasses.field(default="edge-aware", metadata={"help": "comma list of the scripted crawls that demonstrate (eval.run names: baseline, edge-aware); the envs are split evenly between them"})
-    demo_ratio: float = dataclasses.field(default=0.0, metadata={"help": "share of every gradient batch drawn from a separate demo buffer that is never overwritten (RLPD: 0.5); 0: the demonstrations go into the FIFO replay buffer, where online data overwrites them"})
+    demo_steps: int = dataclasses.field(default=64, metadata={"help": "batched env steps of scripted demonstrations recorded into the replay buffer before a fresh run (0: none)"})
+    demo_policies: str = dataclasses.field(default="edge-aware", metadata={"help": "comma list of the scripted crawls that demonstrate (baseline, edge-aware), the envs split between them"})
+    demo_ratio: float = dataclasses.field(default=0.0, metadata={"help": "share of every gradient batch drawn from a separate demo buffer that is never overwritten (0: none)"})
     # --- fine-tuning ---
-    init_policy: str = dataclasses.field(default="", metadata={"help": "a policy file (eval.policy format, e.g. models/sac_policy.npz) whose actor and observation normaliser start this run (on --resume only the --bc-weight anchor reads it): fine-tuning a shipped policy, whose critic is not in the file; its nets and policy input must be those of these flags; '': fresh networks"})
-    actor_hold: int = dataclasses.field(default=0, metadata={"help": "gradient updates in which the actor and alpha stay as they are while the critic learns: with --init-policy, a fresh critic first learns the loaded actor's values (at a fixed --init-alpha) instead of pulling it at random; 0: none"})
-    bc_weight: float = dataclasses.field(default=0.0, metadata={"help": "weight of a behaviour-cloning term in the actor's loss: the squared distance of its mean action from --init-policy's (TD3+BC), an anchor while a fresh critic is young; needs --init-policy; 0: off"})
-    bc_decay: int = dataclasses.field(default=0, metadata={"help": "gradient updates after the --actor-hold over which --bc-weight falls linearly to 0; 0: it stays"})
+    init_policy: str = dataclasses.field(default="", metadata={"help": "a policy file whose actor and observation normaliser start this run ('': fresh networks)"})
+    actor_hold: int = dataclasses.field(default=0, metadata={"help": "gradient updates in which the actor and temperature stay fixed while a fresh critic learns (0: none)"})
+    bc_weight: float = dataclasses.field(default=0.0, metadata={"help": "weight of a behaviour-cloning term pulling the actor's mean action towards --init-policy's (0: off)"})
+    bc_decay: int = dataclasses.field(default=0, metadata={"help": "gradient updates after --actor-hold over which --bc-weight falls linearly to 0 (0: it stays)"})
     # --- evaluation ---
-    eval_every: int = dataclasses.field(default=0, metadata={"help": "env steps between runs of the current actor on the evaluation grid in the CPU twin; 0 turns them off"})
+    eval_every: int = dataclasses.field(default=0, metadata={"help": "env steps between runs of the current actor on the evaluation grid in the CPU twin (0: off)"})
     eval_episodes: int = dataclasses.field(default=10, metadata={"help": "deterministic episodes per cell of the evaluation grid"})
     eval_heights: str = dataclasses.field(default="0.05,0.10,0.15", metadata={"help": "stair heights of the evaluation grid [m], a comma list or lo:hi:step"})
     eval_stairs: str = dataclasses.field(default="1,2,3,4", metadata={"help": "flight lengths of the evaluation grid, a comma list"})
@@ -149,6 +152,7 @@ class TrainConfig:
             raise ValueError(f"--backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
         if not 0 <= self.workers <= self.num_envs:
             raise ValueError(f"--workers must be in [0, --num-envs], got {self.workers}")
+        self.validate_devices()
         if self.init_alpha <= 0:
             raise ValueError(f"--init-alpha must be > 0, got {self.init_alpha}")
         if self.fixed_alpha < 0:
@@ -231,6 +235,24 @@ class TrainConfig:
         if self.init_policy and (not self.resume or self.bc_weight > 0):  # a resume restores the actor it had
             self.check_init_policy()  # reached, but the BC anchor is read from the file again
 
+    def validate_devices(self) -> None:
+        """Raises ValueError naming the first invalid flag of --devices and the processes (`train.devices`; the
+        local device count is checked where JAX starts, in `train.sac.train`)."""
+        from train.devices import check_distributed
+
+        if self.devices < 0:
+            raise ValueError(f"--devices must be >= 0 (0: all local devices), got {self.devices}")
+        if self.backend == "cpu" and self.devices > 1:
+            raise ValueError("--devices > 1 needs --backend mjx: the CPU twin's envs are worker processes")
+        check_distributed(self.coordinator, self.num_processes, self.process_id)
+        if self.backend == "cpu" and self.num_processes > 1:
+            raise ValueError("--num-processes > 1 needs --backend mjx: the CPU twin's envs are worker processes")
+        if self.num_envs % (max(self.devices, 1) * self.num_processes):
+            raise ValueError(f"--num-envs {self.num_envs} does not divide by --devices {self.devices} x "
+                             f"--num-processes {self.num_processes}")
+        if self.resume and self.num_processes > 1:
+            raise ValueError("--resume is for a run on one host: --num-processes > 1 saves only process 0's share")
+
     def validate_curriculum(self) -> None:
         """Raises ValueError naming the first invalid field of the preset, the curriculum or the evaluation grid."""
         from train import presets
@@ -300,7 +322,7 @@ class TrainConfig:
 GROUPS = {
     "run": ("preset", "backend", "workers", "num_envs", "num_timesteps", "seed", "out", "resume", "force",
               "steps_per_chunk", "overlap", "checkpoint_every", "checkpoint_minutes", "keep_checkpoints", "save_buffer",
-              "max_buffer_mb", "max_minutes", "progress"),
+              "max_buffer_mb", "max_minutes", "progress", "devices", "coordinator", "num_processes", "process_id"),
     "course": ("height_min", "height_max", "flight_min", "flight_max", "tread_min", "tread_max", "curriculum_levels",
                  "focus_share", "focus_height_min", "focus_height_max", "focus_flight_min", "focus_flight_max",
                  "focus_tread_min", "focus_tread_max", "start_xy_noise", "start_yaw_noise"),
@@ -321,7 +343,8 @@ DEMO_POLICIES = ("baseline", "edge-aware")  # scripted crawls that can demonstra
 
 
 
-LIKE_SKIPS = ("out", "resume", "force", "progress")  # where and how a run goes, not what it trains: --like leaves them
+# where and how a run goes, not what it trains: --like leaves them
+LIKE_SKIPS = ("out", "resume", "force", "progress", "devices", "coordinator", "num_processes", "process_id")
 
 
 def _holds_checkpoints(out: Path) -> bool:
@@ -410,7 +433,8 @@ def resolve(given: dict) -> TrainConfig:
     backend = given.get("backend", "auto")
     if backend not in BACKENDS:
         raise ValueError(f"--backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
-    backend = detect_backend() if backend == "auto" else backend
+    if backend == "auto":  # several processes: no JAX before jax.distributed.initialize (mjx, checked in train.sac)
+        backend = "mjx" if given.get("num_processes", 1) > 1 else detect_backend()
     return presets.resolve(TrainConfig, given.pop("preset", presets.DEFAULT), backend, given)
 
 
