@@ -20,6 +20,12 @@ ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "models" / "sac_policy.npz"
 
 
+@pytest.fixture(autouse=True)
+def _in_tmp_path(tmp_path, monkeypatch):
+    """Each test in a fresh directory, so that the default --out (runs/sac) holds no other run's checkpoints."""
+    monkeypatch.chdir(tmp_path)
+
+
 def one_line_exit_2(argv, words, capsys):
     with pytest.raises(SystemExit) as e:
         parse_args(argv)

@@ -118,7 +118,7 @@ def test_summary_has_the_learning_curve_fields_and_demos_resume(tmp_path):
     from train import checkpoint as ckpt
     from train import loop
 
-    cfg = parse_args([*args, "--num-timesteps", "8"])
+    cfg = parse_args([*args, "--num-timesteps", "8", "--resume"])
     parts = loop.build(cfg, with_env=False)
     template = loop.init_state(parts, 0, env_state=jnp.zeros((cfg.num_envs, 22)))
     saved, _, _ = ckpt.restore(ckpt.manager(run, 3), template)

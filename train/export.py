@@ -59,7 +59,7 @@ def export_policy(path: str | Path, normalizer_params, policy_params, train_cfg,
 def _save(path: str | Path, arrays: dict) -> Path:
     """np.savez to `path` through a temporary file and a rename (a reader never sees half a file)."""
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp.npz")
+    tmp = path.with_name(f".{path.name}.tmp.npz")  # hidden: no *.npz or policy_*.npz glob picks it up
     np.savez(tmp, **arrays)
     tmp.replace(path)
     return path
