@@ -190,7 +190,7 @@ def test_focus_flags_reach_the_training_courses():
     (["--tread-max", "nan"], "tread-max"),
 ])
 def test_bad_course_ranges_exit_2_with_one_line(args, words, tmp_path, capsys):
-    expect_one_line_exit_2([*args, "--out", str(tmp_path / "run")], words, capsys)
+    expect_one_line_exit_2(["--preset", "base", *args, "--out", str(tmp_path / "run")], words, capsys)
 
 
 @pytest.mark.parametrize("tool, args", [
