@@ -212,3 +212,25 @@ def test_the_evaluator_keeps_the_better_of_two_policy_files_without_blocking(tmp
     assert ev.scores[0].mean_success == 1.0 and ev.scores[1].mean_success < 1.0
     picked = json.loads(str(np.load(tmp_path / "run" / "best_policy.npz")["header"]))["picked_by"]
     assert picked["env_step"] == 100 and picked["mean_success"] == 1.0 and picked["grid"]["heights"] == "0.07"
+
+
+def test_a_cpu_worker_moves_each_env_up_on_a_success_and_down_on_a_fall(monkeypatch):
+    from eval import episode
+    from jaxstep import task
+    from train.cpu_envs import WorkerSpec, _Envs
+
+    courses = stairs.Courses(heights=(0.03, 0.18), treads=(0.2, 0.45), flights=(1, 4), levels=4)
+    ep = episode.EpisodeConfig(stairs=stairs.StairsConfig(n_steps=4))
+    envs = _Envs(WorkerSpec(n=3, seed=0, courses=courses, episode=ep, episode_steps=40))
+    envs.reset_all(np.array([1, 2, 3]))
+    n = 3
+    verdict = task.Verdict(terms=task.StepReward(*[np.zeros(n)] * len(task.StepReward._fields)), reward=np.zeros(n),
+                           com=np.zeros((n, 3)), fell=np.array([False, True, False]), blowup=np.zeros(n, bool),
+                           success=np.array([True, False, False]), passed=np.zeros(n, int), best_x=np.zeros(n))
+    outcome = episode.StepOutcome(obs=envs.obs.copy(), verdict=verdict,
+                                  result=SimpleNamespace(physics_steps=np.zeros(n)))
+    monkeypatch.setattr(envs.tasks, "step", lambda actions: outcome)
+    out = envs.step(np.zeros((n, 4)))
+    np.testing.assert_array_equal(out.level, [2, 1, 3])  # up, down, a time-out would keep it: still running here
+    np.testing.assert_array_equal(out.finished["level"], [1, 2, 0])  # the level each finished episode was played at
+    assert envs.tasks.stairs[0] >= 2 and envs.tasks.stairs[1] <= 2  # the new episodes drawn at the new levels
