@@ -24,7 +24,11 @@ LAST_FINITE = "last-finite"  # the run directory's copy of its latest checkpoint
 def manager(out: str | Path, keep: int, name: str = "checkpoints") -> ocp.CheckpointManager:
     """The orbax manager of `out/name` (`checkpoints`; `LAST_FINITE` to read that copy)."""
     path = (Path(out) / name).absolute()
-    return ocp.CheckpointManager(path, options=ocp.CheckpointManagerOptions(max_to_keep=keep, create=True))
+    own = {}
+    if jax.process_count() > 1:  # several processes (train.devices): each saves its own state, on its own
+        i = jax.process_index()
+        own["multiprocessing_options"] = ocp.options.MultiprocessingOptions(primary_host=i, active_processes={i})
+    return ocp.CheckpointManager(path, options=ocp.CheckpointManagerOptions(max_to_keep=keep, create=True, **own))
 
 
 def _tree(rs: RunState, with_buffer: bool) -> dict:

@@ -5,13 +5,20 @@ back only the policy, so a real resume is impossible through it. This loop uses 
 - `sac.networks`, `sac.losses`, `gradients.gradient_update_fn`, `replay_buffers.UniformSamplingQueue`,
 `acting.actor_step`, `running_statistics` and `sac.train.TrainingState` - in the same order as
 `sac.train` (actor step, normaliser update, replay insert, `grad_updates_per_step` SGD steps of
-alpha, critic, actor and the Polyak target update), on one device, and exposes the whole state.
-No SAC maths is written here.
+alpha, critic, actor and the Polyak target update), and exposes the whole state. No SAC maths is
+written here.
+
+On one device (`build(..., devices=1)`) everything is jitted for that device. Over several (`devices` local
+devices in each of `processes` processes) it is Brax's data parallelism: `jax.pmap` over the local devices,
+every leaf of the `RunState` with a leading device axis; the training state replicated, the envs and replay
+buffers sharded (num_envs / shards and replay_size / shards on each), gradients and the observation
+normaliser averaged over all devices by `pmap_axis_name=AXIS`, the logged metrics by `pmean`.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import Any, NamedTuple
 
@@ -34,6 +41,8 @@ from models.stairs import StairsConfig
 from train.config import TrainConfig
 
 compat.install()
+
+AXIS = "devices"  # the pmap axis of a run over several devices
 
 
 class RunState(NamedTuple):
@@ -60,6 +69,24 @@ class SacParts:
     alpha_opt: Any
     policy_opt: Any
     q_opt: Any
+    losses: Any = None  # (alpha, critic, actor) losses as the gradient updates take them (`sgd_gradients`)
+    devices: int = 1  # local devices the state is spread over (pmap)
+    processes: int = 1  # JAX processes (hosts) running the same training
+
+    @property
+    def shards(self) -> int:
+        """Devices over all processes: the envs and replay buffer are split `shards` ways."""
+        return self.devices * self.processes
+
+    @property
+    def axis(self) -> str | None:
+        """The pmap axis the gradients and statistics are averaged over; None on one device (no pmap)."""
+        return AXIS if self.shards > 1 else None
+
+    @property
+    def local_envs(self) -> int:
+        """Envs on each device."""
+        return self.cfg.num_envs // self.shards
 
 
 def env_config(cfg: TrainConfig) -> EnvConfig:
@@ -91,9 +118,10 @@ def policy_input(cfg: TrainConfig, obs):
     return task.policy_input(obs, cfg.obs_frame, cfg.goal_horizon, cfg.goal_rise_cap)
 
 
-def update_normalizer(cfg: TrainConfig, normalizer_params, obs):
-    """Brax's running statistics, over the networks' input (`policy_input`)."""
-    return running_statistics.update(normalizer_params, policy_input(cfg, obs))
+def update_normalizer(cfg: TrainConfig, normalizer_params, obs, axis: str | None = None):
+    """Brax's running statistics, over the networks' input (`policy_input`); over every device of the pmap
+    axis `axis` (None: this one)."""
+    return running_statistics.update(normalizer_params, policy_input(cfg, obs), pmap_axis_name=axis)
 
 
 def make_networks(cfg: TrainConfig, obs_size: int, action_size: int) -> sac_networks.SACNetworks:
@@ -120,9 +148,14 @@ def demo_policy(cfg: TrainConfig):
     return baseline.SplitDemo(tuple(crawls[n]() for n in cfg.demo_policies.split(",") if n))
 
 
-def build(cfg: TrainConfig, base_env: StairClimbEnv | None = None, with_env: bool = True) -> SacParts:
+def build(cfg: TrainConfig, base_env: StairClimbEnv | None = None, with_env: bool = True, devices: int = 1,
+          processes: int = 1) -> SacParts:
     """The SAC parts of `cfg`; `with_env=False` leaves out the MJX env (`parts.env` is None) for a run
-    whose envs step elsewhere (`--backend cpu`)."""
+    whose envs step elsewhere (`--backend cpu`). Over `devices` local devices x `processes` processes (more
+    than one in all: pmapped, see the module's doc) each device holds 1 / shards of the envs and the replay
+    buffer and draws 1 / shards of every batch."""
+    shards = devices * processes
+    axis = AXIS if shards > 1 else None
     env = wrap_for_training(base_env or make_env(cfg)) if with_env else None
     obs_size = task.obs_size(cfg.obs_footholds)
     nets = make_networks(cfg, obs_size, task.ACTION_SIZE)
@@ -134,22 +167,22 @@ def build(cfg: TrainConfig, base_env: StairClimbEnv | None = None, with_env: boo
                              discount=0.0, next_observation=dummy_obs,
                              extras={"state_extras": {"truncation": 0.0}, "policy_extras": {}})
     replay = replay_buffers.UniformSamplingQueue(
-        max_replay_size=cfg.replay_size, dummy_data_sample=dummy,
-        sample_batch_size=(cfg.batch_size - cfg.demo_batch) * cfg.grad_updates_per_step)
+        max_replay_size=cfg.replay_size // shards, dummy_data_sample=dummy,
+        sample_batch_size=(cfg.batch_size - cfg.demo_batch) * cfg.grad_updates_per_step // shards)
     demo_replay = None
     if cfg.demo_ratio > 0:
         demo_replay = replay_buffers.UniformSamplingQueue(
-            max_replay_size=cfg.demo_steps * cfg.num_envs, dummy_data_sample=dummy,
-            sample_batch_size=cfg.demo_batch * cfg.grad_updates_per_step)
+            max_replay_size=cfg.demo_steps * cfg.num_envs // shards, dummy_data_sample=dummy,
+            sample_batch_size=cfg.demo_batch * cfg.grad_updates_per_step // shards)
     alpha_loss, critic_loss, actor_loss = sac_losses.make_losses(
         sac_network=nets, reward_scaling=cfg.reward_scaling, discounting=cfg.discounting,
         action_size=task.ACTION_SIZE)
-    alpha_update = gradients.gradient_update_fn(retargeted_alpha_loss(alpha_loss, cfg.target_entropy), alpha_opt,
-                                                pmap_axis_name=None)
-    critic_update = gradients.gradient_update_fn(critic_loss, q_opt, pmap_axis_name=None)
     anchor = anchor_actor(cfg, nets) if cfg.bc_weight > 0 else None
-    actor_update = gradients.gradient_update_fn(anchored_actor_loss(actor_loss, nets, anchor), policy_opt,
-                                                pmap_axis_name=None, has_aux=True)
+    losses = (retargeted_alpha_loss(alpha_loss, cfg.target_entropy), critic_loss,
+              anchored_actor_loss(actor_loss, nets, anchor))
+    alpha_update = gradients.gradient_update_fn(losses[0], alpha_opt, pmap_axis_name=axis)
+    critic_update = gradients.gradient_update_fn(losses[1], q_opt, pmap_axis_name=axis)
+    actor_update = gradients.gradient_update_fn(losses[2], policy_opt, pmap_axis_name=axis, has_aux=True)
 
     def sgd_step(carry, transitions):
         ts, key = carry
@@ -188,7 +221,28 @@ def build(cfg: TrainConfig, base_env: StairClimbEnv | None = None, with_env: boo
 
     return SacParts(cfg=cfg, env=env, networks=nets, make_policy=sac_networks.make_inference_fn(nets),
                     replay=replay, demo_replay=demo_replay, sgd_step=sgd_step, alpha_opt=alpha_opt,
-                    policy_opt=policy_opt, q_opt=q_opt)
+                    policy_opt=policy_opt, q_opt=q_opt, losses=losses, devices=devices, processes=processes)
+
+
+def sgd_gradients(parts: SacParts, ts: TrainingState, transitions, key):
+    """The gradients of the first of `sgd_step`'s updates on the batch `transitions` [batch, ...] (on this device:
+    its share of the batch): {"alpha", "critic", "actor"} from the losses and keys of `sgd_step`, through
+    Brax's `gradients.loss_and_pgrad` (averaged over the devices with `pmap_axis_name`, as the updates are).
+    Inside a pmap over `AXIS` where `parts.axis` is set."""
+    cfg = parts.cfg
+    alpha_loss, critic_loss, actor_loss = parts.losses
+    _, k_alpha, k_critic, k_actor = jax.random.split(key, 4)
+    alpha = jnp.exp(ts.alpha_params) if not cfg.fixed_alpha else jnp.float32(cfg.fixed_alpha)
+    grads = {"critic": gradients.loss_and_pgrad(critic_loss, parts.axis)(
+                 ts.q_params, ts.policy_params, ts.normalizer_params, ts.target_q_params, alpha, transitions,
+                 k_critic)[1],
+             "actor": gradients.loss_and_pgrad(actor_loss, parts.axis, has_aux=True)(
+                 ts.policy_params, ts.normalizer_params, ts.q_params, alpha, transitions, k_actor,
+                 bc_weight(cfg, ts.gradient_steps))[1]}
+    if not cfg.fixed_alpha:
+        grads["alpha"] = gradients.loss_and_pgrad(alpha_loss, parts.axis)(
+            ts.alpha_params, ts.policy_params, ts.normalizer_params, transitions, k_alpha)[1]
+    return grads
 
 
 BRAX_TARGET_ENTROPY = -0.5  # [nats per action dimension] the target of brax.training.agents.sac.losses' alpha loss
@@ -254,7 +308,8 @@ def actor_held(gradient_steps: types.UInt64, hold: int) -> jax.Array:
 
 
 def init_state(parts: SacParts, seed: int, env_state=None) -> RunState:
-    """Fresh networks (as sac.train's `_init_training_state`, unreplicated), envs and buffer.
+    """Fresh networks (as sac.train's `_init_training_state`), envs and buffer; over several devices the
+    training state replicated, the envs and buffers sharded (`sharded_state`).
     `env_state`: the envs' first state where they step outside JAX (the CPU backend: observations)."""
     key = jax.random.PRNGKey(seed)
     key, k_policy, k_q, k_env, k_buffer, k_demo = jax.random.split(key, 6)
@@ -268,17 +323,78 @@ def init_state(parts: SacParts, seed: int, env_state=None) -> RunState:
         gradient_steps=types.UInt64(hi=0, lo=0), env_steps=types.UInt64(hi=0, lo=0),
         alpha_optimizer_state=parts.alpha_opt.init(log_alpha), alpha_params=log_alpha,
         normalizer_params=fresh_normalizer(parts.cfg))
+    if parts.axis is not None:
+        assert env_state is None, "several devices: the envs are MJX's"
+        return sharded_state(parts, ts, key, k_env, k_buffer, k_demo)
     if env_state is None:
         env_state = jax.jit(parts.env.reset)(jax.random.split(k_env, parts.cfg.num_envs))
     demo = parts.demo_replay.init(k_demo) if parts.demo_replay is not None else None
     return RunState(training=ts, env=env_state, buffer=parts.replay.init(k_buffer), demo=demo, key=key)
 
 
+def local_devices(parts: SacParts) -> list | None:
+    """The devices of this process that the pmap runs on; None where they are all of them (pmap's default, which
+    over several processes spans every process's devices)."""
+    if parts.devices == jax.local_device_count():
+        return None
+    return jax.local_devices()[:parts.devices]
+
+
+def replicate(parts: SacParts, tree):
+    """`tree` copied onto each of `local_devices` (leading axis: the device), as Brax's replicated state;
+    `tree` itself on one device."""
+    if parts.axis is None:
+        return tree
+    n = parts.devices
+    stacked = jax.tree.map(lambda x: jnp.broadcast_to(x, (n,) + jnp.shape(x)), tree)
+    return jax.pmap(lambda x: x, devices=local_devices(parts))(stacked)
+
+
+def unreplicate(parts: SacParts, tree):
+    """Device 0's copy of a replicated `tree` (as Brax's `_unpmap`); `tree` itself on one device."""
+    if parts.axis is None:
+        return tree
+    return jax.tree.map(lambda x: x.addressable_shards[0].data.squeeze(0), tree)
+
+
+def device_keys(parts: SacParts, key, count: int):
+    """`count` keys split from `key` for each shard of all processes, this process's:
+    [devices, count, 2] (`count` 0: [devices, 2], a key each). Shard-major, so env i of the run gets the
+    i-th of `split(key, num_envs)` as on one device."""
+    keys = jax.random.split(key, parts.shards * max(count, 1))
+    keys = jnp.reshape(keys, (parts.processes, parts.devices) + ((count,) if count else ()) + keys.shape[1:])
+    return keys[jax.process_index() if parts.processes > 1 else 0]
+
+
+def sharded_state(parts: SacParts, ts: TrainingState, key, k_env, k_buffer, k_demo) -> RunState:
+    """The `RunState` over several devices: `ts` replicated, each device's envs (reset), replay buffer, demo
+    buffer and PRNG key its own (every leaf: [devices, ...])."""
+    pmap = functools.partial(jax.pmap, devices=local_devices(parts))
+    env = pmap(parts.env.reset)(device_keys(parts, k_env, parts.local_envs))
+    buffer = pmap(parts.replay.init)(device_keys(parts, k_buffer, 0))
+    demo = pmap(parts.demo_replay.init)(device_keys(parts, k_demo, 0)) if parts.demo_replay is not None else None
+    return RunState(training=replicate(parts, ts), env=env, buffer=buffer, demo=demo,
+                    key=pmap(lambda k: k)(device_keys(parts, key, 0)))
+
+
+def merge_device_logs(logs: dict) -> dict:
+    """The logs of a pmapped chunk ([device, step, ...]) as one device's ([step, ...]), on the host: the
+    per-env arrays ("finished", "level") side by side, device-major (env i as on one device), the rest (averaged
+    over the devices in the chunk) device 0's."""
+    def per_env(x):
+        x = np.asarray(x)
+        return np.moveaxis(x, 0, 1).reshape((x.shape[1], -1) + x.shape[3:])
+
+    merged = {k: jax.tree.map(lambda x: np.asarray(x)[0], v) for k, v in logs.items()}
+    merged.update(finished=jax.tree.map(per_env, logs["finished"]), level=per_env(logs["level"]))
+    return merged
+
+
 def store_demonstrations(parts: SacParts, rs: RunState, transitions) -> RunState:
     """Demonstration transitions into the normaliser and into the demo buffer (or, without one, the
     online replay buffer)."""
     ts = rs.training.replace(normalizer_params=update_normalizer(parts.cfg, rs.training.normalizer_params,
-                                                                 transitions.observation))
+                                                                 transitions.observation, parts.axis))
     if parts.demo_replay is not None:
         return rs._replace(training=ts, demo=parts.demo_replay.insert(rs.demo, transitions))
     return rs._replace(training=ts, buffer=parts.replay.insert(rs.buffer, transitions))
@@ -287,7 +403,8 @@ def store_demonstrations(parts: SacParts, rs: RunState, transitions) -> RunState
 def make_prefill(parts: SacParts, demo, steps: int):
     """jit(run_state) -> run_state with `steps` batched env steps of the scripted policy `demo`
     (`demo.actions(obs, episode_step, (tread, steps))`) stored by `store_demonstrations`, through Brax's
-    `acting.actor_step`; the envs are then reset, so no training episode starts mid-demonstration."""
+    `acting.actor_step`; the envs are then reset, so no training episode starts mid-demonstration. Over several
+    devices pmapped: each device's envs demonstrate (`demo` split over them)."""
     env = parts.env
 
     def one_step(rs: RunState, _):
@@ -304,8 +421,10 @@ def make_prefill(parts: SacParts, demo, steps: int):
     def prefill(rs: RunState):
         rs, _ = jax.lax.scan(one_step, rs, None, length=steps)
         key, k_env = jax.random.split(rs.key)
-        return rs._replace(env=env.reset(jax.random.split(k_env, parts.cfg.num_envs)), key=key)
+        return rs._replace(env=env.reset(jax.random.split(k_env, parts.local_envs)), key=key)
 
+    if parts.axis is not None:
+        return jax.pmap(prefill, axis_name=AXIS, devices=local_devices(parts))
     return jax.jit(prefill)
 
 
@@ -336,15 +455,16 @@ def update(parts: SacParts, ts: TrainingState, buffer, demo, key):
 def observe(parts: SacParts, rs: RunState, transitions) -> RunState:
     """One batched env step's transitions into the normaliser and the replay buffer."""
     ts = rs.training.replace(
-        normalizer_params=update_normalizer(parts.cfg, rs.training.normalizer_params, transitions.observation),
-        env_steps=rs.training.env_steps + parts.cfg.num_envs)
+        normalizer_params=update_normalizer(parts.cfg, rs.training.normalizer_params, transitions.observation,
+                                            parts.axis),
+        env_steps=rs.training.env_steps + parts.cfg.num_envs)  # all devices' steps, as Brax's sac.train counts
     return rs._replace(training=ts, buffer=parts.replay.insert(rs.buffer, transitions))
 
 
 def learn(parts: SacParts, rs: RunState, key):
-    """`grad_updates_per_step` SGD steps once the buffer holds `min_replay` transitions.
-    Returns (run_state, sgd_metrics, learned)."""
-    ready = parts.replay.size(rs.buffer) >= parts.cfg.min_replay
+    """`grad_updates_per_step` SGD steps once the buffer holds `min_replay` transitions (over several devices: all
+    their buffers, which fill alike). Returns (run_state, sgd_metrics, learned)."""
+    ready = parts.replay.size(rs.buffer) * parts.shards >= parts.cfg.min_replay
 
     def go(args):
         return update(parts, *args, key)
@@ -366,8 +486,9 @@ def observe_and_learn(parts: SacParts, rs: RunState, transitions, key):
 
 def make_chunk(parts: SacParts):
     """jit(run_state) -> (run_state, logs): `steps_per_chunk` batched env steps, each followed by
-    `observe_and_learn`."""
-    cfg, env = parts.cfg, parts.env
+    `observe_and_learn`. Over several devices pmapped, the metrics averaged over the devices and the logs
+    merged on the host (`merge_device_logs`), so that they read as one device's."""
+    cfg, env, axis = parts.cfg, parts.env, parts.axis
 
     def one_step(rs: RunState, _):
         key, k_act, k_sgd = jax.random.split(rs.key, 3)
@@ -375,20 +496,31 @@ def make_chunk(parts: SacParts):
         policy = parts.make_policy((ts.normalizer_params, ts.policy_params))
         env_state, transitions = acting.actor_step(env, rs.env, policy, k_act, extra_fields=("truncation",))
         rs, sgd_metrics, ready = observe_and_learn(parts, rs._replace(env=env_state, key=key), transitions, k_sgd)
-        logs = {"finished": env_state.info["finished"], "sgd": sgd_metrics, "learned": ready,
-                "reward": jnp.mean(transitions.reward), "level": env_state.info.get("level", jnp.zeros(cfg.num_envs)),
-                "env": jax.tree.map(jnp.mean, env_state.metrics)}
+        means = {"sgd": sgd_metrics, "reward": jnp.mean(transitions.reward),
+                 "env": jax.tree.map(jnp.mean, env_state.metrics)}
+        if axis is not None:
+            means = jax.lax.pmean(means, axis_name=axis)
+        logs = {"finished": env_state.info["finished"], "learned": ready,
+                "level": env_state.info.get("level", jnp.zeros(parts.local_envs)), **means}
         return rs, logs
 
     def chunk(rs: RunState):
         return jax.lax.scan(one_step, rs, None, length=cfg.steps_per_chunk)
 
-    return jax.jit(chunk, donate_argnums=0)
+    if axis is None:
+        return jax.jit(chunk, donate_argnums=0)
+    pchunk = jax.pmap(chunk, axis_name=AXIS, devices=local_devices(parts), donate_argnums=0)
+
+    def merged(rs: RunState):
+        rs, logs = pchunk(rs)
+        return rs, merge_device_logs(logs)
+
+    return merged
 
 
 def as_int(u: types.UInt64) -> int:
-    """A Brax UInt64 counter as a Python int."""
-    return int(u.hi) * 2**32 + int(u.lo)
+    """A Brax UInt64 counter (replicated over devices: device 0's) as a Python int."""
+    return int(np.ravel(u.hi)[0]) * 2**32 + int(np.ravel(u.lo)[0])
 
 
 def env_steps(rs: RunState) -> int:

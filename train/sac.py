@@ -161,7 +161,7 @@ def remove_outputs(out: Path, keep: str = "") -> None:
 
 
 SHAPE_FIELDS = ("num_envs", "hidden", "layers", "replay_size", "batch_size", "grad_updates_per_step",
-                "critic_layer_norm", "demo_ratio")  # what fixes the layout of the saved state
+                "critic_layer_norm", "demo_ratio", "devices")  # what fixes the layout of the saved state
 
 
 def check_resumable(cfg: TrainConfig, saved: dict) -> None:
@@ -179,10 +179,14 @@ def train(cfg: TrainConfig) -> dict:
     import jax
 
     from train import checkpoint as ckpt
+    from train import devices
     from train import loop
 
+    devices.initialize(cfg)  # several processes: before any other use of JAX
+    cfg = dataclasses.replace(cfg, devices=devices.resolve_devices(  # the count the checkpoints record
+        cfg, resolve_backend(cfg.backend, jax.default_backend()), jax.local_device_count()))
     t0 = time.time()  # wall times count from here: set-up, demonstrations and compilation included
-    out = Path(cfg.out)
+    cfg, out = devices.process_view(cfg)
     stop = StopSignal()  # from here on a signal stops the run after the step in flight (set-up included)
     pool = None
     try:
@@ -190,7 +194,7 @@ def train(cfg: TrainConfig) -> dict:
             remove_outputs(out, keep=cfg.init_policy)
         out.mkdir(parents=True, exist_ok=True)
         backend = resolve_backend(cfg.backend, jax.default_backend())
-        parts = loop.build(cfg, with_env=backend == "mjx")
+        parts = loop.build(cfg, with_env=backend == "mjx", devices=cfg.devices, processes=cfg.num_processes)
         mngr = ckpt.manager(out, cfg.keep_checkpoints)
         pool = start_cpu_envs(cfg, loop.env_config(cfg)) if backend == "cpu" else None
         return _train(cfg, backend, parts, mngr, pool, out, t0, stop)
@@ -242,7 +246,7 @@ def start_run(cfg: TrainConfig, backend: str, parts, mngr, pool) -> Run:
 
     rs = loop.init_state(parts, cfg.seed, None if pool is None else jnp.asarray(pool.reset(), jnp.float32))
     if cfg.init_policy and not cfg.resume:
-        rs = rs._replace(training=load_actor(rs.training, cfg))
+        rs = rs._replace(training=loop.replicate(parts, load_actor(loop.unreplicate(parts, rs.training), cfg)))
     run = Run(rs=rs, episodes=[], commit=git_commit())
     if cfg.resume:
         saved = ckpt.latest_meta(mngr)
@@ -274,7 +278,7 @@ def lineage(cfg: TrainConfig, run: Run, step: int, complete: bool) -> dict:
     import jax.numpy as jnp
 
     return {"preset": cfg.preset, "commit": run.commit, "env_steps": step, "complete": complete,
-            "alpha": float(jnp.exp(run.rs.training.alpha_params))}  # alpha: for --init-alpha of a fine-tune
+            "alpha": float(np.ravel(jnp.exp(run.rs.training.alpha_params))[0])}  # for --init-alpha of a fine-tune
 
 
 def record_levels(cfg: TrainConfig, run: Run, step: int, levels, logger) -> None:
@@ -325,7 +329,7 @@ def _train(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path, t0: flo
     last_eval, env_levels = step, None
 
     def export(path: Path, complete: bool) -> Path:
-        ts = run.rs.training
+        ts = loop.unreplicate(parts, run.rs.training)  # several devices: device 0's copy
         return export_policy(path, ts.normalizer_params, ts.policy_params, cfg, cfg.seed, cfg.step,
                              extra=lineage(cfg, run, step, complete))
 
