@@ -277,7 +277,9 @@ class FreshAutoResetWrapper(brax_training.Wrapper):
     """Auto-reset that starts each new episode from `reset(new key)`: a new stair height each time.
 
     Before resetting, the finished episode's summary goes to `info['finished']`
-    (done, success, fell, blowup, return, length, height, tread, stairs) for logging."""
+    (done, success, fell, blowup, return, length, height, tread, stairs, level) for logging. With the course
+    curriculum (`EnvConfig.curriculum_levels`), a finished env first moves up a level on a success or down one
+    on a fall (`jaxstep.curriculum.next_level`), and its next episode is drawn at that level (`reset_at`)."""
 
     def reset(self, rng: jax.Array) -> brax_base.State:
         state = self.env.reset(rng)

@@ -234,3 +234,36 @@ def test_a_cpu_worker_moves_each_env_up_on_a_success_and_down_on_a_fall(monkeypa
     np.testing.assert_array_equal(out.level, [2, 1, 3])  # up, down, a time-out would keep it: still running here
     np.testing.assert_array_equal(out.finished["level"], [1, 2, 0])  # the level each finished episode was played at
     assert envs.tasks.stairs[0] >= 2 and envs.tasks.stairs[1] <= 2  # the new episodes drawn at the new levels
+
+
+def test_the_mjx_auto_reset_moves_each_finished_env_a_level_and_draws_its_next_episode_there():
+    import jax
+    import jax.numpy as jnp
+    from brax.envs import base as brax_base
+
+    from jaxstep.env import FreshAutoResetWrapper
+
+    class Stub:
+        """Three envs whose step ends env 0 in a success, env 1 in a fall and leaves env 2 running."""
+
+        cfg = SimpleNamespace(curriculum_levels=4)
+        unwrapped = property(lambda self: self)
+
+        def reset_at(self, rng, level):
+            info = {"rng": rng, "level": level, "height": 0.01 * level.astype(jnp.float32), "tread": jnp.float32(0.3),
+                    "stairs": level + 1}
+            zero = jnp.zeros(())
+            return brax_base.State(pipeline_state=zero, obs=jnp.zeros(2), reward=zero, done=zero,
+                                   metrics={"success": zero, "fell": zero, "blowup": zero}, info=info)
+
+        def step(self, state, action):
+            metrics = {"success": jnp.array([1.0, 0.0, 0.0]), "fell": jnp.array([0.0, 1.0, 0.0]),
+                       "blowup": jnp.zeros(3)}
+            return state.replace(done=jnp.array([1.0, 1.0, 0.0]), metrics=metrics)
+
+    stub = Stub()
+    start = jax.vmap(stub.reset_at)(jax.random.split(jax.random.PRNGKey(0), 3), jnp.array([1, 2, 3]))
+    out = FreshAutoResetWrapper(stub).step(start, jnp.zeros((3, 4)))
+    np.testing.assert_array_equal(np.asarray(out.info["level"]), [2, 1, 3])
+    np.testing.assert_array_equal(np.asarray(out.info["stairs"]), [3, 2, 4])  # the new episodes at the new levels
+    np.testing.assert_array_equal(np.asarray(out.info["finished"]["level"]), [1, 2, 0])
