@@ -14,6 +14,7 @@ import pytest
 from jaxstep import curriculum
 from models import stairs
 from train import presets
+from tests.test_train import expect_one_line_exit_2 as one_line_exit_2
 from train.config import GROUPS, LIKE_SKIPS, TrainConfig, parse_args
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -24,14 +25,6 @@ SHIPPED = ROOT / "models" / "sac_policy.npz"
 def _in_tmp_path(tmp_path, monkeypatch):
     """Each test in a fresh directory, so that the default --out (runs/sac) holds no other run's checkpoints."""
     monkeypatch.chdir(tmp_path)
-
-
-def one_line_exit_2(argv, words, capsys):
-    with pytest.raises(SystemExit) as e:
-        parse_args(argv)
-    assert e.value.code == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and words in err[0], err
 
 
 # --- presets ---------------------------------------------------------------------------------------------
