@@ -304,75 +304,97 @@ def record_scores(run: Run, scores, logger) -> None:
                           "worst": s.worst}), file=sys.stderr, flush=True)
 
 
-def _train(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path, t0: float, stop: StopSignal) -> dict:
-    import jax
+class Trainer:
+    """One run's loop, as named steps: `train_chunk` (one jitted chunk, checked for divergence), `log_chunk`,
+    `evaluate` (the in-training evaluator), `save` (checkpoint and exports), `finish` (the last evaluation,
+    checkpoint and `summary.json`)."""
 
-    from train import checkpoint as ckpt
-    from train import loop
-    from train.evaluator import GridEvaluator, Score
-    from train.export import export_policy
-    from train.plots import plot_curriculum
+    def __init__(self, cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path, t0: float, stop: StopSignal):
+        from train import checkpoint as ckpt
+        from train import loop
+        from train.evaluator import GridEvaluator, Score
 
-    run = start_run(cfg, backend, parts, mngr, pool)
-    (out / "config.json").write_text(json.dumps({**dataclasses.asdict(cfg), "resolved_backend": backend,
-                                                 "commit": run.commit}, indent=1))
-    chunk = loop.make_chunk(parts) if pool is None else loop.make_cpu_chunk(parts, pool)
-    step = loop.env_steps(run.rs)
-    logger = Logger(cfg, out, step)
-    last_ckpt, last_ckpt_time, wall_limit = step, time.time(), cfg.max_minutes * 60.0
-    with_buffer = cfg.save_buffer and ckpt.buffer_megabytes(run.rs) <= cfg.max_buffer_mb
-    evaluator = None
-    if cfg.eval_every:
-        best = run.best and Score(run.best["env_step"], Path(run.best["policy"]), run.best["mean_success"],
-                                  run.best["worst"], run.best["by_steps"])
-        evaluator = GridEvaluator(cfg, out, best)
-    last_eval, env_levels = step, None
+        self.cfg, self.backend, self.parts, self.mngr, self.pool, self.out = cfg, backend, parts, mngr, pool, out
+        self.t0, self.stop = t0, stop
+        self.run = run = start_run(cfg, backend, parts, mngr, pool)
+        (out / "config.json").write_text(json.dumps({**dataclasses.asdict(cfg), "resolved_backend": backend,
+                                                     "commit": run.commit}, indent=1))
+        self.chunk = loop.make_chunk(parts) if pool is None else loop.make_cpu_chunk(parts, pool)
+        self.step = loop.env_steps(run.rs)
+        self.logger = Logger(cfg, out, self.step)
+        self.with_buffer = cfg.save_buffer and ckpt.buffer_megabytes(run.rs) <= cfg.max_buffer_mb
+        self.evaluator = None
+        if cfg.eval_every:
+            best = run.best and Score(run.best["env_step"], Path(run.best["policy"]), run.best["mean_success"],
+                                      run.best["worst"], run.best["by_steps"])
+            self.evaluator = GridEvaluator(cfg, out, best)
+        self.last_eval, self.env_levels = self.step, None
+        self.marks = learning_marks(run.episodes)  # landmarks reached before a resume are not announced again
+        self.finite_check = make_finite_check()
+        self.steady = None  # (env steps, time) after the first chunk, which compiles: the steady rate from there
 
-    def export(path: Path, complete: bool) -> Path:
-        ts = loop.unreplicate(parts, run.rs.training)  # several devices: device 0's copy
-        return export_policy(path, ts.normalizer_params, ts.policy_params, cfg, cfg.seed, cfg.step,
-                             extra=lineage(cfg, run, step, complete))
+    @property
+    def best(self) -> dict | None:
+        """The record of best_policy.npz."""
+        ev = self.evaluator
+        return ev.best.record() if ev is not None and ev.best is not None else self.run.best
 
-    def save(complete=False):
+    def export(self, path: Path, complete: bool) -> Path:
+        """The current actor as a policy file at `path`, with its lineage."""
+        from train import loop
+        from train.export import export_policy
+
+        ts = loop.unreplicate(self.parts, self.run.rs.training)  # several devices: device 0's copy
+        return export_policy(path, ts.normalizer_params, ts.policy_params, self.cfg, self.cfg.seed, self.cfg.step,
+                             extra=lineage(self.cfg, self.run, self.step, complete))
+
+    def save(self, complete: bool = False) -> None:
         """Checkpoint, and export the policy, episode records and curves so far (usable while training runs)."""
-        meta = {"config": dataclasses.asdict(cfg), "backend": backend, "env_steps": step, "episodes": run.episodes,
-                "wall_s": run.wall0 + time.time() - t0, "demo_transitions": run.demo_transitions,
-                "levels": run.levels, "evaluations": run.evaluations,
-                "best": evaluator.best.record() if evaluator and evaluator.best else run.best,
-                "env_levels": None if env_levels is None else [int(x) for x in env_levels]}
-        ckpt.save(mngr, step, run.rs, meta, with_buffer)
-        ckpt.keep_last_finite(mngr, step, out)  # every state saved has passed the check after its chunk
+        from train import checkpoint as ckpt
+        from train.plots import plot_curriculum
+
+        cfg, run, out, step = self.cfg, self.run, self.out, self.step
+        meta = {"config": dataclasses.asdict(cfg), "backend": self.backend, "env_steps": step,
+                "episodes": run.episodes, "wall_s": run.wall0 + time.time() - self.t0,
+                "demo_transitions": run.demo_transitions, "levels": run.levels, "evaluations": run.evaluations,
+                "best": self.best, "env_levels": None if self.env_levels is None else [int(x) for x in self.env_levels]}
+        ckpt.save(self.mngr, step, run.rs, meta, self.with_buffer)
+        ckpt.keep_last_finite(self.mngr, step, out)  # every state saved has passed the check after its chunk
         ckpt.dump_json(out / "episodes.json", run.episodes)
-        policy = export(out / "policy.npz", complete)
+        policy = self.export(out / "policy.npz", complete)
         write_atomic(out / "policies" / f"policy_{step:010d}.npz", policy.read_bytes())  # eval.select may read
         plot_curves(run.episodes, out)
         if cfg.curriculum_levels:
             plot_curriculum(run.levels, cfg.curriculum_levels, out / "curriculum.png")
 
-    def diverged(what: str, at: int) -> Diverged:
-        """Ends a diverged run: no checkpoint or policy of its state; an evaluation in flight is stopped."""
-        if evaluator is not None:
-            evaluator.close(wait=False)
-        logger.close()
-        return Diverged(divergence_message(at, what, out))
+    def train_chunk(self):
+        """One jitted chunk; returns (its logs, its env steps, its wall time [s]). Raises Diverged, writing no
+        checkpoint or policy of that state, where a loss or a learner parameter is not finite."""
+        from train import loop
 
-    marks = learning_marks(run.episodes)  # landmarks reached before a resume are not announced again
-    stopped_early, finite_check = False, make_finite_check()
-    steady = None  # (env steps, time) after the first chunk, which compiles: the steady rate counts from there
-    while step < cfg.num_timesteps and not stop.received:
         t = time.time()
-        run.rs, logs = chunk(run.rs)
-        new_step = loop.env_steps(run.rs)  # syncs
+        self.run.rs, logs = self.chunk(self.run.rs)
+        new_step = loop.env_steps(self.run.rs)  # syncs
         dt = time.time() - t
-        bad = non_finite(logs["sgd"], finite_check(run.rs.training))
+        bad = non_finite(logs["sgd"], self.finite_check(self.run.rs.training))
         if bad is not None:
-            raise diverged(bad, new_step)
-        steady = steady or (new_step, time.time())
-        run.episodes.extend(_episodes_from_logs(logs, step, cfg.num_envs, run.wall0 + time.time() - t0))
+            if self.evaluator is not None:
+                self.evaluator.close(wait=False)
+            self.logger.close()
+            raise Diverged(divergence_message(new_step, bad, self.out))
+        self.steady = self.steady or (new_step, time.time())
+        return logs, new_step - self.step, dt
+
+    def log_chunk(self, logs, advanced: int, dt: float) -> None:
+        """A chunk's episodes, scalars, landmarks and curriculum levels; `step` moves on by `advanced`."""
+        import jax
+
+        run, pool = self.run, self.pool
+        run.episodes.extend(_episodes_from_logs(logs, self.step, self.cfg.num_envs, run.wall0 + time.time() - self.t0))
         recent_s = [e["success"] for e in run.episodes[-50:]]
         recent_r = [e["return"] for e in run.episodes[-100:]]
         sgd = jax.tree.map(lambda x: float(np.mean(np.asarray(x))), logs["sgd"])
-        scalars = {"train/env_steps_per_s": (new_step - step) / dt, "train/episodes": len(run.episodes),
+        scalars = {"train/env_steps_per_s": advanced / dt, "train/episodes": len(run.episodes),
                    "train/worker_restarts": pool.restarts if pool is not None else 0,
                    **{f"sgd/{k}": v for k, v in sgd.items()},
                    **{f"env/{k}": float(np.mean(np.asarray(v))) for k, v in logs["env"].items()}}
@@ -380,53 +402,75 @@ def _train(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path, t0: flo
             scalars.update({"episode/success_rate_50": float(np.mean(recent_s)),
                             "episode/return_100": float(np.mean(recent_r))})
         for name, mark in learning_marks(run.episodes).items():
-            if mark is not None and marks.get(name) is None:
-                marks[name] = mark
+            if mark is not None and self.marks.get(name) is None:
+                self.marks[name] = mark
                 print(json.dumps({"reached": name, **mark}), file=sys.stderr, flush=True)
-        postfix = {"sps": f"{(new_step - step) / dt:.0f}", "eps": len(run.episodes),
+        postfix = {"sps": f"{advanced / dt:.0f}", "eps": len(run.episodes),
                    "succ": f"{np.mean(recent_s):.2f}" if recent_s else "-",
                    "ret": f"{np.mean(recent_r):.1f}" if recent_r else "-"}
-        logger.log(new_step, new_step - step, scalars, postfix)
-        step = new_step
-        env_levels = np.asarray(logs["level"])[-1].astype(np.int64)
-        record_levels(cfg, run, step, env_levels, logger)
-        if evaluator is not None:
-            record_scores(run, evaluator.poll(), logger)
-            if step - last_eval >= cfg.eval_every and not evaluator.busy:
-                evaluator.submit(export(out / "evals" / "current.npz", False), step)
-                last_eval = step
-        if (step - last_ckpt >= cfg.checkpoint_every
-                or (cfg.checkpoint_minutes and time.time() - last_ckpt_time >= 60.0 * cfg.checkpoint_minutes)):
-            save()
-            last_ckpt, last_ckpt_time = step, time.time()
-        if wall_limit and time.time() - t0 >= wall_limit and step < cfg.num_timesteps:
-            stopped_early = True
-            break
-    stopped_early = stopped_early or (stop.received is not None and step < cfg.num_timesteps)
-    loop_end = time.time()
-    if evaluator is not None:  # the last policy is scored too, unless a signal stopped the run
-        record_scores(run, evaluator.close(wait=stop.received is None), logger)
-        if not stop.received and step - last_eval > 0:
-            evaluator.submit(export(out / "evals" / "current.npz", not stopped_early), step)
-            record_scores(run, evaluator.close(wait=True), logger)
-    save(complete=not stopped_early)
-    logger.close()
-    recent = run.episodes[-200:]
-    summary = {"env_steps": step, "episodes": len(run.episodes), "wall_s": run.wall0 + time.time() - t0,
-               "backend": backend, "preset": cfg.preset, "commit": run.commit,
-               "worker_restarts": pool.restarts if pool is not None else 0,
-               "gradient_steps": loop.as_int(run.rs.training.gradient_steps), "demo_transitions": run.demo_transitions,
-               "stopped_early": stopped_early, "stopped_by": stop.received,
-               "env_steps_per_s": (step - steady[0]) / max(loop_end - steady[1], 1e-9) if steady else None,
-               "success_rate_last_200": float(np.mean([e["success"] for e in recent])) if recent else None,
-               "return_last_200": float(np.mean([e["return"] for e in recent])) if recent else None,
-               "curriculum_top_share": (run.levels[-1][-1] / max(sum(run.levels[-1][1:]), 1)) if run.levels else None,
-               "evaluations": run.evaluations,
-               "best": evaluator.best.record() if evaluator and evaluator.best else run.best,
-               **learning_marks(run.episodes)}
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
-    print(json.dumps(summary), flush=True)
-    return summary
+        self.step += advanced
+        self.logger.log(self.step, advanced, scalars, postfix)
+        self.env_levels = np.asarray(logs["level"])[-1].astype(np.int64)
+        record_levels(self.cfg, run, self.step, self.env_levels, self.logger)
+
+    def evaluate(self) -> None:
+        """Collects finished evaluations; starts one of the current actor every --eval-every env steps."""
+        if self.evaluator is None:
+            return
+        record_scores(self.run, self.evaluator.poll(), self.logger)
+        if self.step - self.last_eval >= self.cfg.eval_every and not self.evaluator.busy:
+            self.evaluator.submit(self.export(self.out / "evals" / "current.npz", False), self.step)
+            self.last_eval = self.step
+
+    def loop(self) -> tuple[bool, float]:
+        """Chunks until --num-timesteps, --max-minutes or a signal; returns (stopped early, loop end time)."""
+        cfg = self.cfg
+        last_ckpt, last_ckpt_time, wall_limit = self.step, time.time(), cfg.max_minutes * 60.0
+        while self.step < cfg.num_timesteps and not self.stop.received:
+            self.log_chunk(*self.train_chunk())
+            self.evaluate()
+            if (self.step - last_ckpt >= cfg.checkpoint_every
+                    or (cfg.checkpoint_minutes and time.time() - last_ckpt_time >= 60.0 * cfg.checkpoint_minutes)):
+                self.save()
+                last_ckpt, last_ckpt_time = self.step, time.time()
+            if wall_limit and time.time() - self.t0 >= wall_limit and self.step < cfg.num_timesteps:
+                return True, time.time()
+        return self.stop.received is not None and self.step < cfg.num_timesteps, time.time()
+
+    def finish(self, stopped_early: bool, loop_end: float) -> dict:
+        """The last evaluation (unless a signal stopped the run), checkpoint and exports; the run's summary."""
+        from train import loop
+
+        ev, run, step = self.evaluator, self.run, self.step
+        if ev is not None:
+            record_scores(run, ev.close(wait=self.stop.received is None), self.logger)
+            if not self.stop.received and step - self.last_eval > 0:
+                ev.submit(self.export(self.out / "evals" / "current.npz", not stopped_early), step)
+                record_scores(run, ev.close(wait=True), self.logger)
+        self.save(complete=not stopped_early)
+        self.logger.close()
+        recent, steady, pool = run.episodes[-200:], self.steady, self.pool
+        summary = {"env_steps": step, "episodes": len(run.episodes), "wall_s": run.wall0 + time.time() - self.t0,
+                   "backend": self.backend, "preset": self.cfg.preset, "commit": run.commit,
+                   "worker_restarts": pool.restarts if pool is not None else 0,
+                   "gradient_steps": loop.as_int(run.rs.training.gradient_steps),
+                   "demo_transitions": run.demo_transitions,
+                   "stopped_early": stopped_early, "stopped_by": self.stop.received,
+                   "env_steps_per_s": (step - steady[0]) / max(loop_end - steady[1], 1e-9) if steady else None,
+                   "success_rate_last_200": float(np.mean([e["success"] for e in recent])) if recent else None,
+                   "return_last_200": float(np.mean([e["return"] for e in recent])) if recent else None,
+                   "curriculum_top_share": (run.levels[-1][-1] / max(sum(run.levels[-1][1:]), 1)) if run.levels
+                   else None,
+                   "evaluations": run.evaluations, "best": self.best, **learning_marks(run.episodes)}
+        (self.out / "summary.json").write_text(json.dumps(summary, indent=1))
+        print(json.dumps(summary), flush=True)
+        return summary
+
+
+def _train(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path, t0: float, stop: StopSignal) -> dict:
+    """A run of `Trainer`'s steps; returns its summary."""
+    trainer = Trainer(cfg, backend, parts, mngr, pool, out, t0, stop)
+    return trainer.finish(*trainer.loop())
 
 
 def main(argv=None) -> int:
