@@ -29,8 +29,7 @@ class BaselinePolicy:
 
     def act(self, obs: np.ndarray, step: int) -> np.ndarray:
         leg = self.order[step % len(self.order)]
-        return task.step_to_action(leg, np.float64(self.dx), np.float64(self.dy), np.float64(self.h),
-                                   self.step_cfg)
+        return task.step_to_action(leg, np.float64(self.dx), np.float64(self.dy), np.float64(self.h), self.step_cfg)
 
     def actions(self, obs, step, course=None):
         """obs: (B, OBS_SIZE), step: () or (B,) macro-step index of each episode (may be traced);
@@ -73,8 +72,7 @@ class EdgeAwareCrawl:
         gap = xp.min(xp.where(gaps > -self.over, gaps, xp.inf), axis=1)  # to the next riser; inf past the last
         far = gap - self.approach > self.dx - 0.02  # a normal step ends near or short of the waiting point
         closing = gap > self.approach + 0.03
-        dx = xp.where(far, self.dx, xp.where(closing, gap - self.approach,
-                                               xp.maximum(2.0 * gap, gap + self.clearance)))
+        dx = xp.where(far, self.dx, xp.where(closing, gap - self.approach, xp.maximum(2.0 * gap, gap + self.clearance)))
         h = xp.where(far | closing, self.h, self.step_cfg.h_range[1])
         return xp.clip(xp.where(xp.isfinite(gap), dx, self.dx), lo, hi), h
 

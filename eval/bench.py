@@ -43,8 +43,9 @@ def _batch_data(m, ids, layout, batch, rng):
     stairs.reset_standing(m, d, 0.0, layout)
     d0 = mjx.put_data(m, d)
     heights = jnp.asarray(rng.uniform(0.05, 0.15, size=batch), jnp.float32)
-    mocap = jax.vmap(lambda h: d0.mocap_pos.at[ids.mocap_ids].set(
-        stairs.stair_mocap_pos(h, jnp.float32(layout.tread), layout)))(heights)
+    mocap = jax.vmap(
+        lambda h: d0.mocap_pos.at[ids.mocap_ids].set(stairs.stair_mocap_pos(h, jnp.float32(layout.tread), layout))
+    )(heights)
     batched = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch,) + x.shape), d0)
     return batched.replace(mocap_pos=mocap)
 
@@ -61,6 +62,7 @@ def bench_raw(mx, data, n_steps, moving=False):
             if moving:
                 x = x.replace(ctrl=c0 + 0.15 * jnp.sin(2 * np.pi * 2.0 * i * dt + ph))
             return mjx.step(mx, x)
+
         return jax.lax.fori_loop(0, n_steps, body, d)
 
     roll = jax.jit(jax.vmap(one))
@@ -73,9 +75,15 @@ def bench_raw(mx, data, n_steps, moving=False):
 def bench_macro(mx, ids, cfg, data, n_macro, rng):
     batch = data.qpos.shape[0]
     step = jax.jit(jax.vmap(lambda d, leg, dx, dy, h: stable_step(mx, d, leg, dx, dy, h, cfg, ids)))
-    actions = [(jnp.full(batch, baseline.CRAWL_ORDER[k % 4]),
-                jnp.asarray(rng.uniform(0.06, 0.14, batch), jnp.float32), jnp.zeros(batch, jnp.float32),
-                jnp.asarray(rng.uniform(0.10, 0.18, batch), jnp.float32)) for k in range(n_macro + 1)]
+    actions = [
+        (
+            jnp.full(batch, baseline.CRAWL_ORDER[k % 4]),
+            jnp.asarray(rng.uniform(0.06, 0.14, batch), jnp.float32),
+            jnp.zeros(batch, jnp.float32),
+            jnp.asarray(rng.uniform(0.10, 0.18, batch), jnp.float32),
+        )
+        for k in range(n_macro + 1)
+    ]
     t = time.perf_counter()
     data, _ = jax.block_until_ready(step(data, *actions[0]))
     compile_s = time.perf_counter() - t
@@ -88,9 +96,14 @@ def bench_macro(mx, ids, cfg, data, n_macro, rng):
         lengths.append(steps)
     wall = time.perf_counter() - t
     lengths = np.concatenate(lengths)
-    return {"compile_s": compile_s, "macro_steps_per_s": n_macro * batch / wall,
-            "physics_steps_in_macro_per_s": used / wall, "mean_len": float(lengths.mean()),
-            "max_len": int(lengths.max()), "min_len": int(lengths.min())}
+    return {
+        "compile_s": compile_s,
+        "macro_steps_per_s": n_macro * batch / wall,
+        "physics_steps_in_macro_per_s": used / wall,
+        "mean_len": float(lengths.mean()),
+        "max_len": int(lengths.max()),
+        "min_len": int(lengths.min()),
+    }
 
 
 def bench_raw_cpu(m, layout, moving: bool, n_steps: int = 20000, repeats: int = 3) -> float:
@@ -122,17 +135,26 @@ def bench_cpu_twin(m, ids, layout, cfg, n_macro, batch: int, rng):
     used = 0
     t = time.perf_counter()
     for k in range(n_macro):
-        res = cpu_step.stable_step_batch(m, datas, np.full(batch, baseline.CRAWL_ORDER[k % 4]),
-                                         rng.uniform(0.06, 0.14, batch), np.zeros(batch), rng.uniform(0.10, 0.18, batch),
-                                         cfg, ids, reader)
+        res = cpu_step.stable_step_batch(
+            m,
+            datas,
+            np.full(batch, baseline.CRAWL_ORDER[k % 4]),
+            rng.uniform(0.06, 0.14, batch),
+            np.zeros(batch),
+            rng.uniform(0.10, 0.18, batch),
+            cfg,
+            ids,
+            reader,
+        )
         used += int(np.sum(res.physics_steps))
     wall = time.perf_counter() - t
     return {"batch": batch, "macro_steps_per_s": n_macro * batch / wall, "physics_steps_in_macro_per_s": used / wall}
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m eval.bench", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="python -m eval.bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--batch", default="1,16,64,256", help="comma-separated batch sizes")
     p.add_argument("--raw-steps", type=int, default=200, help="physics steps per raw measurement")
     p.add_argument("--macro-steps", type=int, default=3, help="timed macro-steps per batch size")
@@ -154,17 +176,29 @@ def main(argv=None) -> int:
     ids = stairs.SceneIds.from_model(m)
     mx = mjx.put_model(m)
     rng = np.random.default_rng(0)
-    out = {"date": time.strftime("%Y-%m-%d"), "unroll_substeps": args.unroll, "device": str(jax.devices()[0].device_kind),
-           "backend": jax.default_backend(), "jax": jax.__version__, "mujoco": mujoco.__version__,
-           "python": platform.python_version(), "rows": []}
+    out = {
+        "date": time.strftime("%Y-%m-%d"),
+        "unroll_substeps": args.unroll,
+        "device": str(jax.devices()[0].device_kind),
+        "backend": jax.default_backend(),
+        "jax": jax.__version__,
+        "mujoco": mujoco.__version__,
+        "python": platform.python_version(),
+        "rows": [],
+    }
     for b in [] if args.skip_mjx else batches:
         data = _batch_data(m, ids, layout, b, rng)
         raw = float("nan") if args.skip_raw else bench_raw(mx, data, args.raw_steps)
         raw_moving = float("nan") if args.skip_raw else bench_raw(mx, data, args.raw_steps, moving=True)
         macro = bench_macro(mx, ids, cfg, data, args.macro_steps, rng)
-        row = {"batch": b, "raw_steps_per_s": raw, "raw_moving_steps_per_s": raw_moving, **macro,
-               "efficiency": macro["physics_steps_in_macro_per_s"] / raw,
-               "efficiency_vs_moving": macro["physics_steps_in_macro_per_s"] / raw_moving}
+        row = {
+            "batch": b,
+            "raw_steps_per_s": raw,
+            "raw_moving_steps_per_s": raw_moving,
+            **macro,
+            "efficiency": macro["physics_steps_in_macro_per_s"] / raw,
+            "efficiency_vs_moving": macro["physics_steps_in_macro_per_s"] / raw_moving,
+        }
         out["rows"].append(row)
         print(json.dumps(row), flush=True)
     if args.cpu_twin:

@@ -64,10 +64,16 @@ class Reader:
         geom, active = self.con_geom[rows], self.con_active[rows]
         nz = gait.foot_normal_z(ids.foot_geoms, geom, self.con_nz[rows], active)
         trunk_contact = np.any(active & np.any(geom == ids.trunk_geom, axis=-1), axis=-1)
-        return gait.Measurement(trunk_pos=self.trunk_pos[rows].copy(), trunk_quat=self.trunk_quat[rows].copy(),
-                                com=self.com[rows].copy(), feet=self.feet[rows].copy(), foot_fz=self.touch[rows] * nz,
-                                foot_nz=nz,
-                                trunk_contact=trunk_contact, ctrl=self.ctrl[rows].copy())
+        return gait.Measurement(
+            trunk_pos=self.trunk_pos[rows].copy(),
+            trunk_quat=self.trunk_quat[rows].copy(),
+            com=self.com[rows].copy(),
+            feet=self.feet[rows].copy(),
+            foot_fz=self.touch[rows] * nz,
+            foot_nz=nz,
+            trunk_contact=trunk_contact,
+            ctrl=self.ctrl[rows].copy(),
+        )
 
 
 def measure(ids: SceneIds, m: mujoco.MjModel, d: mujoco.MjData) -> gait.Measurement:
@@ -82,8 +88,9 @@ def _keep(done, old, new):
     return np.where(np.reshape(done, done.shape + (1,) * (np.ndim(new) - done.ndim)), old, new)
 
 
-def stable_step_batch(m, datas, leg_id, dx, dy, h, cfg: gait.StableStepConfig,
-                      ids: SceneIds, reader: Reader | None = None, on_tick=None) -> gait.StepResult:
+def stable_step_batch(
+    m, datas, leg_id, dx, dy, h, cfg: gait.StableStepConfig, ids: SceneIds, reader: Reader | None = None, on_tick=None
+) -> gait.StepResult:
     """One stable step of each robot `datas[i]` (in place): leg_id (B,) int, dx, dy, h (B,) [m].
     `m`: the `MjModel` of all robots, or a sequence of one per robot (per-episode physics).
 
@@ -95,8 +102,13 @@ def stable_step_batch(m, datas, leg_id, dx, dy, h, cfg: gait.StableStepConfig,
     reader = reader or Reader(ids, n)
     rows = np.arange(n)
     reader.read(datas, rows, ctrl=True)
-    leg, dx, dy, h = gait.clip_action(np.asarray(leg_id, dtype=np.int64), np.asarray(dx, dtype=np.float64),
-                                      np.asarray(dy, dtype=np.float64), np.asarray(h, dtype=np.float64), cfg)
+    leg, dx, dy, h = gait.clip_action(
+        np.asarray(leg_id, dtype=np.int64),
+        np.asarray(dx, dtype=np.float64),
+        np.asarray(dy, dtype=np.float64),
+        np.asarray(h, dtype=np.float64),
+        cfg,
+    )
     plan = gait.plan_step(reader.measurement(), leg, dx, dy, h, cfg)
     st = gait.init_tick_state(plan, cfg)
     while not st.done.all():
@@ -114,11 +126,21 @@ def stable_step_batch(m, datas, leg_id, dx, dy, h, cfg: gait.StableStepConfig,
     return gait.result_of(st, cfg)
 
 
-def stable_step(m: mujoco.MjModel, d: mujoco.MjData, leg_id, dx, dy, h, cfg: gait.StableStepConfig,
-                ids: SceneIds, on_tick=None) -> gait.StepResult:
+def stable_step(
+    m: mujoco.MjModel, d: mujoco.MjData, leg_id, dx, dy, h, cfg: gait.StableStepConfig, ids: SceneIds, on_tick=None
+) -> gait.StepResult:
     """Runs one stable step in place on `d`; same contract as `jaxstep.stable_step.stable_step`.
     `on_tick(d)`, if given, is called after every control tick (e.g. to render a frame)."""
     tick = None if on_tick is None else (lambda i, data: on_tick(data))
-    res = stable_step_batch(m, [d], np.reshape(leg_id, (1,)), np.reshape(dx, (1,)), np.reshape(dy, (1,)),
-                            np.reshape(h, (1,)), cfg, ids, on_tick=tick)
+    res = stable_step_batch(
+        m,
+        [d],
+        np.reshape(leg_id, (1,)),
+        np.reshape(dx, (1,)),
+        np.reshape(dy, (1,)),
+        np.reshape(h, (1,)),
+        cfg,
+        ids,
+        on_tick=tick,
+    )
     return gait.StepResult(*(np.asarray(v)[0].item() for v in res))

@@ -69,8 +69,16 @@ def start_noise(cfg: EpisodeConfig, seed: int) -> tuple[np.ndarray, float]:
     return draw_start_noise(cfg, np.random.default_rng(seed))
 
 
-def start_pose(m: mujoco.MjModel, d: mujoco.MjData, cfg: stairs.StairsConfig, height: float, xy, yaw: float,
-               tread: float | None = None, steps: int | None = None) -> None:
+def start_pose(
+    m: mujoco.MjModel,
+    d: mujoco.MjData,
+    cfg: stairs.StairsConfig,
+    height: float,
+    xy,
+    yaw: float,
+    tread: float | None = None,
+    steps: int | None = None,
+) -> None:
     """Standing keyframe moved by xy (2,) [m] and turned by yaw [rad], in front of a flight of `steps`
     steps of `height` [m] and `tread` [m] (None: the layout's)."""
     stairs.reset_standing(m, d, height, cfg, tread, steps)
@@ -106,12 +114,20 @@ class CpuTasks:
         self.passed, self.best_x, self.com = np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros((n, 3))
         self.feet, self.footholds = np.zeros((n, 4, 3)), np.zeros((n, 4, 3))  # [m] as last measured; `update_footholds`
 
-    def reset(self, i: int, height: float, xy=(0.0, 0.0), yaw: float = 0.0, tread: float | None = None,
-              steps: int | None = None, physics: tuple[float, float] | None = None) -> np.ndarray:
+    def reset(
+        self,
+        i: int,
+        height: float,
+        xy=(0.0, 0.0),
+        yaw: float = 0.0,
+        tread: float | None = None,
+        steps: int | None = None,
+        physics: tuple[float, float] | None = None,
+    ) -> np.ndarray:
         """Starts env i's episode before a flight of `steps` steps (None: the layout's) of `height` [m]
         and `tread` [m] (None: the layout's), with `physics` = (friction, payload [kg]) (None: the
         model's own, `stairs.Physics`); returns its first observation."""
-        sc, layout = self.scene, self.cfg.stairs
+        layout = self.cfg.stairs
         if physics is not None:
             self._set_physics(i, *physics)
         tread = layout.tread if tread is None else float(tread)
@@ -132,7 +148,8 @@ class CpuTasks:
             self.models[i] = copy.copy(base)
         m = self.models[i]
         m.geom_friction[:], m.body_mass[:], m.body_subtreemass[:] = stairs.physics_fields(
-            base.geom_friction, base.body_mass, base.body_subtreemass, self.scene.ids, float(friction), float(payload))
+            base.geom_friction, base.body_mass, base.body_subtreemass, self.scene.ids, float(friction), float(payload)
+        )
         self.friction[i], self.payload[i] = friction, payload
 
     def _observe(self, rows: np.ndarray, start: bool = False):
@@ -155,17 +172,36 @@ class CpuTasks:
         leg, dx, dy, h = task.action_to_step(np.asarray(actions, dtype=np.float64), cfg.step)
         datas = [self.datas[i] for i in rows]
         tick = None if on_tick is None else (lambda j, d: on_tick(rows[j], d))
-        res = cpu_step.stable_step_batch([self.models[i] for i in rows], datas, leg, dx, dy, h, cfg.step, sc.ids,
-                                         cpu_step.Reader(sc.ids, len(rows)), tick)
+        res = cpu_step.stable_step_batch(
+            [self.models[i] for i in rows],
+            datas,
+            leg,
+            dx,
+            dy,
+            h,
+            cfg.step,
+            sc.ids,
+            cpu_step.Reader(sc.ids, len(rows)),
+            tick,
+        )
         self.steps[rows] += 1
         self.footholds[rows] = task.update_footholds(self.footholds[rows], self.feet[rows], leg)
         obs, meas = self._observe(rows)
         obs, finite = task.finite_observation(obs, np.stack([d.qpos for d in datas]), np.stack([d.qvel for d in datas]))
         finite &= ~np.array([_blew_up(d) for d in datas])
-        v = task.judge_step(self.com[rows], meas.com, meas.feet, self.goal[rows], res.outcome == gait.FELL, finite,
-                            self.passed[rows], self.best_x[rows], self.steps[rows],
-                            stairs.flight_edges(self.height[rows], self.tread[rows], cfg.stairs, self.stairs[rows]),
-                            cfg.task)
+        v = task.judge_step(
+            self.com[rows],
+            meas.com,
+            meas.feet,
+            self.goal[rows],
+            res.outcome == gait.FELL,
+            finite,
+            self.passed[rows],
+            self.best_x[rows],
+            self.steps[rows],
+            stairs.flight_edges(self.height[rows], self.tread[rows], cfg.stairs, self.stairs[rows]),
+            cfg.task,
+        )
         self.passed[rows], self.best_x[rows], self.com[rows] = v.passed, v.best_x, meas.com
         return StepOutcome(obs=obs, verdict=v, result=res)
 
@@ -200,8 +236,9 @@ class CpuTask:
         """(3,) CoM [m] as last measured."""
         return self._tasks.com[0].copy()
 
-    def reset(self, height: float, xy=(0.0, 0.0), yaw: float = 0.0, tread: float | None = None,
-              steps: int | None = None) -> np.ndarray:
+    def reset(
+        self, height: float, xy=(0.0, 0.0), yaw: float = 0.0, tread: float | None = None, steps: int | None = None
+    ) -> np.ndarray:
         """Starts an episode before a flight of `steps` steps (None: the layout's) of `height` [m] and
         `tread` [m] (None: the layout's); returns the first observation."""
         return self._tasks.reset(0, height, xy, yaw, tread, steps)
@@ -216,8 +253,11 @@ class CpuTask:
         """One macro-step for action (4,) in [-1, 1]; `on_tick(data)` after every control tick."""
         tick = None if on_tick is None else (lambda i, d: on_tick(d))
         out = self._tasks.step(np.asarray(action, dtype=np.float64)[None], on_tick=tick)
-        return StepOutcome(obs=out.obs[0], verdict=task.Verdict(*(_first(x) for x in out.verdict)),
-                           result=gait.StepResult(*(np.asarray(x)[0].item() for x in out.result)))
+        return StepOutcome(
+            obs=out.obs[0],
+            verdict=task.Verdict(*(_first(x) for x in out.verdict)),
+            result=gait.StepResult(*(np.asarray(x)[0].item() for x in out.result)),
+        )
 
 
 def _first(x):
@@ -248,9 +288,18 @@ class _Episode:
         return self.fell or self.success
 
     def record(self, cfg: EpisodeConfig, steps: int) -> dict:
-        return {"seed": self.seed, "height": cfg.height, "success": self.success, "fell": self.fell, "steps": steps,
-                "physics_steps": self.physics_steps, "final_x": self.com_x, "return": self.ret,
-                "reward_terms": dict(self.terms), "outcomes": dict(zip(gait.OUTCOME_NAMES, self.outcomes))}
+        return {
+            "seed": self.seed,
+            "height": cfg.height,
+            "success": self.success,
+            "fell": self.fell,
+            "steps": steps,
+            "physics_steps": self.physics_steps,
+            "final_x": self.com_x,
+            "return": self.ret,
+            "reward_terms": dict(self.terms),
+            "outcomes": dict(zip(gait.OUTCOME_NAMES, self.outcomes)),
+        }
 
 
 def on_own_gait(policy, cfg: EpisodeConfig) -> EpisodeConfig:
@@ -258,8 +307,9 @@ def on_own_gait(policy, cfg: EpisodeConfig) -> EpisodeConfig:
     gait, `eval.policy.step_config`; a scripted crawl's own), else `cfg.step`; and with the observation it
     reads: footholds (`task.TaskConfig.footholds`) where the policy says so (`footholds`), else `cfg`'s."""
     footholds = getattr(policy, "footholds", cfg.task.footholds)
-    return dataclasses.replace(cfg, step=getattr(policy, "step_cfg", cfg.step),
-                               task=dataclasses.replace(cfg.task, footholds=bool(footholds)))
+    return dataclasses.replace(
+        cfg, step=getattr(policy, "step_cfg", cfg.step), task=dataclasses.replace(cfg.task, footholds=bool(footholds))
+    )
 
 
 def gait_record(policy, cfg: EpisodeConfig) -> dict:
@@ -270,8 +320,9 @@ def gait_record(policy, cfg: EpisodeConfig) -> dict:
     return {k: float(getattr(step, k)) for k in gait.GAIT_LIMITS}
 
 
-def run_episodes(policy, scene: Scene, cfg: EpisodeConfig, seeds, batch: int = 16, on_tick=None,
-                 progress=None) -> list[dict]:
+def run_episodes(
+    policy, scene: Scene, cfg: EpisodeConfig, seeds, batch: int = 16, on_tick=None, progress=None
+) -> list[dict]:
     """One episode per seed (in order of `seeds`), `batch` at a time on the batched twin: a finished
     episode's slot takes the next seed. Returns their records (as `run_episode`). The policy acts on
     each env's observation alone, so a record does not depend on the batch it ran in.

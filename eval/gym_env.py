@@ -42,13 +42,25 @@ class StairClimbGymEnv(gymnasium.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
 
-    def __init__(self, height_range: tuple[float, float] = (0.05, 0.15), stairs: int = 1, tread: float = 0.3,
-                 start_xy_noise: float = 0.02, start_yaw_noise: float = 0.03, render_mode: str | None = None,
-                 width: int = 480, height: int = 270, stairs_range: tuple[int, int] | None = None,
-                 tread_range: tuple[float, float] | None = None, pitch_gain: float = 0.0,
-                 max_pitch: float = StableStepConfig().max_pitch, stand_height: float = StableStepConfig().stand_height,
-                 stand_drop: float = StableStepConfig().stand_drop, footholds: bool = False,
-                 edge_nz: float = StableStepConfig().edge_nz):
+    def __init__(
+        self,
+        height_range: tuple[float, float] = (0.05, 0.15),
+        stairs: int = 1,
+        tread: float = 0.3,
+        start_xy_noise: float = 0.02,
+        start_yaw_noise: float = 0.03,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 270,
+        stairs_range: tuple[int, int] | None = None,
+        tread_range: tuple[float, float] | None = None,
+        pitch_gain: float = 0.0,
+        max_pitch: float = StableStepConfig().max_pitch,
+        stand_height: float = StableStepConfig().stand_height,
+        stand_drop: float = StableStepConfig().stand_drop,
+        footholds: bool = False,
+        edge_nz: float = StableStepConfig().edge_nz,
+    ):
         flights = tuple(int(n) for n in (stairs_range or (stairs, stairs)))
         treads = tuple(float(t) for t in (tread_range or (tread, tread)))
         scfg = StairsConfig(n_steps=max(flights[1], 1), tread=treads[0])
@@ -60,16 +72,30 @@ class StairClimbGymEnv(gymnasium.Env):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.height_range, self.render_mode = self.courses.heights, render_mode
-        step = StableStepConfig(pitch_gain=float(pitch_gain), max_pitch=float(max_pitch), stand_height=float(stand_height),
-                                stand_drop=float(stand_drop), edge_nz=float(edge_nz))
+        step = StableStepConfig(
+            pitch_gain=float(pitch_gain),
+            max_pitch=float(max_pitch),
+            stand_height=float(stand_height),
+            stand_drop=float(stand_drop),
+            edge_nz=float(edge_nz),
+        )
         check_gait(step, flags=False)
-        self.cfg = episode.EpisodeConfig(stairs=scfg, start_xy_noise=start_xy_noise, start_yaw_noise=start_yaw_noise,
-                                         step=step, task=task.TaskConfig(footholds=bool(footholds)))
+        self.cfg = episode.EpisodeConfig(
+            stairs=scfg,
+            start_xy_noise=start_xy_noise,
+            start_yaw_noise=start_yaw_noise,
+            step=step,
+            task=task.TaskConfig(footholds=bool(footholds)),
+        )
         self.max_steps = task.episode_limit(self.cfg.task, self.courses.farthest_target_x(scfg))
         self.scene = episode.Scene(scfg)
         self.task = episode.CpuTask(self.scene, self.cfg)
-        bound = np.concatenate([np.full(w, 1.0 if unit == "1" else POSITION_BOUND, dtype=np.float32)
-                                for _, w, unit in task.obs_layout(footholds)])  # metres, or max-normalised forces
+        bound = np.concatenate(
+            [
+                np.full(w, 1.0 if unit == "1" else POSITION_BOUND, dtype=np.float32)
+                for _, w, unit in task.obs_layout(footholds)
+            ]
+        )  # metres, or max-normalised forces
         self.observation_space = spaces.Box(-bound, bound, dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(task.ACTION_SIZE,), dtype=np.float32)
         self._size, self._renderer = (width, height), None
@@ -88,10 +114,18 @@ class StairClimbGymEnv(gymnasium.Env):
         terminated = bool(v.fell or v.success)
         truncated = not terminated and self.task.steps >= self.max_steps
         height, tread, steps = self.task.course
-        info = {"height": height, "tread": tread, "stairs": steps, "success": bool(v.success), "fell": bool(v.fell),
-                "blowup": bool(v.blowup), "outcome": int(out.result.outcome), "steps": self.task.steps,
-                "physics_steps": int(out.result.physics_steps),
-                "reward_terms": {n: float(x) for n, x in zip(task.StepReward._fields, v.terms)}}
+        info = {
+            "height": height,
+            "tread": tread,
+            "stairs": steps,
+            "success": bool(v.success),
+            "fell": bool(v.fell),
+            "blowup": bool(v.blowup),
+            "outcome": int(out.result.outcome),
+            "steps": self.task.steps,
+            "physics_steps": int(out.result.physics_steps),
+            "reward_terms": {n: float(x) for n, x in zip(task.StepReward._fields, v.terms)},
+        }
         return out.obs.astype(np.float32), float(v.reward), terminated, truncated, info
 
     def render(self):
@@ -110,4 +144,3 @@ class StairClimbGymEnv(gymnasium.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
-

@@ -42,7 +42,7 @@ def _blocks(seeds: list[int], workers: int) -> list[list[int]]:
         return []
     count = workers * math.ceil(len(seeds) / (workers * MAX_BATCH))
     size = math.ceil(len(seeds) / count)
-    return [seeds[i:i + size] for i in range(0, len(seeds), size)]
+    return [seeds[i : i + size] for i in range(0, len(seeds), size)]
 
 
 def run_jobs(jobs, workers: int = 1, progress: bool = False, desc: str = "episodes") -> list[list[dict]]:
@@ -62,8 +62,9 @@ def run_jobs(jobs, workers: int = 1, progress: bool = False, desc: str = "episod
     if workers == 1:
         for k, (j, block) in enumerate(tasks):
             policy, cfg, _ = jobs[j]
-            results[k] = episode.run_episodes(policy, _scene(cfg.stairs), cfg, block, batch=MAX_BATCH,
-                                              progress=bar.update if bar else None)
+            results[k] = episode.run_episodes(
+                policy, _scene(cfg.stairs), cfg, block, batch=MAX_BATCH, progress=bar.update if bar else None
+            )
     else:
         ctx = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=ctx) as pool:

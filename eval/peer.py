@@ -50,12 +50,43 @@ def _evaluate(kind: str, path: str, height: float, episodes: int, seed: int) -> 
 
 
 def _commands(args, out: Path) -> dict[str, list[str]]:
-    sac = [sys.executable, "-m", "train.sac", "--out", str(out / "jaxstep"), "--max-minutes", str(args.minutes),
-           "--num-timesteps", str(10**12), "--height-min", str(args.height_min), "--height-max", str(args.height_max),
-           "--seed", str(args.seed), "--progress", "false", *args.jaxstep_args.split()]
-    sb3 = [sys.executable, "-m", "eval.peer_sb3", "--out", str(out / "sb3"), "--minutes", str(args.minutes),
-           "--height-min", str(args.height_min), "--height-max", str(args.height_max), "--seed", str(args.seed),
-           "--threads", str(args.sb3_threads)]
+    sac = [
+        sys.executable,
+        "-m",
+        "train.sac",
+        "--out",
+        str(out / "jaxstep"),
+        "--max-minutes",
+        str(args.minutes),
+        "--num-timesteps",
+        str(10**12),
+        "--height-min",
+        str(args.height_min),
+        "--height-max",
+        str(args.height_max),
+        "--seed",
+        str(args.seed),
+        "--progress",
+        "false",
+        *args.jaxstep_args.split(),
+    ]
+    sb3 = [
+        sys.executable,
+        "-m",
+        "eval.peer_sb3",
+        "--out",
+        str(out / "sb3"),
+        "--minutes",
+        str(args.minutes),
+        "--height-min",
+        str(args.height_min),
+        "--height-max",
+        str(args.height_max),
+        "--seed",
+        str(args.seed),
+        "--threads",
+        str(args.sb3_threads),
+    ]
     return {"jaxstep": sac, "sb3": sb3}
 
 
@@ -84,13 +115,21 @@ def _wait(name, proc_t0_log, walls):
 def _side(name: str, out: Path, process_wall: float) -> dict:
     episodes = json.loads((out / name / "episodes.json").read_text())
     s = json.loads((out / name / "summary.json").read_text())
-    return {"env_steps": s["env_steps"], "gradient_steps": s["gradient_steps"], "episodes": len(episodes),
-            "train_wall_s": s["wall_s"], "process_wall_s": process_wall, "time_to_90_s": time_to_rate(episodes),
-            "train_success_last_50": float(np.mean([e["success"] for e in episodes[-50:]])) if episodes else None}
+    return {
+        "env_steps": s["env_steps"],
+        "gradient_steps": s["gradient_steps"],
+        "episodes": len(episodes),
+        "train_wall_s": s["wall_s"],
+        "process_wall_s": process_wall,
+        "time_to_90_s": time_to_rate(episodes),
+        "train_success_last_50": float(np.mean([e["success"] for e in episodes[-50:]])) if episodes else None,
+    }
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = ArgumentParser(prog="python -m eval.peer", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = ArgumentParser(
+        prog="python -m eval.peer", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--minutes", type=float, required=True, help="training wall time of each side [min]")
     p.add_argument("--out", default="runs/peer", help="output directory")
     p.add_argument("--concurrent", action="store_true", help="train both at once (jaxstep on the GPU, SB3 on the CPU)")
@@ -119,26 +158,38 @@ def main(argv=None) -> int:
         walls = _train(_commands(args, out), out, args.concurrent)
     except RuntimeError as e:
         return fail(e)
-    policies = {"jaxstep": ("npz", str(out / "jaxstep" / "policy.npz")), "sb3": ("sb3", str(out / "sb3" / "sb3_sac.zip"))}
+    policies = {
+        "jaxstep": ("npz", str(out / "jaxstep" / "policy.npz")),
+        "sb3": ("sb3", str(out / "sb3" / "sb3_sac.zip")),
+    }
     jobs = [(name, h) for name in policies for h in EVAL_HEIGHTS]
     with ProcessPoolExecutor(max_workers=min(args.workers, len(jobs))) as pool:
-        futures = {job: pool.submit(_evaluate, *policies[job[0]], job[1], args.eval_episodes, args.seed) for job in jobs}
+        futures = {
+            job: pool.submit(_evaluate, *policies[job[0]], job[1], args.eval_episodes, args.seed) for job in jobs
+        }
         evals = {job: f.result() for job, f in futures.items()}
-    report = {"minutes": args.minutes, "concurrent": args.concurrent, "eval_episodes": args.eval_episodes,
-              "training_heights": [args.height_min, args.height_max], "jaxstep_args": args.jaxstep_args,
-              "sb3_threads": args.sb3_threads}
+    report = {
+        "minutes": args.minutes,
+        "concurrent": args.concurrent,
+        "eval_episodes": args.eval_episodes,
+        "training_heights": [args.height_min, args.height_max],
+        "jaxstep_args": args.jaxstep_args,
+        "sb3_threads": args.sb3_threads,
+    }
     for name in policies:
-        report[name] = {**_side(name, out, walls[name]),
-                        "eval": {f"{h:.2f}": evals[(name, h)] for h in EVAL_HEIGHTS}}
+        report[name] = {**_side(name, out, walls[name]), "eval": {f"{h:.2f}": evals[(name, h)] for h in EVAL_HEIGHTS}}
     write_atomic(out / "peer.json", json.dumps(report, indent=1))
     print(format_report(report))
     return 0
 
 
 def format_report(r: dict) -> str:
-    lines = ["| | env steps | gradient updates | episodes | time to 90% | " +
-             " | ".join(f"success {100 * h:.0f} cm" for h in EVAL_HEIGHTS) + " |",
-             "|---" * (5 + len(EVAL_HEIGHTS)) + "|"]
+    lines = [
+        "| | env steps | gradient updates | episodes | time to 90% | "
+        + " | ".join(f"success {100 * h:.0f} cm" for h in EVAL_HEIGHTS)
+        + " |",
+        "|---" * (5 + len(EVAL_HEIGHTS)) + "|",
+    ]
     for name, label in (("sb3", "SB3 SAC, 1 env"), ("jaxstep", "jaxstep Brax SAC")):
         s = r[name]
         t90 = f"{s['time_to_90_s']:.0f} s" if s["time_to_90_s"] is not None else "not reached"

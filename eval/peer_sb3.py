@@ -32,8 +32,14 @@ def train_sb3(minutes: float, out: Path, height_min: float, height_max: float, s
     torch.set_num_threads(threads)
     out.mkdir(parents=True, exist_ok=True)
     env = gymnasium.make("jaxstep/StairClimb-v0", height_range=(height_min, height_max))
-    model = SAC("MlpPolicy", env, seed=seed, device="cpu", verbose=0,
-                policy_kwargs={"net_arch": [512] * 4, "activation_fn": torch.nn.ReLU})
+    model = SAC(
+        "MlpPolicy",
+        env,
+        seed=seed,
+        device="cpu",
+        verbose=0,
+        policy_kwargs={"net_arch": [512] * 4, "activation_fn": torch.nn.ReLU},
+    )
     episodes: list[dict] = []
 
     class Clock(BaseCallback):
@@ -46,10 +52,17 @@ def train_sb3(minutes: float, out: Path, height_min: float, height_max: float, s
             self.ret += float(self.locals["rewards"][0])
             if self.locals["dones"][0]:
                 info = self.locals["infos"][0]
-                episodes.append({"env_step": int(self.num_timesteps), "wall_s": round(time.time() - self.t0, 2),
-                                 "success": bool(info.get("success", False)), "fell": bool(info.get("fell", False)),
-                                 "return": self.ret, "length": int(info.get("steps", 0)),
-                                 "height": float(info.get("height", 0.0))})
+                episodes.append(
+                    {
+                        "env_step": int(self.num_timesteps),
+                        "wall_s": round(time.time() - self.t0, 2),
+                        "success": bool(info.get("success", False)),
+                        "fell": bool(info.get("fell", False)),
+                        "return": self.ret,
+                        "length": int(info.get("steps", 0)),
+                        "height": float(info.get("height", 0.0)),
+                    }
+                )
                 self.ret = 0.0
             return time.time() - self.t0 < minutes * 60.0
 
@@ -59,9 +72,14 @@ def train_sb3(minutes: float, out: Path, height_min: float, height_max: float, s
     wall = time.time() - t0
     model.save(out / "sb3_sac.zip")
     (out / "episodes.json").write_text(json.dumps(episodes))
-    summary = {"env_steps": int(model.num_timesteps), "gradient_steps": int(model._n_updates),
-               "episodes": len(episodes), "wall_s": wall, "torch_threads": threads,
-               "success_rate_last_50": float(np.mean([e["success"] for e in episodes[-50:]])) if episodes else None}
+    summary = {
+        "env_steps": int(model.num_timesteps),
+        "gradient_steps": int(model._n_updates),
+        "episodes": len(episodes),
+        "wall_s": wall,
+        "torch_threads": threads,
+        "success_rate_last_50": float(np.mean([e["success"] for e in episodes[-50:]])) if episodes else None,
+    }
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     env.close()
     return summary

@@ -103,6 +103,7 @@ def _check_header_fields(path: Path, header: dict) -> None:
     """PolicyFileError naming the header field that `Policy` cannot run on: `name`, `n_layers`,
     `policy_input` (frame, goal_horizon > 0 m as `--goal-horizon`, goal_rise), `gait` (`GAIT_LIMITS`, as the
     gait flags), `train_config` (an object; its height range numbers)."""
+
     def bad(field, problem):
         return PolicyFileError(f"{path}: header field {field}: {problem}")
 
@@ -115,7 +116,9 @@ def _check_header_fields(path: Path, header: dict) -> None:
     if not isinstance(spec, dict):
         raise bad("policy_input", f"expected a JSON object, got {spec!r}")
     if spec.get("frame") not in task.POLICY_FRAMES:
-        raise PolicyFileError(f"{path}: policy input frame {spec.get('frame')!r}, this jaxstep reads {task.POLICY_FRAMES}")
+        raise PolicyFileError(
+            f"{path}: policy input frame {spec.get('frame')!r}, this jaxstep reads {task.POLICY_FRAMES}"
+        )
     horizon = spec.get("goal_horizon", 0.5)
     if not (_number(horizon) and horizon > 0):
         raise bad("policy_input.goal_horizon", f"must be > 0 m, got {horizon!r}")
@@ -142,12 +145,15 @@ def _check_header_fields(path: Path, header: dict) -> None:
 def _mlp_arrays(path: Path, arrays: dict, n: int, obs_size: int, out_size: int):
     """(weights, biases, obs_mean, obs_std) of an `n`-layer MLP obs_size -> out_size, in float64; PolicyFileError
     naming the array that is missing, not numeric, not finite or of the wrong shape, or an obs_std not > 0."""
+
     def get(name, ndim):
         if name not in arrays:
             raise PolicyFileError(f"{path}: missing array '{name}'")
         a = arrays[name]
         if a.dtype.kind not in "biuf" or a.ndim != ndim:
-            raise PolicyFileError(f"{path}: array {name}: expected a {ndim}-D array of numbers, got {a.dtype} {a.shape}")
+            raise PolicyFileError(
+                f"{path}: array {name}: expected a {ndim}-D array of numbers, got {a.dtype} {a.shape}"
+            )
         a = a.astype(np.float64)
         if not np.all(np.isfinite(a)):
             raise PolicyFileError(f"{path}: array {name}: non-finite parameters")
@@ -159,8 +165,10 @@ def _mlp_arrays(path: Path, arrays: dict, n: int, obs_size: int, out_size: int):
     for i, (w, b) in enumerate(zip(weights, biases)):
         want = (width, out_size if i == n - 1 else w.shape[1])
         if w.shape != want or b.shape != (w.shape[1],):
-            raise PolicyFileError(f"{path}: arrays w{i} {w.shape} and b{i} {b.shape}: array shapes do not form a "
-                                  f"{obs_size} -> {out_size} MLP (w{i} should be {want}, b{i} ({want[1]},))")
+            raise PolicyFileError(
+                f"{path}: arrays w{i} {w.shape} and b{i} {b.shape}: array shapes do not form a "
+                f"{obs_size} -> {out_size} MLP (w{i} should be {want}, b{i} ({want[1]},))"
+            )
         width = w.shape[1]
     for name, a in (("obs_mean", mean), ("obs_std", std)):
         if a.shape != (obs_size,):
@@ -196,8 +204,10 @@ class Policy:
         layouts = [[list(x) for x in task.obs_layout(f)] for f in (False, True)]
         expect_action_size = expect_action_size or task.ACTION_SIZE
         if header.get("obs_layout") not in ([expect_obs_layout] if expect_obs_layout else layouts):
-            raise PolicyFileError(f"{path}: observation layout {header.get('obs_layout')} is none of "
-                                  f"this jaxstep's {expect_obs_layout or layouts}")
+            raise PolicyFileError(
+                f"{path}: observation layout {header.get('obs_layout')} is none of "
+                f"this jaxstep's {expect_obs_layout or layouts}"
+            )
         if header.get("action_size") != expect_action_size:
             raise PolicyFileError(f"{path}: action size {header.get('action_size')}, expected {expect_action_size}")
         _check_header_fields(path, header)

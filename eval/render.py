@@ -33,12 +33,12 @@ def tracking_camera(scene: episode.Scene) -> mujoco.MjvCamera:
     return cam
 
 
-def render_episode(policy, cfg: episode.EpisodeConfig, seed: int, every: int = 25, width: int = 480,
-                   height: int = 270):
+def render_episode(policy, cfg: episode.EpisodeConfig, seed: int, every: int = 25, width: int = 480, height: int = 270):
     """(frames, record): one frame every `every` control ticks of the episode."""
     scene = episode.Scene(cfg.stairs)
     frames, tick = [], [0]
     with mujoco.Renderer(scene.model, height=height, width=width) as renderer:
+
         def on_tick(d):
             if tick[0] % every == 0:
                 renderer.update_scene(d, camera=tracking_camera(scene))
@@ -61,7 +61,9 @@ def _size(text: str) -> tuple[int, int]:
 
 
 def main(argv=None) -> int:
-    p = ArgumentParser(prog="python -m eval.render", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = ArgumentParser(
+        prog="python -m eval.render", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--policy", default="sac", help=POLICY_HELP)
     p.add_argument("--height", type=float, default=0.10, help="stair height [m]")
     p.add_argument("--stairs", type=int, default=1, help=f"number of steps of the flight (1 to {stairs.MAX_FLIGHT})")
@@ -86,16 +88,24 @@ def main(argv=None) -> int:
         policy = load_policy(args.policy, layout, goal_horizon=args.goal_horizon)
     except (ValueError, OSError) as e:
         return fail(e)
-    frames, record = render_episode(policy, episode.EpisodeConfig(height=args.height, stairs=layout), args.seed,
-                                    args.every, width, height)
+    frames, record = render_episode(
+        policy, episode.EpisodeConfig(height=args.height, stairs=layout), args.seed, args.every, width, height
+    )
     from PIL import Image
 
     images = [Image.fromarray(f) for f in frames]
     if out.suffix.lower() == ".gif":  # 128 colours without dithering: a few MB less than PIL's default
         images = [im.quantize(colors=128, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE) for im in images]
         buf = io.BytesIO()
-        images[0].save(buf, format="GIF", save_all=True, append_images=images[1:],
-                       duration=20 * args.every / args.speed, loop=0, optimize=True)
+        images[0].save(
+            buf,
+            format="GIF",
+            save_all=True,
+            append_images=images[1:],
+            duration=20 * args.every / args.speed,
+            loop=0,
+            optimize=True,
+        )
         write_atomic(out, buf.getvalue())
     else:
         out.mkdir(parents=True, exist_ok=True)
@@ -103,8 +113,9 @@ def main(argv=None) -> int:
             buf = io.BytesIO()
             im.save(buf, format="PNG")
             write_atomic(out / f"frame_{i:05d}.png", buf.getvalue())
-    print(f"wrote {out}: {len(frames)} frames; success={record['success']} fell={record['fell']} "
-          f"steps={record['steps']}")
+    print(
+        f"wrote {out}: {len(frames)} frames; success={record['success']} fell={record['fell']} steps={record['steps']}"
+    )
     return 0
 
 

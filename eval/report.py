@@ -42,6 +42,7 @@ MARKER = re.compile(r"<!-- (/?)report:([A-Za-z0-9_-]+) -->")
 
 def read_rows(path: Path) -> list[dict]:
     """`eval.sweep`'s sweep.csv as its rows: numbers as int or float, an empty field as None."""
+
     def value(text: str):
         if text == "":
             return None
@@ -70,8 +71,9 @@ def load_card(card: Path) -> dict:
         for name, fig in figures.items():
             if name not in FIGURES:
                 raise ValueError(f"{card / 'card.json'}: unknown figure {name!r} (known: {', '.join(FIGURES)})")
-            fig["data"] = [read_rows(card / f) if f.endswith(".csv") else json.loads((card / f).read_text())
-                           for f in fig["files"]]
+            fig["data"] = [
+                read_rows(card / f) if f.endswith(".csv") else json.loads((card / f).read_text()) for f in fig["files"]
+            ]
     except (OSError, KeyError, TypeError, AttributeError, json.JSONDecodeError, csv.Error) as e:
         raise ValueError(f"card {card}: {type(e).__name__}: {e}") from None
     return {"dir": card, "policy": manifest.get("policy", "sac"), "figures": figures}
@@ -87,15 +89,20 @@ def label(name: str, policy: str) -> str:
     m = re.fullmatch(r"(.+)_h([0-9.]+)", name)
     if m:
         return f"{label(m.group(1), policy)}, goal read within {m.group(2)} m"
-    return {"sac": f"shipped SAC (`{policy}`)", "baseline": "fixed crawl (`baseline`)",
-            "edge-aware": "edge-aware crawl"}.get(name, f"`{Path(name).name}`")
+    return {
+        "sac": f"shipped SAC (`{policy}`)",
+        "baseline": "fixed crawl (`baseline`)",
+        "edge-aware": "edge-aware crawl",
+    }.get(name, f"`{Path(name).name}`")
 
 
 def gait_text(row: dict) -> str:
     """'pitch gain 1, max 0.5 rad, stand drop 0.3' from a row's gait fields (those it has)."""
-    parts = [f"pitch gain {row['pitch_gain']:g}" if "pitch_gain" in row else "",
-             f"max {row['max_pitch']:g} rad" if "max_pitch" in row else "",
-             f"stand drop {row['stand_drop']:g}" if row.get("stand_drop") else ""]
+    parts = [
+        f"pitch gain {row['pitch_gain']:g}" if "pitch_gain" in row else "",
+        f"max {row['max_pitch']:g} rad" if "max_pitch" in row else "",
+        f"stand drop {row['stand_drop']:g}" if row.get("stand_drop") else "",
+    ]
     return ", ".join(p for p in parts if p)
 
 
@@ -105,19 +112,25 @@ def table4_md(rows: list[dict], policy: str) -> str:
     heights = sorted({r["height"] for r in rows})
     names = list(dict.fromkeys(r["policy"] for r in rows))
     cm = " | ".join(f"{100 * h:g} cm" for h in heights)
-    lines = [f"| policy | {cm} | falls | mean stable steps of a success |",
-             "| --- |" + " ---: |" * (len(heights) + 1) + " --- |",
-             "| paper (Table 4: CoppeliaSim, SAC trained on one 10 cm stair) | "
-             + " | ".join(f"{pct(PAPER[h])} %" if h in PAPER else "-" for h in heights) + " | - | - |"]
+    lines = [
+        f"| policy | {cm} | falls | mean stable steps of a success |",
+        "| --- |" + " ---: |" * (len(heights) + 1) + " --- |",
+        "| paper (Table 4: CoppeliaSim, SAC trained on one 10 cm stair) | "
+        + " | ".join(f"{pct(PAPER[h])} %" if h in PAPER else "-" for h in heights)
+        + " | - | - |",
+    ]
     for i, name in enumerate(names):
         rs = {r["height"]: r for r in rows if r["policy"] == name}
         bold = "**" if i == 0 else ""
-        text = label(name, policy) + ("" if i == 0 else f", on the policy's gait ({gait_text(next(iter(rs.values())))})")
+        text = label(name, policy) + (
+            "" if i == 0 else f", on the policy's gait ({gait_text(next(iter(rs.values())))})"
+        )
         cells = " | ".join(f"{bold}{pct(rs[h]['success_rate'])} %{bold}" if h in rs else "-" for h in heights)
         falls = sum(r["falls"] for r in rs.values())
         episodes = sum(r["episodes"] for r in rs.values())
-        steps = " / ".join("-" if rs.get(h, {}).get("mean_steps") is None else f"{rs[h]['mean_steps']:.1f}"
-                           for h in heights)
+        steps = " / ".join(
+            "-" if rs.get(h, {}).get("mean_steps") is None else f"{rs[h]['mean_steps']:.1f}" for h in heights
+        )
         lines.append(f"| {bold}{text}{bold} | {cells} | {falls} of {episodes} | {steps} |")
     return "\n".join(lines)
 
@@ -133,30 +146,41 @@ def flights_md(data: dict) -> str:
     treads = sorted({c["tread"] for c in grid})
     at = {(c["stairs"], c["tread"], c["height"]): c["success_rate"] for c in grid}
     hs = " / ".join(f"{100 * h:g}" for h in heights)
-    lines = ["| steps | " + " | ".join(f"tread {t:g} m: {hs} cm" for t in treads) + " |",
-             "| --- |" + " --- |" * len(treads)]
+    lines = [
+        "| steps | " + " | ".join(f"tread {t:g} m: {hs} cm" for t in treads) + " |",
+        "| --- |" + " --- |" * len(treads),
+    ]
     for n in sorted({c["stairs"] for c in grid}):
         cols = [" / ".join(pct(at[n, t, h]) if (n, t, h) in at else "-" for h in heights) + " %" for t in treads]
         lines.append(f"| {n} | " + " | ".join(cols) + " |")
     w = row["worst"]
     steps = " / ".join(str(n) for n in row["by_steps"])
-    lines += ["", f"Mean **{100 * row['mean_success']:.1f} %** over the {len(grid)} cells; {steps} steps at "
-              + " / ".join(pct(v) for v in row["by_steps"].values()) + " %; "
-              f"{sum(c['success_rate'] >= 0.9 for c in grid)} of {len(grid)} cells at >= 90 %; the weakest: "
-              f"{w['stairs']} x {100 * w['height']:g} cm at tread {w['tread']:g} m, {pct(w['success_rate'])} %."]
+    lines += [
+        "",
+        f"Mean **{100 * row['mean_success']:.1f} %** over the {len(grid)} cells; {steps} steps at "
+        + " / ".join(pct(v) for v in row["by_steps"].values())
+        + " %; "
+        f"{sum(c['success_rate'] >= 0.9 for c in grid)} of {len(grid)} cells at >= 90 %; the weakest: "
+        f"{w['stairs']} x {100 * w['height']:g} cm at tread {w['tread']:g} m, {pct(w['success_rate'])} %.",
+    ]
     return "\n".join(lines)
 
 
 def sweep_md(rows: list[dict], policy: str) -> str:
     """A height sweep (one flight length) as a table: a row per policy, success [%] per height, falls over all."""
     heights = sorted({r["height"] for r in rows})
-    lines = ["| success [%] at height [cm] | " + " | ".join(f"{100 * h:g}" for h in heights) + " | falls |",
-             "| --- |" + " ---: |" * (len(heights) + 1)]
+    lines = [
+        "| success [%] at height [cm] | " + " | ".join(f"{100 * h:g}" for h in heights) + " | falls |",
+        "| --- |" + " ---: |" * (len(heights) + 1),
+    ]
     for name in dict.fromkeys(r["policy"] for r in rows):
         rs = {r["height"]: r for r in rows if r["policy"] == name}
         falls, episodes = sum(r["falls"] for r in rs.values()), sum(r["episodes"] for r in rs.values())
-        lines.append(f"| {label(name, policy)} | " + " | ".join(pct(rs[h]["success_rate"]) if h in rs else "-"
-                                                             for h in heights) + f" | {falls} of {episodes} |")
+        lines.append(
+            f"| {label(name, policy)} | "
+            + " | ".join(pct(rs[h]["success_rate"]) if h in rs else "-" for h in heights)
+            + f" | {falls} of {episodes} |"
+        )
     return "\n".join(lines)
 
 
@@ -169,8 +193,7 @@ def long_md(files: list[list[dict]], policy: str) -> str:
     at = {(r["policy"], r["stairs"], r["height"]): r["success_rate"] for r in rows}
     hs = " / ".join(f"{100 * h:g}" for h in heights)
     head = [label(n, policy) + ("" if re.fullmatch(r".+_h[0-9.]+", n) else ", as trained") for n in names]
-    lines = ["| steps | " + " | ".join(f"{h}: {hs} cm" for h in head) + " |",
-             "| --- |" + " --- |" * len(names)]
+    lines = ["| steps | " + " | ".join(f"{h}: {hs} cm" for h in head) + " |", "| --- |" + " --- |" * len(names)]
     for n in sorted({r["stairs"] for r in rows}):
         cols = [" / ".join(pct(at[p, n, h]) if (p, n, h) in at else "-" for h in heights) + " %" for p in names]
         lines.append(f"| {n} | " + " | ".join(cols) + " |")
@@ -183,9 +206,15 @@ def draw(card: dict) -> list[Path]:
     if "flights" in figs:
         data = figs["flights"]["data"][0]
         path = card["dir"] / PLOTS["flights"]
-        sweep.heat_map(select.heat_rows(data), path, pyplot(), ylabel="steps of the flight", panel_title="{}",
-                       title=f"{card['policy']}, {data['episodes']} episodes per cell (seeds {data['seed']}-"
-                             f"{data['seed'] + data['episodes'] - 1})")
+        sweep.heat_map(
+            select.heat_rows(data),
+            path,
+            pyplot(),
+            ylabel="steps of the flight",
+            panel_title="{}",
+            title=f"{card['policy']}, {data['episodes']} episodes per cell (seeds {data['seed']}-"
+            f"{data['seed'] + data['episodes'] - 1})",
+        )
         out.append(path)
     for name in ("sweep", "long"):
         if name in figs:
@@ -207,8 +236,12 @@ def figure_md(card: dict, name: str, md: Path, titled: bool = False) -> str:
     if fig is None:
         raise ValueError(f"{md}: block report:{name}, but the card {card['dir']} has no figure {name!r}")
     data, policy, title = fig["data"], card["policy"], fig.get("title", name)
-    body = {"table4": lambda: table4_md(data[0], policy), "flights": lambda: flights_md(data[0]),
-            "sweep": lambda: sweep_md(data[0], policy), "long": lambda: long_md(data, policy)}[name]()
+    body = {
+        "table4": lambda: table4_md(data[0], policy),
+        "flights": lambda: flights_md(data[0]),
+        "sweep": lambda: sweep_md(data[0], policy),
+        "long": lambda: long_md(data, policy),
+    }[name]()
     parts = [f"### {title}"] if titled else []
     parts.append(body)
     if name in PLOTS:
@@ -217,8 +250,13 @@ def figure_md(card: dict, name: str, md: Path, titled: bool = False) -> str:
     sources = ", ".join(f"`{s}`" for s in fig.get("source", []))
     note = f"; {fig['note']}" if titled and fig.get("note") else ""
     caption = f"`{fig['command']}`; {fig.get('run', '')}{note}; data: {files}"
-    parts.append(f"*{caption} (copied from {sources}).*" if titled and sources else
-                 f"*{caption}.*" if titled else f"*{title}. {caption}.*")
+    parts.append(
+        f"*{caption} (copied from {sources}).*"
+        if titled and sources
+        else f"*{caption}.*"
+        if titled
+        else f"*{title}. {caption}.*"
+    )
     return "\n\n".join(parts)
 
 
@@ -265,14 +303,19 @@ def rewrite(text: str, card: dict, md: Path) -> tuple[str, list[str]]:
 
 
 def main(argv=None) -> int:
-    p = ArgumentParser(prog="python -m eval.report", description=__doc__,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = ArgumentParser(
+        prog="python -m eval.report", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--card", default="docs/results/card", help="the card directory (card.json and the files it names)")
     p.add_argument("--readme", default="README.md", help="a markdown file with report blocks ('' for none)")
-    p.add_argument("--results", default="docs/RESULTS.md",
-                   help="a second markdown file with report blocks ('' for none)")
-    p.add_argument("--check", action="store_true",
-                   help="write nothing; exit 1 with one line if a block differs from what would be written")
+    p.add_argument(
+        "--results", default="docs/RESULTS.md", help="a second markdown file with report blocks ('' for none)"
+    )
+    p.add_argument(
+        "--check",
+        action="store_true",
+        help="write nothing; exit 1 with one line if a block differs from what would be written",
+    )
     args = p.parse_args(argv)
     try:
         card = load_card(Path(args.card))

@@ -27,13 +27,18 @@ from models import stairs
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = ArgumentParser(prog="python -m eval.run", description=__doc__,
-                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = ArgumentParser(
+        prog="python -m eval.run", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--policy", default="sac", help=POLICY_HELP)
     p.add_argument("--height", type=float, default=0.10, help="step height [m]")
     p.add_argument("--stairs", type=int, default=1, help=f"number of steps of the flight (1 to {stairs.MAX_FLIGHT})")
-    p.add_argument("--tread", type=float, default=0.3,
-                   help=f"tread of the flight [m] ({stairs.MIN_TREAD} to {stairs.MAX_TREAD}); the target is 1 m past the last riser")
+    p.add_argument(
+        "--tread",
+        type=float,
+        default=0.3,
+        help=f"tread of the flight [m] ({stairs.MIN_TREAD} to {stairs.MAX_TREAD}); the target is 1 m past the last riser",
+    )
     add_physics_flags(p)
     add_gait_flags(p)
     add_goal_horizon_flag(p)
@@ -48,13 +53,25 @@ def add_physics_flags(p: argparse.ArgumentParser, frictions: bool = False) -> No
     """--friction (or, `frictions`, a comma list --frictions) and --payload, shared by the evaluation tools."""
     lo, hi = stairs.FRICTION_LIMITS
     if frictions:
-        p.add_argument("--frictions", default="", help=f"comma list of sliding frictions of feet, stairs and floor "
-                       f"({lo} to {hi}; '': the model's, 1.0); several give a heat map over (height x friction)")
+        p.add_argument(
+            "--frictions",
+            default="",
+            help=f"comma list of sliding frictions of feet, stairs and floor "
+            f"({lo} to {hi}; '': the model's, 1.0); several give a heat map over (height x friction)",
+        )
     else:
-        p.add_argument("--friction", type=float, default=None,
-                       help=f"sliding friction of feet, stairs and floor ({lo} to {hi}; default: the model's, 1.0)")
-    p.add_argument("--payload", type=float, default=0.0,
-                   help=f"point mass on the trunk [kg] ({stairs.PAYLOAD_LIMITS[0]:g} to {stairs.PAYLOAD_LIMITS[1]:g}; the robot is 12.5 kg)")
+        p.add_argument(
+            "--friction",
+            type=float,
+            default=None,
+            help=f"sliding friction of feet, stairs and floor ({lo} to {hi}; default: the model's, 1.0)",
+        )
+    p.add_argument(
+        "--payload",
+        type=float,
+        default=0.0,
+        help=f"point mass on the trunk [kg] ({stairs.PAYLOAD_LIMITS[0]:g} to {stairs.PAYLOAD_LIMITS[1]:g}; the robot is 12.5 kg)",
+    )
 
 
 def flight(n_steps: int, tread: float) -> stairs.StairsConfig:
@@ -79,33 +96,58 @@ def add_gait_flags(p: argparse.ArgumentParser) -> None:
     """--pitch-gain, --max-pitch, --stand-height, --stand-drop and --edge-nz (`gait.GAIT_LIMITS`): the stable step of the scripted
     crawls, shared by the evaluation tools."""
     d, lim = gait.StableStepConfig(), gait.GAIT_LIMITS
-    p.add_argument("--pitch-gain", type=float, default=None,
-                   help="scripted crawls: trunk pitch per unit of the feet's slope (jaxstep.gait.feet_pitch; "
-                        f"{lim['pitch_gain'][0]:g} to {lim['pitch_gain'][1]:g}; default: {d.pitch_gain}, a level "
-                        "trunk, or beside a policy file the gait it records). A policy file always runs on the gait "
-                        "it was trained with")
-    p.add_argument("--max-pitch", type=float, default=None,
-                   help=f"scripted crawls: largest trunk pitch [rad] ({lim['max_pitch'][0]:g} to "
-                        f"{lim['max_pitch'][1]:g}; default: {d.max_pitch}, or the policy file's)")
-    p.add_argument("--stand-height", type=float, default=None,
-                   help=f"scripted crawls: trunk height over the feet [m] ({lim['stand_height'][0]:g} to "
-                        f"{lim['stand_height'][1]:g}; default: {d.stand_height}, or the policy file's)")
-    p.add_argument("--stand-drop", type=float, default=None,
-                   help="scripted crawls: the trunk is lowered by this share of the front feet's rise over the rear "
-                        f"feet (jaxstep.gait.stand_z; {lim['stand_drop'][0]:g} to {lim['stand_drop'][1]:g}; default: "
-                        f"{d.stand_drop}, or the policy file's)")
-    p.add_argument("--edge-nz", type=float, default=None,
-                   help="scripted crawls: a touchdown contact normal with a z under this is a foot on a stair's nose, "
-                        f"lifted and set down {d.edge_shift:g} m further on (jaxstep.gait.replace_target; "
-                        f"{lim['edge_nz'][0]:g} to {lim['edge_nz'][1]:g}; default: {d.edge_nz}, off, or the policy file's)")
+    p.add_argument(
+        "--pitch-gain",
+        type=float,
+        default=None,
+        help="scripted crawls: trunk pitch per unit of the feet's slope (jaxstep.gait.feet_pitch; "
+        f"{lim['pitch_gain'][0]:g} to {lim['pitch_gain'][1]:g}; default: {d.pitch_gain}, a level "
+        "trunk, or beside a policy file the gait it records). A policy file always runs on the gait "
+        "it was trained with",
+    )
+    p.add_argument(
+        "--max-pitch",
+        type=float,
+        default=None,
+        help=f"scripted crawls: largest trunk pitch [rad] ({lim['max_pitch'][0]:g} to "
+        f"{lim['max_pitch'][1]:g}; default: {d.max_pitch}, or the policy file's)",
+    )
+    p.add_argument(
+        "--stand-height",
+        type=float,
+        default=None,
+        help=f"scripted crawls: trunk height over the feet [m] ({lim['stand_height'][0]:g} to "
+        f"{lim['stand_height'][1]:g}; default: {d.stand_height}, or the policy file's)",
+    )
+    p.add_argument(
+        "--stand-drop",
+        type=float,
+        default=None,
+        help="scripted crawls: the trunk is lowered by this share of the front feet's rise over the rear "
+        f"feet (jaxstep.gait.stand_z; {lim['stand_drop'][0]:g} to {lim['stand_drop'][1]:g}; default: "
+        f"{d.stand_drop}, or the policy file's)",
+    )
+    p.add_argument(
+        "--edge-nz",
+        type=float,
+        default=None,
+        help="scripted crawls: a touchdown contact normal with a z under this is a foot on a stair's nose, "
+        f"lifted and set down {d.edge_shift:g} m further on (jaxstep.gait.replace_target; "
+        f"{lim['edge_nz'][0]:g} to {lim['edge_nz'][1]:g}; default: {d.edge_nz}, off, or the policy file's)",
+    )
 
 
 def add_goal_horizon_flag(p: argparse.ArgumentParser) -> None:
     """--goal-horizon, shared by the evaluation tools (`eval.policy.Policy.with_goal_horizon`)."""
-    p.add_argument("--goal-horizon", type=float, default=None, metavar="H",
-                   help="a policy file's actor reads its body-frame goal - CoM clipped to +-H [m] instead of the "
-                        "horizon it was trained with (zero-shot; its name gets _hH; default: the file's). A nearer "
-                        "horizon, e.g. 1.5, climbs flights longer than the policy's training (docs/RESULTS.md)")
+    p.add_argument(
+        "--goal-horizon",
+        type=float,
+        default=None,
+        metavar="H",
+        help="a policy file's actor reads its body-frame goal - CoM clipped to +-H [m] instead of the "
+        "horizon it was trained with (zero-shot; its name gets _hH; default: the file's). A nearer "
+        "horizon, e.g. 1.5, climbs flights longer than the policy's training (docs/RESULTS.md)",
+    )
 
 
 def gait_flags(args) -> dict:
@@ -130,18 +172,28 @@ def load_beside_crawls(spec: str, args, layout: stairs.StairsConfig | None = Non
 
 def add_worker_flags(p: argparse.ArgumentParser) -> None:
     """--workers and --progress, shared by the evaluation tools."""
-    p.add_argument("--workers", type=int, default=parallel.default_workers(),
-                   help="processes running episodes (default: all cores); the records do not depend on it")
-    p.add_argument("--progress", type=parse_bool, default=True, metavar="BOOL",
-                   help="progress bar on stderr for evaluations of 20 episodes or more (default: true)")
-
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=parallel.default_workers(),
+        help="processes running episodes (default: all cores); the records do not depend on it",
+    )
+    p.add_argument(
+        "--progress",
+        type=parse_bool,
+        default=True,
+        metavar="BOOL",
+        help="progress bar on stderr for evaluations of 20 episodes or more (default: true)",
+    )
 
 
 SCRIPTED = {"baseline": baseline.BaselinePolicy, "edge-aware": baseline.EdgeAwareCrawl}
 SHIPPED = Path(__file__).resolve().parents[1] / "models" / "sac_policy.npz"  # the trained policy that ships
-POLICY_HELP = ("'sac' (the shipped trained policy, models/sac_policy.npz; the default), 'baseline' (the fixed "
-               "scripted crawl), 'edge-aware' (the crawl with edge-aware foot placement) or the path of an "
-               "exported policy (.npz)")
+POLICY_HELP = (
+    "'sac' (the shipped trained policy, models/sac_policy.npz; the default), 'baseline' (the fixed "
+    "scripted crawl), 'edge-aware' (the crawl with edge-aware foot placement) or the path of an "
+    "exported policy (.npz)"
+)
 
 
 def scripted(name: str, layout: stairs.StairsConfig | None = None, step_cfg: gait.StableStepConfig | None = None):
@@ -153,8 +205,12 @@ def scripted(name: str, layout: stairs.StairsConfig | None = None, step_cfg: gai
     return SCRIPTED[name](**kw)
 
 
-def scripted_policies(names: str, exclude: str = "", layout: stairs.StairsConfig | None = None,
-                      step_cfg: gait.StableStepConfig | None = None) -> list:
+def scripted_policies(
+    names: str,
+    exclude: str = "",
+    layout: stairs.StairsConfig | None = None,
+    step_cfg: gait.StableStepConfig | None = None,
+) -> list:
     """The scripted crawls of a comma list ('baseline', 'edge-aware'), less `exclude`, for the stairs of
     `layout`, on the stable step `step_cfg`; ValueError on others."""
     wanted = [n for n in names.split(",") if n and n != exclude]
@@ -164,8 +220,12 @@ def scripted_policies(names: str, exclude: str = "", layout: stairs.StairsConfig
     return [scripted(n, layout, step_cfg) for n in wanted]
 
 
-def load_policy(spec: str, layout: stairs.StairsConfig | None = None, step_cfg: gait.StableStepConfig | None = None,
-                goal_horizon: float | None = None):
+def load_policy(
+    spec: str,
+    layout: stairs.StairsConfig | None = None,
+    step_cfg: gait.StableStepConfig | None = None,
+    goal_horizon: float | None = None,
+):
     """'sac' (the shipped policy, named 'sac'), 'baseline', 'edge-aware' (for the stairs of `layout`, on the
     stable step `step_cfg`) or the path of an exported policy file (on the gait it records, named by the
     file's stem, so that two files' rows in a table or sweep tell apart; with `goal_horizon` [m], reading
@@ -186,8 +246,9 @@ def load_policy(spec: str, layout: stairs.StairsConfig | None = None, step_cfg: 
     return policy if goal_horizon is None else policy.with_goal_horizon(goal_horizon)
 
 
-def evaluate(policy, cfg: episode.EpisodeConfig, episodes: int, seed: int, workers: int = 1,
-             progress: bool = False) -> dict:
+def evaluate(
+    policy, cfg: episode.EpisodeConfig, episodes: int, seed: int, workers: int = 1, progress: bool = False
+) -> dict:
     """Episodes seed .. seed + episodes - 1 on `workers` processes: summary and records."""
     records = parallel.run_seeds(policy, cfg, range(seed, seed + episodes), workers, progress and episodes >= 20)
     return {**episode.summarize(records), "records": records}
@@ -210,15 +271,24 @@ def main(argv=None) -> int:
         cfg = episode.EpisodeConfig(height=args.height, stairs=scfg, friction=args.friction, payload=args.payload)
         policy = load_policy(args.policy, scfg, crawl_gait(args), args.goal_horizon)
         if args.policy not in SCRIPTED and gait_flags(args):
-            raise ValueError("--pitch-gain / --max-pitch / --stand-height / --stand-drop set the scripted crawls' gait; a policy "
-                             "file runs on the gait it was trained with")
+            raise ValueError(
+                "--pitch-gain / --max-pitch / --stand-height / --stand-drop set the scripted crawls' gait; a policy "
+                "file runs on the gait it was trained with"
+            )
     except (ValueError, OSError) as e:
         return fail(e)
     result = evaluate(policy, cfg, args.episodes, args.seed, args.workers, args.progress)
-    summary = {"policy": args.policy, "height": args.height, "stairs": args.stairs, "tread": args.tread,
-               "friction": args.friction, "payload": args.payload, "gait": episode.gait_record(policy, cfg),
-               "goal_horizon": policy.goal_horizon if getattr(policy, "frame", None) == "body" else None,
-               **{k: result[k] for k in ("episodes", "success_rate", "falls", "mean_steps")}}
+    summary = {
+        "policy": args.policy,
+        "height": args.height,
+        "stairs": args.stairs,
+        "tread": args.tread,
+        "friction": args.friction,
+        "payload": args.payload,
+        "gait": episode.gait_record(policy, cfg),
+        "goal_horizon": policy.goal_horizon if getattr(policy, "frame", None) == "body" else None,
+        **{k: result[k] for k in ("episodes", "success_rate", "falls", "mean_steps")},
+    }
     print(json.dumps(summary))
     if args.json_out:
         write_atomic(args.json_out, json.dumps({**summary, "records": result["records"]}, indent=1))

@@ -39,8 +39,16 @@ import numpy as np
 from eval import episode, parallel, sweep
 from eval.run import add_goal_horizon_flag, add_worker_flags, load_policy
 from eval.sweep import parse_flights, parse_heights
-from jaxstep.cli import (ArgumentParser, check_figure, check_writable, fail, pyplot, require_positive, require_seed,
-                         write_atomic)
+from jaxstep.cli import (
+    ArgumentParser,
+    check_figure,
+    check_writable,
+    fail,
+    pyplot,
+    require_positive,
+    require_seed,
+    write_atomic,
+)
 from models import stairs
 
 
@@ -73,8 +81,11 @@ def policy_files(run: Path | None, paths: list[str]) -> list[Path]:
 
 def cells(heights, flights, treads) -> list[episode.EpisodeConfig]:
     """The grid's episode configs, heights fastest; a single stair (no tread) once, at the first tread."""
-    return [episode.EpisodeConfig(height=float(h), stairs=stairs.StairsConfig(n_steps=n, tread=t))
-            for n, t, h in itertools.product(flights, treads, heights) if n > 1 or t == treads[0]]
+    return [
+        episode.EpisodeConfig(height=float(h), stairs=stairs.StairsConfig(n_steps=n, tread=t))
+        for n, t, h in itertools.product(flights, treads, heights)
+        if n > 1 or t == treads[0]
+    ]
 
 
 def extra_singles(heights, grid: list[episode.EpisodeConfig]) -> list[episode.EpisodeConfig]:
@@ -94,13 +105,27 @@ def summarize(name: str, cfgs, results, n_grid: int | None = None) -> dict:
     for c, rate in zip(cfgs, grid_rates):
         by_steps.setdefault(c.stairs.n_steps, []).append(rate)
     worst = int(np.argmin(grid_rates))
-    return {"policy": name, "mean_success": float(np.mean(grid_rates)),
-            "by_steps": {str(n): float(np.mean(v)) for n, v in by_steps.items()},
-            "worst": {"height": cfgs[worst].height, "stairs": cfgs[worst].stairs.n_steps,
-                      "tread": cfgs[worst].stairs.tread, "success_rate": rates[worst]},
-            "cells": [{"height": c.height, "stairs": c.stairs.n_steps, "tread": c.stairs.tread, "success_rate": r,
-                       **({"extra": True} if i >= n_grid else {})}
-                      for i, (c, r) in enumerate(zip(cfgs, rates))]}
+    return {
+        "policy": name,
+        "mean_success": float(np.mean(grid_rates)),
+        "by_steps": {str(n): float(np.mean(v)) for n, v in by_steps.items()},
+        "worst": {
+            "height": cfgs[worst].height,
+            "stairs": cfgs[worst].stairs.n_steps,
+            "tread": cfgs[worst].stairs.tread,
+            "success_rate": rates[worst],
+        },
+        "cells": [
+            {
+                "height": c.height,
+                "stairs": c.stairs.n_steps,
+                "tread": c.stairs.tread,
+                "success_rate": r,
+                **({"extra": True} if i >= n_grid else {}),
+            }
+            for i, (c, r) in enumerate(zip(cfgs, rates))
+        ],
+    }
 
 
 def single_stair_low(row: dict) -> float:
@@ -125,9 +150,19 @@ def heat_rows(data: dict, policy: str | None = None) -> list[dict]:
         raise ValueError(f"no policy {name!r} in the select file")
     grid = [c for c in row["cells"] if not c.get("extra", False)]
     treads = sorted({c["tread"] for c in grid if c["stairs"] > 1}) or sorted({c["tread"] for c in grid})
-    return [{"policy": f"tread {t:g} m", "height": c["height"], "stairs": c["stairs"], "tread": t,
-             "friction": stairs.NOMINAL_FRICTION, "success_rate": c["success_rate"]}
-            for t in treads for c in grid if c["stairs"] == 1 or c["tread"] == t]
+    return [
+        {
+            "policy": f"tread {t:g} m",
+            "height": c["height"],
+            "stairs": c["stairs"],
+            "tread": t,
+            "friction": stairs.NOMINAL_FRICTION,
+            "success_rate": c["success_rate"],
+        }
+        for t in treads
+        for c in grid
+        if c["stairs"] == 1 or c["tread"] == t
+    ]
 
 
 def plot(data: dict, path: Path, policy: str | None = None) -> None:
@@ -135,14 +170,21 @@ def plot(data: dict, path: Path, policy: str | None = None) -> None:
     plt = pyplot()
 
     name = data["best"] if policy is None else policy
-    sweep.heat_map(heat_rows(data, name), path, plt, ylabel="steps of the flight (1: a single stair)",
-                   panel_title="{}",
-                   title=f"{Path(name).name}, {data['episodes']} episodes per cell (seeds {data['seed']}-"
-                         f"{data['seed'] + data['episodes'] - 1})")
+    sweep.heat_map(
+        heat_rows(data, name),
+        path,
+        plt,
+        ylabel="steps of the flight (1: a single stair)",
+        panel_title="{}",
+        title=f"{Path(name).name}, {data['episodes']} episodes per cell (seeds {data['seed']}-"
+        f"{data['seed'] + data['episodes'] - 1})",
+    )
 
 
 def main(argv=None) -> int:
-    p = ArgumentParser(prog="python -m eval.select", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = ArgumentParser(
+        prog="python -m eval.select", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--run", default=None, help="a train.sac --out directory: compares its policies/policy_*.npz")
     p.add_argument("--policies", nargs="*", default=[], help="policy files to compare instead")
     p.add_argument("--heights", default="0.05,0.10,0.15", help="lo:hi:step or a comma list [m]")
@@ -150,15 +192,23 @@ def main(argv=None) -> int:
     p.add_argument("--treads", default="0.25,0.3,0.35", help="comma list of treads [m]")
     p.add_argument("--episodes", type=int, default=10, help="episodes per cell")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--single-floor", type=float, default=0.0,
-                   help="choose the best among the policies whose every single stair reaches this success (0-1)")
-    p.add_argument("--single-heights", default="",
-                   help="lo:hi:step or a comma list [m]: single stairs at these heights too, for --single-floor "
-                        "and the report, not the mean (default: only the grid's)")
+    p.add_argument(
+        "--single-floor",
+        type=float,
+        default=0.0,
+        help="choose the best among the policies whose every single stair reaches this success (0-1)",
+    )
+    p.add_argument(
+        "--single-heights",
+        default="",
+        help="lo:hi:step or a comma list [m]: single stairs at these heights too, for --single-floor "
+        "and the report, not the mean (default: only the grid's)",
+    )
     p.add_argument("--out", default=None, help="JSON file (default: RUN/select.json)")
     p.add_argument("--plot", default=None, help="PNG file: a heat map of the best policy's grid, a panel per tread")
-    p.add_argument("--replot", action="store_true",
-                   help="run no episode: draw --plot from the existing --out (or RUN/select.json)")
+    p.add_argument(
+        "--replot", action="store_true", help="run no episode: draw --plot from the existing --out (or RUN/select.json)"
+    )
     add_goal_horizon_flag(p)
     add_worker_flags(p)
     args = p.parse_args(argv)
@@ -184,19 +234,26 @@ def main(argv=None) -> int:
         return fail(e)
     jobs = [(pol, c, range(args.seed, args.seed + args.episodes)) for pol in policies for c in cfgs]
     results = parallel.run_jobs(jobs, args.workers, args.progress, desc="select")
-    rows = [summarize(str(f), cfgs, results[i * len(cfgs):(i + 1) * len(cfgs)], n_grid) for i, f in enumerate(files)]
+    rows = [summarize(str(f), cfgs, results[i * len(cfgs) : (i + 1) * len(cfgs)], n_grid) for i, f in enumerate(files)]
     best = pick(rows, args.single_floor)
     for r in rows:
         steps = " ".join(f"{n}:{100 * v:3.0f}%" for n, v in r["by_steps"].items())
         w = r["worst"]
-        print(f"{Path(r['policy']).name:>24}  mean {100 * r['mean_success']:5.1f} %  {steps}  worst "
-              f"{100 * w['success_rate']:.0f} % ({w['stairs']} x {100 * w['height']:g} cm, tread {w['tread']:g})"
-              f"  single >= {100 * single_stair_low(r):.0f} %")
+        print(
+            f"{Path(r['policy']).name:>24}  mean {100 * r['mean_success']:5.1f} %  {steps}  worst "
+            f"{100 * w['success_rate']:.0f} % ({w['stairs']} x {100 * w['height']:g} cm, tread {w['tread']:g})"
+            f"  single >= {100 * single_stair_low(r):.0f} %"
+        )
     print(f"best: {rows[best]['policy']}")
-    data = {"episodes": args.episodes, "seed": args.seed, "single_floor": args.single_floor,
-            "goal_horizon": args.goal_horizon,
-            "single_heights": sorted({c["height"] for c in rows[0]["cells"] if c["stairs"] == 1}),
-            "best": rows[best]["policy"], "policies": rows}
+    data = {
+        "episodes": args.episodes,
+        "seed": args.seed,
+        "single_floor": args.single_floor,
+        "goal_horizon": args.goal_horizon,
+        "single_heights": sorted({c["height"] for c in rows[0]["cells"] if c["stairs"] == 1}),
+        "best": rows[best]["policy"],
+        "policies": rows,
+    }
     write_atomic(out, json.dumps(data, indent=1))
     if args.plot:
         plot(data, Path(args.plot))
@@ -219,8 +276,10 @@ def replot(args) -> int:
         if not args.plot:
             raise ValueError("--replot draws --plot: give --plot PNG")
         check_figure(args.plot, "--plot")
-        plot(json.loads(select_file(args, "--replot: give --out (the select file) or --run").read_text()),
-             Path(args.plot))
+        plot(
+            json.loads(select_file(args, "--replot: give --out (the select file) or --run").read_text()),
+            Path(args.plot),
+        )
     except (ValueError, OSError, KeyError, json.JSONDecodeError) as e:
         return fail(e)
     print(f"wrote {args.plot}")

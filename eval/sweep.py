@@ -28,10 +28,29 @@ from pathlib import Path
 import numpy as np
 
 from eval import baseline, episode, parallel
-from eval.run import (POLICY_HELP, SCRIPTED, add_gait_flags, add_goal_horizon_flag, add_physics_flags, add_worker_flags,
-                      check_physics, flight, load_beside_crawls, scripted, scripted_policies)
-from jaxstep.cli import (ArgumentParser, check_writable, fail, pyplot, require_positive, require_seed, save_figure,
-                         write_atomic)
+from eval.run import (
+    POLICY_HELP,
+    SCRIPTED,
+    add_gait_flags,
+    add_goal_horizon_flag,
+    add_physics_flags,
+    add_worker_flags,
+    check_physics,
+    flight,
+    load_beside_crawls,
+    scripted,
+    scripted_policies,
+)
+from jaxstep.cli import (
+    ArgumentParser,
+    check_writable,
+    fail,
+    pyplot,
+    require_positive,
+    require_seed,
+    save_figure,
+    write_atomic,
+)
 from models import stairs
 
 
@@ -79,14 +98,24 @@ def parse_frictions(text: str) -> list[float | None]:
 
 def _row(policy, height, cfg: episode.EpisodeConfig, records):
     s, layout = episode.summarize(records), cfg.stairs
-    return {"policy": policy.name, "height": float(height), "stairs": layout.n_steps, "tread": layout.tread,
-            "friction": stairs.NOMINAL_FRICTION if cfg.friction is None else cfg.friction, "payload": cfg.payload,
-            **episode.gait_record(policy, cfg), "episodes": s["episodes"], "success_rate": s["success_rate"],
-            "falls": s["falls"], "mean_steps": s["mean_steps"]}
+    return {
+        "policy": policy.name,
+        "height": float(height),
+        "stairs": layout.n_steps,
+        "tread": layout.tread,
+        "friction": stairs.NOMINAL_FRICTION if cfg.friction is None else cfg.friction,
+        "payload": cfg.payload,
+        **episode.gait_record(policy, cfg),
+        "episodes": s["episodes"],
+        "success_rate": s["success_rate"],
+        "falls": s["falls"],
+        "mean_steps": s["mean_steps"],
+    }
 
 
-def sweep_cpu(policy, heights, episodes: int, seed: int, base: episode.EpisodeConfig, workers: int = 1,
-              progress: bool = False) -> list[dict]:
+def sweep_cpu(
+    policy, heights, episodes: int, seed: int, base: episode.EpisodeConfig, workers: int = 1, progress: bool = False
+) -> list[dict]:
     """Each height of `heights` on the course and physics of `base`, on the batched CPU twin."""
     cfgs = [dataclasses.replace(base, height=float(h)) for h in heights]
     jobs = [(policy, c, range(seed, seed + episodes)) for c in cfgs]
@@ -116,8 +145,9 @@ def _jax_policy(policy):
     return act
 
 
-def sweep_mjx(policy, heights, episodes: int, seed: int, base: episode.EpisodeConfig, workers: int = 1,
-              progress: bool = False) -> list[dict]:
+def sweep_mjx(
+    policy, heights, episodes: int, seed: int, base: episode.EpisodeConfig, workers: int = 1, progress: bool = False
+) -> list[dict]:
     """All (height, episode) pairs on the course and physics of `base` as one vmapped MJX batch
     (`workers` and `progress` are for the CPU backend)."""
     import jax
@@ -129,9 +159,16 @@ def sweep_mjx(policy, heights, episodes: int, seed: int, base: episode.EpisodeCo
     fixed = base.physics
     physics = stairs.Physics() if fixed is None else stairs.Physics(friction=(fixed[0],) * 2, payload=(fixed[1],) * 2)
     own = episode.on_own_gait(policy, base)  # the policy's stable step and observation
-    env = StairClimbEnv(EnvConfig(height_min=0.0, height_max=float(max(heights)), stairs=layout, physics=physics,
-                                  step=own.step, task=own.task))
-    ph = env.nominal_physics() if fixed is None else {"friction": jnp.float32(fixed[0]), "payload": jnp.float32(fixed[1])}
+    env = StairClimbEnv(
+        EnvConfig(
+            height_min=0.0, height_max=float(max(heights)), stairs=layout, physics=physics, step=own.step, task=own.task
+        )
+    )
+    ph = (
+        env.nominal_physics()
+        if fixed is None
+        else {"friction": jnp.float32(fixed[0]), "payload": jnp.float32(fixed[1])}
+    )
     model = env.episode_model(ph)
     cfgs = [dataclasses.replace(base, height=float(h)) for h in heights]
     noise = [episode.start_noise(c, seed + i) for c in cfgs for i in range(episodes)]
@@ -139,16 +176,20 @@ def sweep_mjx(policy, heights, episodes: int, seed: int, base: episode.EpisodeCo
     yaw = jnp.asarray(np.array([n[1] for n in noise]), jnp.float32)
     hs = jnp.asarray(np.repeat(heights, episodes), jnp.float32)
     keys = jax.random.split(jax.random.PRNGKey(seed), len(noise))
-    state = jax.jit(jax.vmap(lambda a, b, h, k: env.state_from(env.start_data_at(a, b, h, model=model), h, k,
-                                                                physics=ph)))(xy, yaw, hs, keys)
+    state = jax.jit(
+        jax.vmap(lambda a, b, h, k: env.state_from(env.start_data_at(a, b, h, model=model), h, k, physics=ph))
+    )(xy, yaw, hs, keys)
     act = _jax_policy(policy)
     step_fn = jax.jit(lambda s, k: jax.vmap(env.step)(s, act(s.obs, k)))
     n = len(noise)
     done, success, fell, steps = (np.zeros(n, bool), np.zeros(n, bool), np.zeros(n, bool), np.zeros(n, int))
     for k in range(env.cfg.episode_steps):
         state = step_fn(state, k)
-        d, s, f = (np.asarray(state.done) > 0, np.asarray(state.metrics["success"]) > 0,
-                   np.asarray(state.metrics["fell"]) > 0)
+        d, s, f = (
+            np.asarray(state.done) > 0,
+            np.asarray(state.metrics["success"]) > 0,
+            np.asarray(state.metrics["fell"]) > 0,
+        )
         new = d & ~done
         success[new], fell[new], steps[new] = s[new], f[new], k + 1
         done |= d
@@ -158,8 +199,9 @@ def sweep_mjx(policy, heights, episodes: int, seed: int, base: episode.EpisodeCo
     rows = []
     for j, h in enumerate(heights):
         sl = slice(j * episodes, (j + 1) * episodes)
-        records = [{"success": bool(a), "fell": bool(b), "steps": int(c)} for a, b, c in
-                   zip(success[sl], fell[sl], steps[sl])]
+        records = [
+            {"success": bool(a), "fell": bool(b), "steps": int(c)} for a, b, c in zip(success[sl], fell[sl], steps[sl])
+        ]
         rows.append(_row(policy, h, cfgs[j], records))
     return rows
 
@@ -175,9 +217,10 @@ def plot(rows: list[dict], path: Path, train_range=(0.05, 0.15)) -> None:
     for name in dict.fromkeys(r["policy"] for r in rows):
         rs = [r for r in rows if r["policy"] == name]
         h = [100 * r["height"] for r in rs]
-        line, = ax.plot(h, [100 * r["success_rate"] for r in rs], "o-", label=f"{name}: success")
-        ax.plot(h, [100 * r["falls"] / r["episodes"] for r in rs], "x--", color=line.get_color(),
-                label=f"{name}: falls")
+        (line,) = ax.plot(h, [100 * r["success_rate"] for r in rs], "o-", label=f"{name}: success")
+        ax.plot(
+            h, [100 * r["falls"] / r["episodes"] for r in rs], "x--", color=line.get_color(), label=f"{name}: falls"
+        )
     ax.set(xlabel="stair height [cm]", ylabel="% of episodes", ylim=(-3, 103), title="Height generalisation")
     ax.legend(fontsize=8, loc="center left")
     fig.tight_layout()
@@ -190,8 +233,14 @@ def grid_axis(rows: list[dict]) -> str:
     return "friction" if len({r["friction"] for r in rows}) > 1 else "stairs"
 
 
-def heat_map(rows: list[dict], path: Path, plt, ylabel: str | None = None, title: str | None = None,
-             panel_title: str = "{}: success [%]") -> None:
+def heat_map(
+    rows: list[dict],
+    path: Path,
+    plt,
+    ylabel: str | None = None,
+    title: str | None = None,
+    panel_title: str = "{}: success [%]",
+) -> None:
     """Success [%] over (height x number of steps, or x friction), one panel per row "policy" (a policy, or any
     other name of a panel: `panel_title` formats it), each cell labelled; `ylabel` replaces the first panel's
     and `title` heads the figure."""
@@ -199,8 +248,13 @@ def heat_map(rows: list[dict], path: Path, plt, ylabel: str | None = None, title
     heights = sorted({r["height"] for r in rows})
     axis = grid_axis(rows)
     flights = sorted({r[axis] for r in rows})
-    fig, axes = plt.subplots(1, len(names), figsize=(1.5 + max(0.7 * len(heights), 2.6) * len(names), 1.6 + 0.5 * len(flights)),
-                             squeeze=False, sharey=True)
+    fig, axes = plt.subplots(
+        1,
+        len(names),
+        figsize=(1.5 + max(0.7 * len(heights), 2.6) * len(names), 1.6 + 0.5 * len(flights)),
+        squeeze=False,
+        sharey=True,
+    )
     for ax, name in zip(axes[0], names):
         grid = np.full((len(flights), len(heights)), np.nan)
         for r in rows:
@@ -214,8 +268,14 @@ def heat_map(rows: list[dict], path: Path, plt, ylabel: str | None = None, title
         ax.set_yticks(range(len(flights)), [f"{n:g}" for n in flights])
         ax.set(xlabel="stair height [cm]", title=panel_title.format(name))
     r0 = rows[0]
-    axes[0][0].set_ylabel(ylabel or (f"steps of the flight (tread {r0['tread']:g} m)" if axis == "stairs" else
-                                     f"sliding friction ({r0['stairs']} step(s), payload {r0['payload']:g} kg)"))
+    axes[0][0].set_ylabel(
+        ylabel
+        or (
+            f"steps of the flight (tread {r0['tread']:g} m)"
+            if axis == "stairs"
+            else f"sliding friction ({r0['stairs']} step(s), payload {r0['payload']:g} kg)"
+        )
+    )
     if title:
         fig.suptitle(title, y=1.0 + 0.12 / (1.6 + 0.5 * len(flights)))
     fig.colorbar(im, ax=axes[0].tolist(), label="success [%]", shrink=0.9)
@@ -224,14 +284,25 @@ def heat_map(rows: list[dict], path: Path, plt, ylabel: str | None = None, title
 
 
 def main(argv=None) -> int:
-    p = ArgumentParser(prog="python -m eval.sweep", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = ArgumentParser(
+        prog="python -m eval.sweep", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--policy", default="sac", help=POLICY_HELP)
-    p.add_argument("--compare", default="baseline,edge-aware",
-                   help="comma list of scripted policies swept beside it ('baseline', 'edge-aware'; '' for none)")
+    p.add_argument(
+        "--compare",
+        default="baseline,edge-aware",
+        help="comma list of scripted policies swept beside it ('baseline', 'edge-aware'; '' for none)",
+    )
     p.add_argument("--heights", default="0.03:0.20:0.01", help="lo:hi:step or a comma list [m]")
-    p.add_argument("--stairs", default="1", help=f"comma list of flight lengths (1 to {stairs.MAX_FLIGHT} steps); "
-                   "several give a heat map over (height x steps)")
-    p.add_argument("--tread", type=float, default=0.3, help=f"tread of the flights [m] ({stairs.MIN_TREAD} to {stairs.MAX_TREAD})")
+    p.add_argument(
+        "--stairs",
+        default="1",
+        help=f"comma list of flight lengths (1 to {stairs.MAX_FLIGHT} steps); "
+        "several give a heat map over (height x steps)",
+    )
+    p.add_argument(
+        "--tread", type=float, default=0.3, help=f"tread of the flights [m] ({stairs.MIN_TREAD} to {stairs.MAX_TREAD})"
+    )
     add_physics_flags(p, frictions=True)
     add_gait_flags(p)
     add_goal_horizon_flag(p)
@@ -248,8 +319,11 @@ def main(argv=None) -> int:
         check_physics(None, args.payload)
         if len(layouts) > 1 and len(frictions) > 1:
             raise ValueError("--stairs and --frictions: a heat map varies one of them, give the other one value")
-        bases = [episode.EpisodeConfig(stairs=layout, friction=f, payload=args.payload)
-                 for layout in layouts for f in frictions]
+        bases = [
+            episode.EpisodeConfig(stairs=layout, friction=f, payload=args.payload)
+            for layout in layouts
+            for f in frictions
+        ]
         require_positive("--episodes", args.episodes)
         require_positive("--workers", args.workers)
         require_seed("--seed", args.seed)
@@ -263,10 +337,13 @@ def main(argv=None) -> int:
     run = sweep_mjx if args.backend == "mjx" else sweep_cpu
     rows = []
     for base in bases:  # the scripted crawls are told each flight's risers; a learnt policy is blind
-        own = scripted(args.policy, base.stairs, crawl_step) if args.policy in SCRIPTED else policy  # a file is read once
+        own = (
+            scripted(args.policy, base.stairs, crawl_step) if args.policy in SCRIPTED else policy
+        )  # a file is read once
         pols = [own] + scripted_policies(args.compare, args.policy, base.stairs, crawl_step)
-        rows += [r for pol in pols for r in run(pol, heights, args.episodes, args.seed, base, args.workers,
-                                                 args.progress)]
+        rows += [
+            r for pol in pols for r in run(pol, heights, args.episodes, args.seed, base, args.workers, args.progress)
+        ]
     order = list(dict.fromkeys(r["policy"] for r in rows))  # the policy first, then the crawls
     rows.sort(key=lambda r: (order.index(r["policy"]), r["stairs"], r["friction"], r["height"]))
     text = io.StringIO(newline="")
@@ -277,9 +354,11 @@ def main(argv=None) -> int:
     tc = getattr(policy, "header", {}).get("train_config") or {}
     plot(rows, out / "sweep.png", (tc.get("height_min", 0.05), tc.get("height_max", 0.15)))
     for r in rows:
-        print(f"{r['policy']:>10} {100 * r['height']:5.1f} cm x {r['stairs']:2d}  mu {r['friction']:4.2f}  "
-              f"+{r['payload']:g} kg  success {100 * r['success_rate']:5.1f} %  "
-              f"falls {r['falls']}/{r['episodes']}")
+        print(
+            f"{r['policy']:>10} {100 * r['height']:5.1f} cm x {r['stairs']:2d}  mu {r['friction']:4.2f}  "
+            f"+{r['payload']:g} kg  success {100 * r['success_rate']:5.1f} %  "
+            f"falls {r['falls']}/{r['episodes']}"
+        )
     print(f"wrote {out / 'sweep.csv'} and {out / 'sweep.png'}")
     return 0
 

@@ -17,7 +17,14 @@ import json
 import sys
 
 from eval import episode, parallel
-from eval.run import POLICY_HELP, add_gait_flags, add_goal_horizon_flag, add_worker_flags, load_beside_crawls, scripted_policies
+from eval.run import (
+    POLICY_HELP,
+    add_gait_flags,
+    add_goal_horizon_flag,
+    add_worker_flags,
+    load_beside_crawls,
+    scripted_policies,
+)
 from jaxstep.cli import ArgumentParser, check_writable, fail, require_positive, require_seed, write_atomic
 
 PAPER = {0.07: 0.98, 0.10: 0.93, 0.13: 0.65}  # Table 4: CoppeliaSim, SAC trained on a fixed 10 cm stair
@@ -25,28 +32,39 @@ PAPER = {0.07: 0.98, 0.10: 0.93, 0.13: 0.65}  # Table 4: CoppeliaSim, SAC traine
 
 def table(policies, episodes: int, seed: int, workers: int = 1, progress: bool = False) -> list[dict]:
     """Rows (policy, height, summary) of every policy at every height, all on one pool of workers."""
-    jobs = [(pol, episode.EpisodeConfig(height=height), range(seed, seed + episodes))
-            for pol in policies for height in PAPER]
+    jobs = [
+        (pol, episode.EpisodeConfig(height=height), range(seed, seed + episodes))
+        for pol in policies
+        for height in PAPER
+    ]
     results = parallel.run_jobs(jobs, workers, progress, desc="table 4")
-    return [{"policy": pol.name, "height": cfg.height, **episode.gait_record(pol, cfg),
-             **episode.summarize(records)}
-            for (pol, cfg, _), records in zip(jobs, results)]
+    return [
+        {"policy": pol.name, "height": cfg.height, **episode.gait_record(pol, cfg), **episode.summarize(records)}
+        for (pol, cfg, _), records in zip(jobs, results)
+    ]
 
 
 def format_rows(rows: list[dict]) -> str:
     lines = [f"{'policy':>10} {'height':>7} {'success':>8} {'paper':>6} {'falls':>6} {'mean steps':>10}"]
     for r in rows:
         steps = f"{r['mean_steps']:.1f}" if r["mean_steps"] is not None else "-"
-        lines.append(f"{r['policy']:>10} {100 * r['height']:5.0f}cm {100 * r['success_rate']:7.0f}% "
-                     f"{100 * PAPER[r['height']]:5.0f}% {r['falls']:>6} {steps:>10}")
+        lines.append(
+            f"{r['policy']:>10} {100 * r['height']:5.0f}cm {100 * r['success_rate']:7.0f}% "
+            f"{100 * PAPER[r['height']]:5.0f}% {r['falls']:>6} {steps:>10}"
+        )
     return "\n".join(lines)
 
 
 def main(argv=None) -> int:
-    p = ArgumentParser(prog="python -m eval.table4", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = ArgumentParser(
+        prog="python -m eval.table4", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--policy", default="sac", help=POLICY_HELP)
-    p.add_argument("--compare", default="baseline,edge-aware",
-                   help="comma list of scripted crawls evaluated beside it ('baseline', 'edge-aware'; '' for none)")
+    p.add_argument(
+        "--compare",
+        default="baseline,edge-aware",
+        help="comma list of scripted crawls evaluated beside it ('baseline', 'edge-aware'; '' for none)",
+    )
     p.add_argument("--episodes", type=int, default=100, help="episodes per height (paper: 100)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", dest="json_out", default=None)

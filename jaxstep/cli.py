@@ -94,8 +94,10 @@ def check_figure(path, flag: str) -> Path:
         from matplotlib.backend_bases import FigureCanvasBase
 
         if suffix not in FigureCanvasBase.get_supported_filetypes():
-            raise ValueError(f"{flag} {path}: matplotlib writes no .{suffix} files "
-                             f"({', '.join(sorted(FigureCanvasBase.get_supported_filetypes()))})")
+            raise ValueError(
+                f"{flag} {path}: matplotlib writes no .{suffix} files "
+                f"({', '.join(sorted(FigureCanvasBase.get_supported_filetypes()))})"
+            )
     return path
 
 

@@ -79,10 +79,16 @@ class EnvConfig:
     @property
     def courses(self) -> stairs.Courses:
         """The ranges each episode's course is drawn from."""
-        return stairs.Courses(heights=(self.height_min, self.height_max), treads=self.treads, flights=self.flights,
-                              focus_share=self.focus_share, focus_heights=self.focus_height,
-                              focus_flights=self.focus_steps, focus_treads=self.focus_tread,
-                              levels=self.curriculum_levels)
+        return stairs.Courses(
+            heights=(self.height_min, self.height_max),
+            treads=self.treads,
+            flights=self.flights,
+            focus_share=self.focus_share,
+            focus_heights=self.focus_height,
+            focus_flights=self.focus_steps,
+            focus_treads=self.focus_tread,
+            levels=self.curriculum_levels,
+        )
 
     @property
     def episode_steps(self) -> int:
@@ -125,8 +131,9 @@ class StairClimbEnv(brax_base.Env):
         yaw = jax.random.uniform(k_yaw, (), minval=-cfg.start_yaw_noise, maxval=cfg.start_yaw_noise)
         return self.start_data_at(xy, yaw, height, tread, steps, model)
 
-    def start_data_at(self, xy: jax.Array, yaw: jax.Array, height: jax.Array, tread=None, steps=None,
-                      model=None) -> mjx.Data:
+    def start_data_at(
+        self, xy: jax.Array, yaw: jax.Array, height: jax.Array, tread=None, steps=None, model=None
+    ) -> mjx.Data:
         """Standing keyframe moved by xy (2,) [m] and turned by yaw [rad], before a flight of `steps`
         steps (None: the scene's) of `height` [m] and `tread` [m] (None: the scene's), in `model`
         (None: the nominal one; see `episode_model`)."""
@@ -143,15 +150,18 @@ class StairClimbEnv(brax_base.Env):
         if not self.cfg.physics.randomised:
             return self.mjx_model
         m = self.mjx_model
-        friction, mass, subtree = stairs.physics_fields(m.geom_friction, m.body_mass, m.body_subtreemass, self.ids,
-                                                        info["friction"], info["payload"])
+        friction, mass, subtree = stairs.physics_fields(
+            m.geom_friction, m.body_mass, m.body_subtreemass, self.ids, info["friction"], info["payload"]
+        )
         return m.replace(geom_friction=friction, body_mass=mass, body_subtreemass=subtree)
 
     def _course(self, height, tread, steps):
         """(tread, steps) as arrays, the scene's defaults where None."""
         sc = self.cfg.stairs
-        return (jnp.asarray(sc.tread if tread is None else tread, jnp.float32) + 0 * height,
-                jnp.asarray(sc.n_steps if steps is None else steps, jnp.int32))
+        return (
+            jnp.asarray(sc.tread if tread is None else tread, jnp.float32) + 0 * height,
+            jnp.asarray(sc.n_steps if steps is None else steps, jnp.int32),
+        )
 
     def _observe(self, data, info):
         """(observation, measurement, goal) of `data`; the footholds of `info` join the observation
@@ -168,8 +178,9 @@ class StairClimbEnv(brax_base.Env):
         height, tread, steps = self._draw_course(k_h, k_t, k_n)
         physics = self._draw_physics(k_f, k_p)
         model = self.episode_model(physics)
-        return self.state_from(self.start_data(k_start, height, tread, steps, model), height, rng, tread, steps,
-                               physics)
+        return self.state_from(
+            self.start_data(k_start, height, tread, steps, model), height, rng, tread, steps, physics
+        )
 
     def reset_at(self, rng: jax.Array, level: jax.Array) -> brax_base.State:
         """A fresh episode at curriculum level `level` () int: its course and grip from that level's band of
@@ -177,14 +188,16 @@ class StairClimbEnv(brax_base.Env):
         courses, frictions = self.cfg.courses, self.cfg.physics.friction
         rng, k_u, k_side, k_f, k_p, k_start = jax.random.split(rng, 6)
         d = curriculum.difficulty(level, jax.random.uniform(k_u, (4,)), courses.levels)
-        height, tread, steps, friction = curriculum.course_at(d, jax.random.uniform(k_side, ()), courses.heights,
-                                                              courses.flights, courses.treads, frictions)
+        height, tread, steps, friction = curriculum.course_at(
+            d, jax.random.uniform(k_side, ()), courses.heights, courses.flights, courses.treads, frictions
+        )
         physics = self._draw_physics(k_f, k_p)
         if friction is not None:
             physics["friction"] = friction
         model = self.episode_model(physics)
-        state = self.state_from(self.start_data(k_start, height, tread, steps, model), height, rng, tread, steps,
-                                physics)
+        state = self.state_from(
+            self.start_data(k_start, height, tread, steps, model), height, rng, tread, steps, physics
+        )
         state.info["level"] = jnp.asarray(level, jnp.int32)
         state.metrics["level"] = jnp.asarray(level, jnp.float32)
         return state
@@ -207,8 +220,10 @@ class StairClimbEnv(brax_base.Env):
 
     def nominal_physics(self) -> dict:
         """{'friction', 'payload' [kg]} of the model as built: its feet's sliding friction, no payload."""
-        return {"friction": jnp.float32(self.mj_model.geom_friction[self.ids.foot_geoms[0], 0]),
-                "payload": jnp.float32(0.0)}
+        return {
+            "friction": jnp.float32(self.mj_model.geom_friction[self.ids.foot_geoms[0], 0]),
+            "payload": jnp.float32(0.0),
+        }
 
     def _draw_physics(self, k_f, k_p) -> dict:
         """{'friction', 'payload' [kg]} of one episode: drawn where `cfg.physics` has a range, else nominal."""
@@ -219,24 +234,38 @@ class StairClimbEnv(brax_base.Env):
             out["payload"] = jax.random.uniform(k_p, (), minval=ph.payload[0], maxval=ph.payload[1])
         return out
 
-    def state_from(self, data: mjx.Data, height: jax.Array, rng: jax.Array, tread=None, steps=None,
-                   physics=None) -> brax_base.State:
+    def state_from(
+        self, data: mjx.Data, height: jax.Array, rng: jax.Array, tread=None, steps=None, physics=None
+    ) -> brax_base.State:
         """The first State of an episode that starts at `data` before a flight of `steps` steps (None:
         the scene's) of `height` [m] and `tread` [m] (None: the scene's), with `physics` ({'friction',
         'payload'}; None: nominal)."""
         tread, steps = self._course(height, tread, steps)
         physics = self.nominal_physics() if physics is None else physics
-        info = {"rng": rng, "height": height, "tread": tread, "stairs": steps, "passed": jnp.array(0, jnp.int32),
-                "ep_steps": jnp.zeros((), jnp.int32), **physics}
+        info = {
+            "rng": rng,
+            "height": height,
+            "tread": tread,
+            "stairs": steps,
+            "passed": jnp.array(0, jnp.int32),
+            "ep_steps": jnp.zeros((), jnp.int32),
+            **physics,
+        }
         if self.cfg.task.footholds:  # static; without it, the state of earlier versions (checkpoints restore)
             info["footholds"] = measure(self.ids, data).feet
         obs, meas, _ = self._observe(data, info)
         info["best_x"] = meas.com[0]
         metrics = {name: jnp.zeros(()) for name in METRIC_NAMES}
-        metrics.update(height=height, tread=tread, stairs=steps.astype(jnp.float32), friction=physics["friction"],
-                       payload=physics["payload"])
-        return brax_base.State(pipeline_state=data, obs=obs, reward=jnp.zeros(()), done=jnp.zeros(()),
-                               metrics=metrics, info=info)
+        metrics.update(
+            height=height,
+            tread=tread,
+            stairs=steps.astype(jnp.float32),
+            friction=physics["friction"],
+            payload=physics["payload"],
+        )
+        return brax_base.State(
+            pipeline_state=data, obs=obs, reward=jnp.zeros(()), done=jnp.zeros(()), metrics=metrics, info=info
+        )
 
     def step(self, state: brax_base.State, action: jax.Array) -> brax_base.State:
         cfg, info = self.cfg, state.info
@@ -249,28 +278,53 @@ class StairClimbEnv(brax_base.Env):
         obs, finite = task.finite_observation(obs, data.qpos, data.qvel)
         steps = info["ep_steps"] + 1
         edges = stairs.flight_edges(info["height"], info["tread"], cfg.stairs, info["stairs"])
-        v = task.judge_step(before.com, meas.com, meas.feet, goal, res.outcome == gait.FELL, finite,
-                            info["passed"], info["best_x"], steps, edges, cfg.task)
+        v = task.judge_step(
+            before.com,
+            meas.com,
+            meas.feet,
+            goal,
+            res.outcome == gait.FELL,
+            finite,
+            info["passed"],
+            info["best_x"],
+            steps,
+            edges,
+            cfg.task,
+        )
         done = v.fell | v.success
         metrics = {f"reward/{n}": x for n, x in zip(task.StepReward._fields, v.terms)}
-        metrics.update(success=v.success.astype(jnp.float32), fell=v.fell.astype(jnp.float32),
-                       blowup=v.blowup.astype(jnp.float32), height=info["height"], tread=info["tread"],
-                       stairs=info["stairs"].astype(jnp.float32), friction=info["friction"],
-                       payload=info["payload"], com_x=v.com[0],
-                       physics_steps=res.physics_steps.astype(jnp.float32))
+        metrics.update(
+            success=v.success.astype(jnp.float32),
+            fell=v.fell.astype(jnp.float32),
+            blowup=v.blowup.astype(jnp.float32),
+            height=info["height"],
+            tread=info["tread"],
+            stairs=info["stairs"].astype(jnp.float32),
+            friction=info["friction"],
+            payload=info["payload"],
+            com_x=v.com[0],
+            physics_steps=res.physics_steps.astype(jnp.float32),
+        )
         if "level" in info:
             metrics["level"] = info["level"].astype(jnp.float32)
         info = {**info, "passed": v.passed.astype(jnp.int32), "best_x": v.best_x, "ep_steps": steps}
-        return state.replace(pipeline_state=data, obs=obs, reward=v.reward, done=done.astype(jnp.float32),
-                             metrics=metrics, info=info)
+        return state.replace(
+            pipeline_state=data, obs=obs, reward=v.reward, done=done.astype(jnp.float32), metrics=metrics, info=info
+        )
 
 
 def _quat_mul(a, b):
     """Hamilton product of (w, x, y, z) quaternions."""
     w1, x1, y1, z1 = a
     w2, x2, y2, z2 = b
-    return jnp.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                      w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+    return jnp.stack(
+        [
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ]
+    )
 
 
 class FreshAutoResetWrapper(brax_training.Wrapper):
@@ -297,8 +351,9 @@ class FreshAutoResetWrapper(brax_training.Wrapper):
         levels = self.env.unwrapped.cfg.curriculum_levels
         if levels:  # promote on a success, demote on a fall; a fresh episode at the env's new level
             redraw = jax.vmap(lambda k: jax.random.uniform(jax.random.fold_in(k, 1), ()))(keys)
-            level = curriculum.next_level(state.info["level"], state.metrics["success"] > 0,
-                                          state.metrics["fell"] > 0, redraw, levels)
+            level = curriculum.next_level(
+                state.info["level"], state.metrics["success"] > 0, state.metrics["fell"] > 0, redraw, levels
+            )
             level = jnp.where(done > 0, level, state.info["level"])
             fresh = jax.vmap(self.env.unwrapped.reset_at)(keys, level)
         else:
@@ -310,8 +365,18 @@ class FreshAutoResetWrapper(brax_training.Wrapper):
         pipeline_state = jax.tree.map(pick, fresh.pipeline_state, state.pipeline_state)
         obs = pick(fresh.obs, state.obs)
         info = dict(state.info)
-        for k in ("height", "tread", "stairs", "friction", "payload", "passed", "best_x", "ep_steps", "footholds",
-                  "level"):
+        for k in (
+            "height",
+            "tread",
+            "stairs",
+            "friction",
+            "payload",
+            "passed",
+            "best_x",
+            "ep_steps",
+            "footholds",
+            "level",
+        ):
             if k in state.info:
                 info[k] = pick(fresh.info[k], state.info[k])
         info["rng"] = pick(fresh.info["rng"], jax.vmap(lambda k: jax.random.split(k)[0])(state.info["rng"]))
@@ -322,11 +387,18 @@ class FreshAutoResetWrapper(brax_training.Wrapper):
 def _finished(state, done):
     em = state.info.get("episode_metrics", {})
     zeros = jnp.zeros_like(done)
-    return {"done": done, "success": state.metrics["success"] * done, "fell": state.metrics["fell"] * done,
-            "blowup": state.metrics["blowup"] * done, "return": em.get("sum_reward", zeros) * done,
-            "length": em.get("length", zeros) * done, "height": state.info["height"] * done,
-            "tread": state.info["tread"] * done, "stairs": state.info["stairs"] * done,
-            "level": state.info.get("level", jnp.zeros_like(done, jnp.int32)) * done}
+    return {
+        "done": done,
+        "success": state.metrics["success"] * done,
+        "fell": state.metrics["fell"] * done,
+        "blowup": state.metrics["blowup"] * done,
+        "return": em.get("sum_reward", zeros) * done,
+        "length": em.get("length", zeros) * done,
+        "height": state.info["height"] * done,
+        "tread": state.info["tread"] * done,
+        "stairs": state.info["stairs"] * done,
+        "level": state.info.get("level", jnp.zeros_like(done, jnp.int32)) * done,
+    }
 
 
 def wrap_for_training(env: StairClimbEnv, episode_length: int | None = None) -> brax_training.Wrapper:

@@ -60,11 +60,17 @@ class StableStepConfig:
     com_gain: float = 1.0  # trunk displacement per unit of required CoM displacement
     max_shift: float = 0.15  # [m] largest trunk shift in one step
     max_yaw_correction: float = 0.05  # [rad] heading correction towards +x per step
-    stand_height: float = K.STAND_HEIGHT  # [m] trunk height over the feet's mean height after the shift (lower: more reach on a flight)
+    stand_height: float = (
+        K.STAND_HEIGHT
+    )  # [m] trunk height over the feet's mean height after the shift (lower: more reach on a flight)
     stand_drop: float = 0.0  # trunk lowered by this share of the front feet's rise over the rear feet (`stand_z`); 0: stand_height always
-    pitch_gain: float = 0.0  # trunk pitch per unit of the feet's slope (front pair vs rear pair; `feet_pitch`); 0: level
+    pitch_gain: float = (
+        0.0  # trunk pitch per unit of the feet's slope (front pair vs rear pair; `feet_pitch`); 0: level
+    )
     max_pitch: float = 0.35  # [rad] largest trunk pitch the shift commands
-    edge_nz: float = 0.0  # touchdown contact normals with a z under this are a foot on an edge, re-placed (`replace_target`); 0: off
+    edge_nz: float = (
+        0.0  # touchdown contact normals with a z under this are a foot on an edge, re-placed (`replace_target`); 0: off
+    )
     edge_shift: float = 0.04  # [m] how far an edge re-placement moves the foot on along the swing
     edge_lift: float = 0.02  # [m] apex of an edge re-placement over the foot's touchdown point
     n_replace: int = 15  # ticks of an edge re-placement's arc (its descent then takes up to n_extend more)
@@ -130,6 +136,7 @@ class TickState(NamedTuple):
 
 # --- support polygon -----------------------------------------------------------------------------
 
+
 def pick_leg(x, leg):
     """x: (..., 4, K) per-leg rows; leg: (...) int -> (..., K) the row of leg `leg`."""
     xp = xp_of(x, leg)
@@ -155,13 +162,16 @@ def stability_margin(tri, p):
     e = b - a
     w = p[..., None, :] - a
     cross = e[..., 0] * w[..., 1] - e[..., 1] * w[..., 0]
-    orient = xp.sign((tri[..., 1, 0] - tri[..., 0, 0]) * (tri[..., 2, 1] - tri[..., 0, 1])
-                     - (tri[..., 1, 1] - tri[..., 0, 1]) * (tri[..., 2, 0] - tri[..., 0, 0]))
+    orient = xp.sign(
+        (tri[..., 1, 0] - tri[..., 0, 0]) * (tri[..., 2, 1] - tri[..., 0, 1])
+        - (tri[..., 1, 1] - tri[..., 0, 1]) * (tri[..., 2, 0] - tri[..., 0, 0])
+    )
     dist = orient[..., None] * cross / xp.maximum(xp.linalg.norm(e, axis=-1), 1e-9)
     return dist.min(axis=-1)
 
 
 # --- trajectories --------------------------------------------------------------------------------
+
 
 def smoothstep(s):
     """s: () phase -> () 3s^2 - 2s^3 on [0, 1], clipped."""
@@ -276,9 +286,13 @@ def stand_z(feet, cfg: StableStepConfig):
 # pitch stays below `fall_tilt`; a trunk under 0.20 m folds the knees near their limit, one over 0.30 m leaves a
 # leg on the lower steps of a flight no reach to spare; `stand_drop` past 0.5 takes the trunk to its floor
 # (`MIN_STAND_HEIGHT`) on a single 10 cm stair.
-GAIT_LIMITS = {"pitch_gain": (0.0, 1.0), "max_pitch": (0.0, 0.5), "stand_height": (0.20, 0.30),  # [1], [rad], [m]
-               "stand_drop": (0.0, 0.5),  # [1]
-               "edge_nz": (0.0, 1.0)}  # [1] 0: no edge re-placement
+GAIT_LIMITS = {
+    "pitch_gain": (0.0, 1.0),
+    "max_pitch": (0.0, 0.5),
+    "stand_height": (0.20, 0.30),  # [1], [rad], [m]
+    "stand_drop": (0.0, 0.5),  # [1]
+    "edge_nz": (0.0, 1.0),
+}  # [1] 0: no edge re-placement
 
 
 def check_gait(cfg: StableStepConfig, flags: bool = True) -> None:
@@ -312,8 +326,16 @@ def plan_step(meas: Measurement, leg, dx, dy, h, cfg: StableStepConfig) -> StepP
     half_yaw1 = 0.5 * (yaw0 - xp.clip(yaw0, -cfg.max_yaw_correction, cfg.max_yaw_correction))
     quat1 = trunk_quat(half_yaw1, 0.5 * feet_pitch(feet_cmd, cfg))
     swing_end = pick_leg(feet_cmd, leg) + xp.stack([dx, dy, 0.0 * dx], axis=-1)
-    return StepPlan(leg=leg, feet0=feet_cmd, trunk0=meas.trunk_pos, trunk1=trunk1, quat0=meas.trunk_quat,
-                    quat1=quat1, swing_end=swing_end, apex=h)
+    return StepPlan(
+        leg=leg,
+        feet0=feet_cmd,
+        trunk0=meas.trunk_pos,
+        trunk1=trunk1,
+        quat0=meas.trunk_quat,
+        quat1=quat1,
+        swing_end=swing_end,
+        apex=h,
+    )
 
 
 def init_tick_state(plan: StepPlan, cfg: StableStepConfig) -> TickState:
@@ -321,11 +343,19 @@ def init_tick_state(plan: StepPlan, cfg: StableStepConfig) -> TickState:
     xp = xp_of(plan.feet0)
     zero = xp.zeros_like(xp.asarray(plan.leg))
     false = zero != zero
-    return TickState(tick=zero, touched=false, touch_tick=zero + cfg.max_ticks,
-                     hold_pos=pick_leg(plan.feet0, plan.leg), fell=false,
-                     min_margin=xp.full(zero.shape, np.inf, dtype=plan.feet0.dtype), touch_force=0.0 * plan.apex,
-                     replace_tick=zero + cfg.max_ticks, replace_pos=pick_leg(plan.feet0, plan.leg),
-                     ik_clipped=zero, done=false)
+    return TickState(
+        tick=zero,
+        touched=false,
+        touch_tick=zero + cfg.max_ticks,
+        hold_pos=pick_leg(plan.feet0, plan.leg),
+        fell=false,
+        min_margin=xp.full(zero.shape, np.inf, dtype=plan.feet0.dtype),
+        touch_force=0.0 * plan.apex,
+        replace_tick=zero + cfg.max_ticks,
+        replace_pos=pick_leg(plan.feet0, plan.leg),
+        ik_clipped=zero,
+        done=false,
+    )
 
 
 def swing_target(plan: StepPlan, tick, cfg: StableStepConfig):
@@ -369,14 +399,18 @@ def tick_targets(plan: StepPlan, st: TickState, cfg: StableStepConfig):
     return q, foot, clipped.any(axis=-1)
 
 
-def tick_update(plan: StepPlan, st: TickState, meas: Measurement, foot_cmd, clipped,
-                cfg: StableStepConfig) -> TickState:
+def tick_update(
+    plan: StepPlan, st: TickState, meas: Measurement, foot_cmd, clipped, cfg: StableStepConfig
+) -> TickState:
     """Flags after the physics substeps of tick st.tick, from the new measurement."""
     xp = xp_of(plan.feet0)
     swinging = st.tick >= cfg.swing_start
     replacing = st.tick >= st.replace_tick
-    past_apex = xp.where(replacing, st.tick - st.replace_tick + 1 >= cfg.n_replace // 2,
-                         st.tick - cfg.swing_start + 1 >= cfg.n_swing // 2)
+    past_apex = xp.where(
+        replacing,
+        st.tick - st.replace_tick + 1 >= cfg.n_replace // 2,
+        st.tick - cfg.swing_start + 1 >= cfg.n_swing // 2,
+    )
     fz = pick_leg(meas.foot_fz[..., None], plan.leg)[..., 0]
     contact = swinging & past_apex & (~st.touched) & (fz > cfg.force_threshold)
     nz = pick_leg(meas.foot_nz[..., None], plan.leg)[..., 0]
@@ -391,20 +425,26 @@ def tick_update(plan: StepPlan, st: TickState, meas: Measurement, foot_cmd, clip
     touch_tick = xp.where(new_touch, st.tick, st.touch_tick)
     done = fell | (touched & (st.tick >= touch_tick + cfg.n_hold)) | (st.tick + 1 >= cfg.max_ticks)
     return TickState(
-        tick=st.tick + 1, touched=touched, touch_tick=touch_tick,
-        hold_pos=xp.where(new_touch[..., None], foot_cmd, st.hold_pos), fell=fell, min_margin=min_margin,
+        tick=st.tick + 1,
+        touched=touched,
+        touch_tick=touch_tick,
+        hold_pos=xp.where(new_touch[..., None], foot_cmd, st.hold_pos),
+        fell=fell,
+        min_margin=min_margin,
         touch_force=xp.where(new_touch, fz, st.touch_force),
         replace_tick=xp.where(on_edge, st.tick + 1, st.replace_tick),
         replace_pos=xp.where(on_edge[..., None], foot_cmd, st.replace_pos),
-        ik_clipped=st.ik_clipped + xp.where(clipped, 1, 0), done=done,
+        ik_clipped=st.ik_clipped + xp.where(clipped, 1, 0),
+        done=done,
     )
 
 
 def outcome(st: TickState):
     """() outcome code of a finished step: FELL > COM_OUTSIDE > TOUCHDOWN > NO_CONTACT."""
     xp = xp_of(st.min_margin)
-    return xp.where(st.fell, FELL, xp.where(st.min_margin < 0.0, COM_OUTSIDE,
-                                            xp.where(st.touched, TOUCHDOWN, NO_CONTACT)))
+    return xp.where(
+        st.fell, FELL, xp.where(st.min_margin < 0.0, COM_OUTSIDE, xp.where(st.touched, TOUCHDOWN, NO_CONTACT))
+    )
 
 
 class StepResult(NamedTuple):
@@ -420,6 +460,11 @@ class StepResult(NamedTuple):
 
 def result_of(st: TickState, cfg: StableStepConfig) -> StepResult:
     """The StepResult of a finished step's flags."""
-    return StepResult(outcome=outcome(st), physics_steps=st.tick * cfg.substeps,
-                      stability_margin=st.min_margin, touch_force=st.touch_force, ik_clipped=st.ik_clipped,
-                      edge_replaced=st.replace_tick < cfg.max_ticks)
+    return StepResult(
+        outcome=outcome(st),
+        physics_steps=st.tick * cfg.substeps,
+        stability_margin=st.min_margin,
+        touch_force=st.touch_force,
+        ik_clipped=st.ik_clipped,
+        edge_replaced=st.replace_tick < cfg.max_ticks,
+    )

@@ -132,9 +132,7 @@ def yaw_mat(yaw):
     xp = xp_of(yaw)
     c, s = xp.cos(yaw), xp.sin(yaw)
     zero, one = xp.zeros_like(c), xp.ones_like(c)
-    return xp.stack(
-        [xp.stack([c, -s, zero]), xp.stack([s, c, zero]), xp.stack([zero, zero, one])]
-    )
+    return xp.stack([xp.stack([c, -s, zero]), xp.stack([s, c, zero]), xp.stack([zero, zero, one])])
 
 
 def body_ik(feet_world, trunk_pos, trunk_mat):

@@ -223,8 +223,9 @@ def step_reward(ref_x, com_after, goal, fell, passed_now, steps, cfg: TaskConfig
         forward = xp.where(stood_still, zero, forward)
     no_move = xp.where(stood_still, cfg.r_nm, zero)
     stair = xp.asarray(passed_now) * (cfg.r_stair / xp.maximum(steps, 1)) + zero
-    return StepReward(fall=xp.where(fell, cfg.r_fall, zero), lateral=lateral, forward=forward,
-                      no_move=no_move, stair=stair)
+    return StepReward(
+        fall=xp.where(fell, cfg.r_fall, zero), lateral=lateral, forward=forward, no_move=no_move, stair=stair
+    )
 
 
 def reached_goal(com, goal, on_top, cfg: TaskConfig):
@@ -234,7 +235,17 @@ def reached_goal(com, goal, on_top, cfg: TaskConfig):
 
 # Per-step metrics of every training env (the Brax env's `metrics`, the CPU workers' likewise).
 METRIC_NAMES = tuple(f"reward/{n}" for n in StepReward._fields) + (
-    "success", "fell", "blowup", "height", "tread", "stairs", "friction", "payload", "com_x", "physics_steps")
+    "success",
+    "fell",
+    "blowup",
+    "height",
+    "tread",
+    "stairs",
+    "friction",
+    "payload",
+    "com_x",
+    "physics_steps",
+)
 
 
 class Verdict(NamedTuple):
@@ -255,8 +266,9 @@ def progress_reference(com_before, best_x, cfg: TaskConfig):
     return best_x if cfg.progress_from == "best" else com_before[..., 0]
 
 
-def judge_step(com_before, com_after, feet, goal, step_fell, finite, passed_before, best_x, steps,
-               edges, cfg: TaskConfig) -> Verdict:
+def judge_step(
+    com_before, com_after, feet, goal, step_fell, finite, passed_before, best_x, steps, edges, cfg: TaskConfig
+) -> Verdict:
     """Rewards and termination of one macro-step. com_before/after (..., 3), feet (..., 4, 3), goal
     (..., 3) [m]; step_fell (...): the stable step's outcome was FELL; finite (...): the new state is all
     finite; passed_before (...) int: `Verdict.passed` of the step before (0 at an episode's start);
@@ -281,8 +293,16 @@ def judge_step(com_before, com_after, feet, goal, step_fell, finite, passed_befo
     terms = step_reward(progress_reference(com_before, best_x, cfg), com, goal, fell, passed_now, steps, cfg)
     success = xp.logical_and(reached_goal(com, goal, on_top, cfg), xp.logical_not(fell))
     reward = xp.where(blowup, cfg.r_fall, terms.total())
-    return Verdict(terms=terms, reward=reward, com=com, fell=fell, blowup=blowup, success=success,
-                   passed=xp.maximum(passed_before, count), best_x=xp.maximum(best_x, com[..., 0]))
+    return Verdict(
+        terms=terms,
+        reward=reward,
+        com=com,
+        fell=fell,
+        blowup=blowup,
+        success=success,
+        passed=xp.maximum(passed_before, count),
+        best_x=xp.maximum(best_x, com[..., 0]),
+    )
 
 
 def step_to_action(leg, dx, dy, h, cfg: gait.StableStepConfig):
@@ -292,5 +312,11 @@ def step_to_action(leg, dx, dy, h, cfg: gait.StableStepConfig):
     def unscale(v, rng):
         return 2.0 * (v - rng[0]) / (rng[1] - rng[0]) - 1.0
 
-    return xp.stack([xp.asarray((leg + 0.5) / 2.0 - 1.0, dtype=xp.asarray(dx).dtype), unscale(dx, cfg.dx_range),
-                     unscale(dy, cfg.dy_range), unscale(h, cfg.h_range)])
+    return xp.stack(
+        [
+            xp.asarray((leg + 0.5) / 2.0 - 1.0, dtype=xp.asarray(dx).dtype),
+            unscale(dx, cfg.dx_range),
+            unscale(dy, cfg.dy_range),
+            unscale(h, cfg.h_range),
+        ]
+    )

@@ -20,8 +20,9 @@ import numpy as np  # noqa: E402
 from models import stairs  # noqa: E402
 
 
-def render_still(m: mujoco.MjModel, d: mujoco.MjData, camera: str = "side", width: int = 960,
-                 height: int = 540) -> np.ndarray:
+def render_still(
+    m: mujoco.MjModel, d: mujoco.MjData, camera: str = "side", width: int = 960, height: int = 540
+) -> np.ndarray:
     """One RGB frame (height, width, 3) uint8 of `d` from the named camera."""
     with mujoco.Renderer(m, height=height, width=width) as renderer:
         renderer.update_scene(d, camera=camera)

@@ -70,8 +70,10 @@ class StairsConfig:
         if not MIN_TREAD <= self.tread <= MAX_TREAD:
             raise ValueError(f"tread must be in [{MIN_TREAD}, {MAX_TREAD}] m, got {self.tread}")
         if not 0.35 <= self.target_past <= 2 * BOX_HALF_LENGTH - 0.5:
-            raise ValueError(f"target_past must leave room for the robot on the top platform: in [0.35, "
-                             f"{2 * BOX_HALF_LENGTH - 0.5}] m, got {self.target_past}")
+            raise ValueError(
+                f"target_past must leave room for the robot on the top platform: in [0.35, "
+                f"{2 * BOX_HALF_LENGTH - 0.5}] m, got {self.target_past}"
+            )
 
 
 def course_steps(cfg: StairsConfig, steps=None):
@@ -106,8 +108,11 @@ def flight_edges(height, tread, cfg: StairsConfig, steps=None) -> FlightEdges:
     """height, tread (...) [m], steps (...) or None (the scene's n_steps) -> the flight's `FlightEdges`."""
     xp = xp_of(height, tread)
     i = xp.arange(cfg.n_steps)
-    return FlightEdges(riser_x=risers_x(tread, cfg, steps), top_z=(i + 1) * xp.asarray(height)[..., None],
-                       used=i < xp.asarray(course_steps(cfg, steps))[..., None])
+    return FlightEdges(
+        riser_x=risers_x(tread, cfg, steps),
+        top_z=(i + 1) * xp.asarray(height)[..., None],
+        used=i < xp.asarray(course_steps(cfg, steps))[..., None],
+    )
 
 
 def stair_mocap_pos(height, tread, cfg: StairsConfig, steps=None):
@@ -153,7 +158,9 @@ class Courses:
     focus_heights: tuple[float, float] | None = None  # None: `heights`
     focus_flights: tuple[int, int] | None = None  # None: `flights`
     focus_treads: tuple[float, float] | None = None  # None: `treads`
-    levels: int = 0  # levels of the adaptive curriculum (`jaxstep.curriculum`); 0: every course drawn from the full ranges
+    levels: int = (
+        0  # levels of the adaptive curriculum (`jaxstep.curriculum`); 0: every course drawn from the full ranges
+    )
 
     @property
     def focus(self) -> tuple[tuple[float, float], tuple[float, float], tuple[int, int]]:
@@ -167,20 +174,26 @@ class Courses:
         if not 0.0 <= self.focus_share <= 1.0:
             raise ValueError(f"need 0 <= focus share <= 1, got {self.focus_share}")
         if self.levels < 0 or (self.levels and self.focus_share):
-            raise ValueError(f"curriculum levels must be >= 0 and go without a focus share, got {self.levels} levels "
-                             f"and focus share {self.focus_share}")
-        if self.focus_share > 0 and not (lo <= f_lo <= f_hi <= hi and t_lo <= ft_lo <= ft_hi <= t_hi
-                                         and n_lo <= fn_lo <= fn_hi <= n_hi):
-            raise ValueError(f"the focus courses (heights [{f_lo}, {f_hi}] m, treads [{ft_lo}, {ft_hi}] m, steps "
-                             f"[{fn_lo}, {fn_hi}]) must lie within the courses (heights [{lo}, {hi}] m, treads "
-                             f"[{t_lo}, {t_hi}] m, steps [{n_lo}, {n_hi}])")
+            raise ValueError(
+                f"curriculum levels must be >= 0 and go without a focus share, got {self.levels} levels "
+                f"and focus share {self.focus_share}"
+            )
+        if self.focus_share > 0 and not (
+            lo <= f_lo <= f_hi <= hi and t_lo <= ft_lo <= ft_hi <= t_hi and n_lo <= fn_lo <= fn_hi <= n_hi
+        ):
+            raise ValueError(
+                f"the focus courses (heights [{f_lo}, {f_hi}] m, treads [{ft_lo}, {ft_hi}] m, steps "
+                f"[{fn_lo}, {fn_hi}]) must lie within the courses (heights [{lo}, {hi}] m, treads "
+                f"[{t_lo}, {t_hi}] m, steps [{n_lo}, {n_hi}])"
+            )
         if not 0.0 <= lo <= hi <= layout.max_height:
             raise ValueError(f"need 0 <= height_min <= height_max <= {layout.max_height} m, got [{lo}, {hi}]")
         if not MIN_TREAD <= t_lo <= t_hi <= MAX_TREAD:
             raise ValueError(f"need {MIN_TREAD} <= tread_min <= tread_max <= {MAX_TREAD} m, got [{t_lo}, {t_hi}]")
         if not 1 <= n_lo <= n_hi <= layout.n_steps:
-            raise ValueError(f"need 1 <= steps_min <= steps_max <= {layout.n_steps} (the scene's stair boxes), "
-                             f"got [{n_lo}, {n_hi}]")
+            raise ValueError(
+                f"need 1 <= steps_min <= steps_max <= {layout.n_steps} (the scene's stair boxes), got [{n_lo}, {n_hi}]"
+            )
 
     def farthest_target_x(self, layout: StairsConfig) -> float:
         """[m] x of the goal of the longest course (most steps at the longest tread)."""
@@ -199,8 +212,11 @@ class Courses:
         """(height [m], tread [m], steps) of one episode, drawn from `rng` (NumPy; the MJX env draws its own)."""
         focus = self.focus_share > 0 and rng.uniform() < self.focus_share  # no draw without a focus: same stream
         heights, treads, flights = self.focus if focus else (self.heights, self.treads, self.flights)
-        return (float(rng.uniform(*heights)), float(rng.uniform(*treads)),
-                int(rng.integers(flights[0], flights[1] + 1)))
+        return (
+            float(rng.uniform(*heights)),
+            float(rng.uniform(*treads)),
+            int(rng.integers(flights[0], flights[1] + 1)),
+        )
 
 
 def build_spec(cfg: StairsConfig = StairsConfig()) -> mujoco.MjSpec:
@@ -208,32 +224,61 @@ def build_spec(cfg: StairsConfig = StairsConfig()) -> mujoco.MjSpec:
     spec = mujoco.MjSpec.from_file(str(ROBOT_XML))
     spec.modelname = f"stairs_{cfg.n_steps}"
     spec.add_texture(
-        name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
-        rgb1=[0.82, 0.84, 0.86], rgb2=[0.70, 0.72, 0.75], width=512, height=512,
+        name="grid",
+        type=mujoco.mjtTexture.mjTEXTURE_2D,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+        rgb1=[0.82, 0.84, 0.86],
+        rgb2=[0.70, 0.72, 0.75],
+        width=512,
+        height=512,
     )
     spec.add_material(name="grid", textures=["", "grid"], texrepeat=[8, 8], reflectance=0.0)
     spec.add_texture(
-        name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
-        rgb1=[0.55, 0.7, 0.9], rgb2=[0.95, 0.97, 1.0], width=256, height=256,
+        name="sky",
+        type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        rgb1=[0.55, 0.7, 0.9],
+        rgb2=[0.95, 0.97, 1.0],
+        width=256,
+        height=256,
     )
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 720
     spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
     spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
     world = spec.worldbody
-    world.add_light(name="sun", pos=[0.5, -1.0, 3.0], dir=[0, 0.3, -1], diffuse=[0.8, 0.8, 0.8],
-                    castshadow=True)
-    world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], material="grid",
-                   contype=1, conaffinity=0, condim=3)
+    world.add_light(name="sun", pos=[0.5, -1.0, 3.0], dir=[0, 0.3, -1], diffuse=[0.8, 0.8, 0.8], castshadow=True)
+    world.add_geom(
+        name="floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[0, 0, 0.05],
+        material="grid",
+        contype=1,
+        conaffinity=0,
+        condim=3,
+    )
     for i in range(cfg.n_steps):
         body = world.add_body(name=f"stair_{i}", mocap=True)
         shade = 0.45 + 0.08 * (i % 2)
-        body.add_geom(name=f"stair_{i}", type=mujoco.mjtGeom.mjGEOM_BOX,
-                      size=[BOX_HALF_LENGTH, BOX_HALF_WIDTH, BOX_HALF_HEIGHT],
-                      rgba=[shade, shade + 0.05, shade + 0.12, 1], contype=1, conaffinity=0, condim=3)
+        body.add_geom(
+            name=f"stair_{i}",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[BOX_HALF_LENGTH, BOX_HALF_WIDTH, BOX_HALF_HEIGHT],
+            rgba=[shade, shade + 0.05, shade + 0.12, 1],
+            contype=1,
+            conaffinity=0,
+            condim=3,
+        )
     target = world.add_body(name="target", mocap=True)
-    target.add_geom(name="target", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.06, 0.002, 0],
-                    rgba=[0.9, 0.15, 0.15, 1], contype=0, conaffinity=0, group=2)
+    target.add_geom(
+        name="target",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[0.06, 0.002, 0],
+        rgba=[0.9, 0.15, 0.15, 1],
+        contype=0,
+        conaffinity=0,
+        group=2,
+    )
     world.add_camera(name="side", pos=[0.55, -1.7, 0.55], xyaxes=[1, 0, 0, 0, 0.3, 0.95])
     return spec
 
@@ -306,7 +351,10 @@ class Physics:
     payload: tuple[float, float] | None = None
 
     def __post_init__(self):
-        for name, rng, (a, b) in (("friction", self.friction, FRICTION_LIMITS), ("payload", self.payload, PAYLOAD_LIMITS)):
+        for name, rng, (a, b) in (
+            ("friction", self.friction, FRICTION_LIMITS),
+            ("payload", self.payload, PAYLOAD_LIMITS),
+        ):
             if rng is not None and not a <= rng[0] <= rng[1] <= b:
                 raise ValueError(f"need {a} <= {name}_min <= {name}_max <= {b}, got {list(rng)}")
 
@@ -330,8 +378,11 @@ def physics_fields(geom_friction, body_mass, body_subtreemass, ids: SceneIds, fr
     hit[geoms] = True
     slide = xp.where(xp.asarray(hit), friction, geom_friction[:, 0])
     trunk = np.arange(body_mass.shape[0]) == ids.trunk_body
-    return (xp.concatenate([slide[:, None], geom_friction[:, 1:]], axis=1), body_mass + payload * xp.asarray(trunk),
-            body_subtreemass + payload * xp.asarray(ids.trunk_chain))
+    return (
+        xp.concatenate([slide[:, None], geom_friction[:, 1:]], axis=1),
+        body_mass + payload * xp.asarray(trunk),
+        body_subtreemass + payload * xp.asarray(ids.trunk_chain),
+    )
 
 
 def check_course(cfg: StairsConfig, height: float, tread: float | None = None, steps: int | None = None) -> None:
@@ -344,19 +395,34 @@ def check_course(cfg: StairsConfig, height: float, tread: float | None = None, s
         raise ValueError(f"a flight of this scene has 1 to {cfg.n_steps} steps, got {steps}")
 
 
-def set_stairs(m: mujoco.MjModel, d: mujoco.MjData, height: float, cfg: StairsConfig,
-               tread: float | None = None, steps: int | None = None) -> None:
+def set_stairs(
+    m: mujoco.MjModel,
+    d: mujoco.MjData,
+    height: float,
+    cfg: StairsConfig,
+    tread: float | None = None,
+    steps: int | None = None,
+) -> None:
     """CPU MuJoCo: put the stair boxes and target of `d` at step height `height` [m], tread `tread` [m]
     and `steps` steps (None: the scene's defaults)."""
     check_course(cfg, height, tread, steps)
     ids = SceneIds.from_model(m, cfg.n_steps)
-    d.mocap_pos[ids.mocap_ids] = stair_mocap_pos(np.float64(height),
-                                                 np.float64(cfg.tread if tread is None else tread), cfg,
-                                                 None if steps is None else np.int64(steps))
+    d.mocap_pos[ids.mocap_ids] = stair_mocap_pos(
+        np.float64(height),
+        np.float64(cfg.tread if tread is None else tread),
+        cfg,
+        None if steps is None else np.int64(steps),
+    )
 
 
-def reset_standing(m: mujoco.MjModel, d: mujoco.MjData, height: float, cfg: StairsConfig,
-                   tread: float | None = None, steps: int | None = None) -> None:
+def reset_standing(
+    m: mujoco.MjModel,
+    d: mujoco.MjData,
+    height: float,
+    cfg: StairsConfig,
+    tread: float | None = None,
+    steps: int | None = None,
+) -> None:
     """CPU MuJoCo: the standing keyframe at x = 0 in front of the stairs (`set_stairs`)."""
     mujoco.mj_resetDataKeyframe(m, d, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "stand"))
     set_stairs(m, d, height, cfg, tread, steps)

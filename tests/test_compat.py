@@ -39,4 +39,5 @@ def test_the_warp_notice_of_an_mjx_import_is_off_stdout_and_other_output_stays()
     assert res.returncode == 0, res.stderr
     assert res.stdout == "after\n" and "warp" not in res.stderr
     assert compat.drop_lines("Failed to import warp: x\nkept\nFailed to import mujoco_warp: y\nalso kept") == (
-        "kept\nalso kept")
+        "kept\nalso kept"
+    )

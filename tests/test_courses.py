@@ -46,8 +46,17 @@ def test_treads_and_flights_differ_across_envs_and_episodes_and_stay_out_of_the_
     assert set(flights.tolist()) == {1, 2, 3, 4}
     # The same start before two different courses: only the goal (where the target is) tells them apart.
     env = StairClimbEnv(FLIGHTS)
-    start = jax.jit(lambda t, n: env.state_from(env.start_data_at(jnp.zeros(2), jnp.zeros(()), jnp.float32(0.1), t, n),
-                                                jnp.float32(0.1), jax.random.PRNGKey(0), t, n).obs)
+    start = jax.jit(
+        lambda t, n: (
+            env.state_from(
+                env.start_data_at(jnp.zeros(2), jnp.zeros(()), jnp.float32(0.1), t, n),
+                jnp.float32(0.1),
+                jax.random.PRNGKey(0),
+                t,
+                n,
+            ).obs
+        )
+    )
     a, b = np.asarray(start(jnp.float32(0.22), jnp.int32(1))), np.asarray(start(jnp.float32(0.40), jnp.int32(4)))
     rest = np.ones(task.OBS_SIZE, bool)
     rest[GOAL] = False
@@ -86,8 +95,9 @@ def test_the_edge_aware_crawl_told_each_episodes_course_steps_as_one_told_that_l
         course = (np.full(60, tread), np.full(60, steps))
         alone = baseline.EdgeAwareCrawl(stairs_cfg=stairs.StairsConfig(n_steps=steps, tread=tread))
         np.testing.assert_allclose(crawl.foot_step(foot_x, course), alone.foot_step(foot_x), atol=1e-12)
-        np.testing.assert_allclose(crawl.foot_step(jnp.asarray(foot_x), tuple(map(jnp.asarray, course))),
-                                   alone.foot_step(foot_x), atol=1e-6)
+        np.testing.assert_allclose(
+            crawl.foot_step(jnp.asarray(foot_x), tuple(map(jnp.asarray, course))), alone.foot_step(foot_x), atol=1e-6
+        )
     mixed = (np.where(foot_x > 1.0, 0.25, 0.35), np.where(foot_x > 1.0, 3, 2))  # per env, not one layout
     dx, _ = crawl.foot_step(foot_x, mixed)
     assert not np.allclose(dx, crawl.foot_step(foot_x, (np.full(60, 0.35), np.full(60, 2)))[0])
@@ -107,9 +117,30 @@ class CourseEcho:
 def test_demonstrations_on_drawn_flights_are_told_each_episodes_course(backend):
     from train import config, loop, sac
 
-    cfg = config.parse_args(["--preset", "base", "--backend", backend, "--num-envs", "6", "--workers", "2", "--flight-min", "1",
-                             "--flight-max", "4", "--tread-min", "0.22", "--tread-max", "0.4", "--hidden", "8",
-                             "--layers", "1"])
+    cfg = config.parse_args(
+        [
+            "--preset",
+            "base",
+            "--backend",
+            backend,
+            "--num-envs",
+            "6",
+            "--workers",
+            "2",
+            "--flight-min",
+            "1",
+            "--flight-max",
+            "4",
+            "--tread-min",
+            "0.22",
+            "--tread-max",
+            "0.4",
+            "--hidden",
+            "8",
+            "--layers",
+            "1",
+        ]
+    )
     parts = loop.build(cfg, with_env=backend == "mjx")
     if backend == "mjx":
         rs = loop.init_state(parts, seed=0)
@@ -145,8 +176,9 @@ def test_a_focus_share_draws_more_courses_from_its_corner_in_the_twin_and_mjx():
     0.5 + 0.5 x 0.3 x 0.3 x 0.5 = 52.25 % of the courses (4.5 % without a focus), on the twin's NumPy
     draw and the MJX env's alike; no focus share leaves the twin's random stream as it was."""
     base = dict(heights=(0.05, 0.15), treads=(0.25, 0.35), flights=(1, 4))
-    focus = stairs.Courses(**base, focus_share=0.5, focus_heights=(0.12, 0.15), focus_treads=(0.32, 0.35),
-                           focus_flights=(3, 4))
+    focus = stairs.Courses(
+        **base, focus_share=0.5, focus_heights=(0.12, 0.15), focus_treads=(0.32, 0.35), focus_flights=(3, 4)
+    )
     rng = np.random.default_rng(1)
     draws = np.array([focus.draw(rng) for _ in range(2000)])
     assert abs(_in_corner(draws[:, 0], draws[:, 2], draws[:, 1]).mean() - 0.5225) < 0.04
@@ -155,8 +187,11 @@ def test_a_focus_share_draws_more_courses_from_its_corner_in_the_twin_and_mjx():
     plain, rng, ref = stairs.Courses(**base), np.random.default_rng(3), np.random.default_rng(3)
     assert plain.draw(rng) == (ref.uniform(0.05, 0.15), ref.uniform(0.25, 0.35), ref.integers(1, 5))
 
-    env = StairClimbEnv(dataclasses.replace(FLIGHTS, focus_share=0.5, focus_height=(0.12, 0.15),
-                                            focus_tread=(0.32, 0.35), focus_steps=(3, 4)))
+    env = StairClimbEnv(
+        dataclasses.replace(
+            FLIGHTS, focus_share=0.5, focus_height=(0.12, 0.15), focus_tread=(0.32, 0.35), focus_steps=(3, 4)
+        )
+    )
     keys = jax.random.split(jax.random.PRNGKey(0), 3 * 1024).reshape(3, 1024, -1)
     h, t, n = jax.jit(jax.vmap(env._draw_course))(*keys)
     assert abs(_in_corner(h, n, t).mean() - 0.5225) < 0.05 and float(h.min()) < 0.07 and float(t.min()) < 0.27
@@ -174,37 +209,67 @@ def test_focus_flags_reach_the_training_courses():
     assert loop.env_config(TrainConfig(flight_max=4)).courses.focus_share == 0.0
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--focus-share", "1.5"], "focus-share"),
-    (["--flight-max", "4", "--focus-share", "0.3", "--focus-flight-max", "5"], "focus-flight"),
-    (["--flight-max", "4", "--focus-share", "0.3", "--focus-height-min", "0.02"], "focus-height"),
-    (["--flight-max", "4", "--tread-min", "0.25", "--focus-share", "0.3", "--focus-tread-min", "0.33",
-      "--focus-tread-max", "0.32"],
-     "focus-tread"),
-    (["--flight-max", "4", "--focus-share", "0.3", "--focus-tread-min", "0.32"], "focus-tread"),
-    (["--flight-min", "0"], "flight-min"),
-    (["--flight-min", "3", "--flight-max", "2"], "flight-min"),
-    (["--flight-max", "11"], "flight-max"),
-    (["--tread-min", "0.1"], "tread-min"),
-    (["--tread-min", "0.35", "--tread-max", "0.3"], "tread-min"),
-    (["--tread-max", "nan"], "tread-max"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--focus-share", "1.5"], "focus-share"),
+        (["--flight-max", "4", "--focus-share", "0.3", "--focus-flight-max", "5"], "focus-flight"),
+        (["--flight-max", "4", "--focus-share", "0.3", "--focus-height-min", "0.02"], "focus-height"),
+        (
+            [
+                "--flight-max",
+                "4",
+                "--tread-min",
+                "0.25",
+                "--focus-share",
+                "0.3",
+                "--focus-tread-min",
+                "0.33",
+                "--focus-tread-max",
+                "0.32",
+            ],
+            "focus-tread",
+        ),
+        (["--flight-max", "4", "--focus-share", "0.3", "--focus-tread-min", "0.32"], "focus-tread"),
+        (["--flight-min", "0"], "flight-min"),
+        (["--flight-min", "3", "--flight-max", "2"], "flight-min"),
+        (["--flight-max", "11"], "flight-max"),
+        (["--tread-min", "0.1"], "tread-min"),
+        (["--tread-min", "0.35", "--tread-max", "0.3"], "tread-min"),
+        (["--tread-max", "nan"], "tread-max"),
+    ],
+)
 def test_bad_course_ranges_exit_2_with_one_line(args, words, tmp_path, capsys):
     expect_one_line_exit_2(["--preset", "base", *args, "--out", str(tmp_path / "run")], words, capsys)
 
 
-@pytest.mark.parametrize("tool, args", [
-    ("eval.run", ["--stairs", "11"]), ("eval.run", ["--tread", "0.1"]),
-    ("eval.sweep", ["--stairs", "1,0"]), ("eval.sweep", ["--stairs", "two"]),
-    ("eval.run", ["--friction", "0"]), ("eval.run", ["--payload", "11"]), ("eval.sweep", ["--frictions", "0.5,4"]),
-    ("eval.sweep", ["--frictions", "slippery"]), ("eval.sweep", ["--stairs", "1,2", "--frictions", "0.5,1"]),
-    ("eval.run", ["--pitch-gain", "2"]), ("eval.sweep", ["--max-pitch", "-0.1"]),
-    ("eval.run", ["--policy", "sac", "--pitch-gain", "0.5"]), ("eval.table4", ["--stand-height", "0.1"]),
-    ("eval.run", ["--policy", "sac", "--stand-height", "0.25"]),  # a policy file runs on the gait it records
-])
+@pytest.mark.parametrize(
+    "tool, args",
+    [
+        ("eval.run", ["--stairs", "11"]),
+        ("eval.run", ["--tread", "0.1"]),
+        ("eval.sweep", ["--stairs", "1,0"]),
+        ("eval.sweep", ["--stairs", "two"]),
+        ("eval.run", ["--friction", "0"]),
+        ("eval.run", ["--payload", "11"]),
+        ("eval.sweep", ["--frictions", "0.5,4"]),
+        ("eval.sweep", ["--frictions", "slippery"]),
+        ("eval.sweep", ["--stairs", "1,2", "--frictions", "0.5,1"]),
+        ("eval.run", ["--pitch-gain", "2"]),
+        ("eval.sweep", ["--max-pitch", "-0.1"]),
+        ("eval.run", ["--policy", "sac", "--pitch-gain", "0.5"]),
+        ("eval.table4", ["--stand-height", "0.1"]),
+        ("eval.run", ["--policy", "sac", "--stand-height", "0.25"]),  # a policy file runs on the gait it records
+    ],
+)
 def test_eval_tools_refuse_bad_flights_physics_and_gaits_with_one_line(tool, args):
-    res = subprocess.run([sys.executable, "-m", tool, "--policy", "baseline", *args], cwd=ROOT,
-                         capture_output=True, text=True, timeout=120)
+    res = subprocess.run(
+        [sys.executable, "-m", tool, "--policy", "baseline", *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
 
 
@@ -252,8 +317,20 @@ def test_a_lower_trunk_climbs_the_tall_flight_the_nominal_one_falls_from():
 
 
 def test_the_sweep_draws_a_heat_map_over_height_and_flight_length(tmp_path):
-    rows = run_sweep_cli(tmp_path, "--compare", "", "--heights", "0.06,0.12", "--stairs", "1,2", "--episodes", "1",
-                         "--workers", "2", timeout=600)
+    rows = run_sweep_cli(
+        tmp_path,
+        "--compare",
+        "",
+        "--heights",
+        "0.06,0.12",
+        "--stairs",
+        "1,2",
+        "--episodes",
+        "1",
+        "--workers",
+        "2",
+        timeout=600,
+    )
     assert [tuple(r[1:3]) for r in rows] == [("0.06", "1"), ("0.12", "1"), ("0.06", "2"), ("0.12", "2")]
 
 
@@ -284,14 +361,21 @@ def test_friction_and_payload_differ_across_envs_and_episodes_and_only_the_com_s
     assert float(m.geom_friction[ids.foot_geoms[0], 0]) == pytest.approx(0.5)
     assert float(m.geom_friction[ids.floor_geom, 0]) == pytest.approx(0.5)
     assert float(m.body_mass[ids.trunk_body]) == pytest.approx(env.mj_model.body_mass[ids.trunk_body] + 3.0)
-    start = jax.jit(lambda phys: env.state_from(env.start_data_at(jnp.zeros(2), jnp.zeros(()), jnp.float32(0.1),
-                                                                  model=env.episode_model(phys)),
-                                                jnp.float32(0.1), jax.random.PRNGKey(0), physics=phys).obs)
+    start = jax.jit(
+        lambda phys: (
+            env.state_from(
+                env.start_data_at(jnp.zeros(2), jnp.zeros(()), jnp.float32(0.1), model=env.episode_model(phys)),
+                jnp.float32(0.1),
+                jax.random.PRNGKey(0),
+                physics=phys,
+            ).obs
+        )
+    )
     a = np.asarray(start(env.nominal_physics()))
     b = np.asarray(start({"friction": jnp.float32(0.5), "payload": jnp.float32(0.0)}))
     c = np.asarray(start(ph))
     forces, com = task.obs_slice("foot_forces"), task.obs_slice("com")
-    np.testing.assert_allclose(a[:forces.start], b[:forces.start], atol=1e-6)  # positions: the same
+    np.testing.assert_allclose(a[: forces.start], b[: forces.start], atol=1e-6)  # positions: the same
     np.testing.assert_allclose(a[forces], b[forces], atol=0.01)  # measured forces: what friction moves, a little
     rest = np.ones(task.OBS_SIZE, bool)
     rest[com] = False
@@ -305,8 +389,12 @@ def test_cpu_twin_physics_matches_mjx_for_a_heavy_slippery_episode():
     layout = stairs.StairsConfig()
     env = StairClimbEnv(EnvConfig(physics=PHYSICS))
     ph = {"friction": jnp.float32(0.5), "payload": jnp.float32(4.0)}
-    s = env.state_from(env.start_data_at(jnp.zeros(2), jnp.zeros(()), jnp.float32(0.1), model=env.episode_model(ph)),
-                       jnp.float32(0.1), jax.random.PRNGKey(0), physics=ph)
+    s = env.state_from(
+        env.start_data_at(jnp.zeros(2), jnp.zeros(()), jnp.float32(0.1), model=env.episode_model(ph)),
+        jnp.float32(0.1),
+        jax.random.PRNGKey(0),
+        physics=ph,
+    )
     action = jnp.array([0.3, 0.2, 0.0, 0.1])
     out = jax.jit(env.step)(s, action)
     tasks = episode.CpuTasks(episode.Scene(layout), episode.EpisodeConfig(stairs=layout), 2)
@@ -316,17 +404,21 @@ def test_cpu_twin_physics_matches_mjx_for_a_heavy_slippery_episode():
     res = tasks.step(np.stack([np.asarray(action)] * 2))
     np.testing.assert_allclose(res.obs[0], np.asarray(out.obs), atol=0.01)
     assert tasks.models[1] is tasks.scene.model and tasks.models[0] is not tasks.scene.model
-    assert tasks.models[0].body_mass[tasks.scene.ids.trunk_body] == pytest.approx(tasks.scene.model.body_mass[
-        tasks.scene.ids.trunk_body] + 4.0)
+    assert tasks.models[0].body_mass[tasks.scene.ids.trunk_body] == pytest.approx(
+        tasks.scene.model.body_mass[tasks.scene.ids.trunk_body] + 4.0
+    )
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--friction-min", "0.01"], "friction-min"),
-    (["--friction-min", "1.2", "--friction-max", "0.8"], "friction-min"),
-    (["--payload-max", "20"], "payload-max"),
-    (["--payload-min", "-1"], "payload-min"),
-    (["--start-xy-noise", "1"], "start-xy-noise"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--friction-min", "0.01"], "friction-min"),
+        (["--friction-min", "1.2", "--friction-max", "0.8"], "friction-min"),
+        (["--payload-max", "20"], "payload-max"),
+        (["--payload-min", "-1"], "payload-min"),
+        (["--start-xy-noise", "1"], "start-xy-noise"),
+    ],
+)
 def test_bad_physics_ranges_exit_2_with_one_line(args, words, tmp_path, capsys):
     expect_one_line_exit_2([*args, "--out", str(tmp_path / "run")], words, capsys)
 
@@ -445,10 +537,10 @@ def test_the_footholds_remember_where_each_swung_foot_stood_and_start_afresh_in_
     again = tasks.reset(0, 0.1)
     np.testing.assert_allclose(_holds(again), _feet(again))
     plain = episode.CpuTasks(episode.Scene(stairs.StairsConfig()), episode.EpisodeConfig(), 1).reset(0, 0.1)
-    np.testing.assert_allclose(plain, again[:task.OBS_SIZE])
+    np.testing.assert_allclose(plain, again[: task.OBS_SIZE])
     body = task.policy_input(obs, "body", 0.5)
     np.testing.assert_allclose(body[HOLDS], (_holds(obs) - obs[task.obs_slice("com")]).ravel())
-    np.testing.assert_allclose(body[:task.OBS_SIZE], task.policy_input(obs[:task.OBS_SIZE], "body", 0.5))
+    np.testing.assert_allclose(body[: task.OBS_SIZE], task.policy_input(obs[: task.OBS_SIZE], "body", 0.5))
 
     env = StairClimbEnv(EnvConfig(task=on))
     assert env.observation_size == task.OBS_SIZE_FOOTHOLDS

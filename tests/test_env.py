@@ -28,8 +28,16 @@ def test_action_mapping_at_the_bin_edges():
     def leg(a0):
         return int(task.action_to_step(np.array([a0, 0.0, 0.0, 0.0]), STEP)[0])
 
-    assert [leg(-1.0), leg(-0.5 - 1e-6), leg(-0.5), leg(-1e-6), leg(0.0), leg(0.5 - 1e-6), leg(0.5), leg(1.0)] == \
-        [0, 0, 1, 1, 2, 2, 3, 3]
+    assert [leg(-1.0), leg(-0.5 - 1e-6), leg(-0.5), leg(-1e-6), leg(0.0), leg(0.5 - 1e-6), leg(0.5), leg(1.0)] == [
+        0,
+        0,
+        1,
+        1,
+        2,
+        2,
+        3,
+        3,
+    ]
     _, dx, dy, h = task.action_to_step(np.array([0.0, -1.0, -1.0, -1.0]), STEP)
     assert (dx, dy, h) == (0.05, -0.05, 0.05)
     _, dx, dy, h = task.action_to_step(np.array([0.0, 1.0, 1.0, 1.0]), STEP)
@@ -53,7 +61,8 @@ def test_each_reward_term_on_constructed_states():
     assert r.forward == 0.0  # standing still earns no r_x
     literal = task.TaskConfig(progress_from="previous", forward_needs_progress=False)
     assert task.step_reward(0.3, still, goal, False, False, 10, literal).forward == pytest.approx(
-        10 * np.exp(5 * (0.3 / 1.5 - 1)))  # eq. 4 on every step (the literal reading)
+        10 * np.exp(5 * (0.3 / 1.5 - 1))
+    )  # eq. 4 on every step (the literal reading)
     moved = still + [0.02, 0.3, 0.0]
     r = task.step_reward(0.3, moved, goal, True, True, 40, TASK)
     assert r.forward == pytest.approx(10 * np.exp(5 * (0.32 / 1.5 - 1)))  # eq. 4
@@ -74,8 +83,19 @@ def test_progress_counts_from_the_furthest_x_so_rocking_earns_nothing():
     def run(cfg):
         best, paid = xs[0], []
         for k in range(1, len(xs)):
-            v = task.judge_step(np.array([xs[k - 1], 0, 0.27]), np.array([xs[k], 0, 0.27]), feet, goal, False, True,
-                                0, best, k, stairs.flight_edges(0.1, 0.3, stairs.StairsConfig()), cfg)
+            v = task.judge_step(
+                np.array([xs[k - 1], 0, 0.27]),
+                np.array([xs[k], 0, 0.27]),
+                feet,
+                goal,
+                False,
+                True,
+                0,
+                best,
+                k,
+                stairs.flight_edges(0.1, 0.3, stairs.StairsConfig()),
+                cfg,
+            )
             best = float(v.best_x)
             paid.append((float(v.terms.forward) > 0, float(v.terms.no_move)))
         return paid, best
@@ -134,8 +154,9 @@ def test_reset_and_step_jit_with_documented_shapes(env):
     nxt = jax.jit(env.step)(state, jnp.array([0.3, 0.0, 0.0, 0.2]))  # RL (bin 2), mid dx, h
     assert nxt.obs.shape == (22,) and nxt.reward.shape == () and nxt.done.shape == ()
     assert np.all(np.isfinite(np.asarray(nxt.obs)))
-    np.testing.assert_allclose(float(nxt.reward), sum(float(nxt.metrics[f"reward/{n}"])
-                                                      for n in task.StepReward._fields), rtol=1e-5)
+    np.testing.assert_allclose(
+        float(nxt.reward), sum(float(nxt.metrics[f"reward/{n}"]) for n in task.StepReward._fields), rtol=1e-5
+    )
     assert float(nxt.metrics["physics_steps"]) > 0
     assert EnvConfig().height_min <= float(state.info["height"]) <= EnvConfig().height_max
 

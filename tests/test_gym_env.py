@@ -38,7 +38,9 @@ def test_bad_arguments_fail_clearly():
         StairClimbGymEnv(stand_height=0.5)
     with pytest.raises(ValueError, match="stand_drop"):
         StairClimbGymEnv(stand_drop=-0.1)
-    step = StairClimbGymEnv(pitch_gain=0.7, max_pitch=0.3, stand_height=0.23, stand_drop=0.2).task.cfg.step  # the stable step it runs
+    step = StairClimbGymEnv(
+        pitch_gain=0.7, max_pitch=0.3, stand_height=0.23, stand_drop=0.2
+    ).task.cfg.step  # the stable step it runs
     assert (step.pitch_gain, step.max_pitch, step.stand_height, step.stand_drop) == (0.7, 0.3, 0.23, 0.2)
 
 
@@ -72,8 +74,9 @@ def test_same_rewards_terminations_observations_as_brax_env():
     gym_env = gymnasium.make("jaxstep/StairClimb-v0", start_xy_noise=0.0, start_yaw_noise=0.0).unwrapped
     g_obs, _ = gym_env.reset(seed=0, options={"height": HEIGHT})
     benv = StairClimbEnv(EnvConfig(height_min=HEIGHT, height_max=HEIGHT))
-    state = benv.state_from(benv.start_data_at(jnp.zeros(2), jnp.zeros(()), jnp.float32(HEIGHT)),
-                            jnp.float32(HEIGHT), jax.random.PRNGKey(0))
+    state = benv.state_from(
+        benv.start_data_at(jnp.zeros(2), jnp.zeros(()), jnp.float32(HEIGHT)), jnp.float32(HEIGHT), jax.random.PRNGKey(0)
+    )
     step = jax.jit(benv.step)
 
     def close(go, bo):

@@ -40,13 +40,15 @@ def test_ik_inverts_fk_in_jax():
 @pytest.mark.parametrize("leg", range(4))
 def test_unreachable_targets_are_clipped_and_flagged_never_nan(leg):
     hip = K.HIP_OFFSETS[leg]
-    targets = np.array([
-        hip + [0.0, 0.0, -1.0],  # too far below
-        hip + [0.6, 0.0, -0.1],  # too far ahead
-        hip + [0.0, 0.0, 0.0],  # inside the hip
-        hip + [0.0, K.SIDE[leg] * 0.5, -0.1],  # far out sideways: abduction limit
-        hip + [0.0, K.SIDE[leg] * K.ABD_OFFSET, -0.05],  # knee would have to fold past its limit
-    ])
+    targets = np.array(
+        [
+            hip + [0.0, 0.0, -1.0],  # too far below
+            hip + [0.6, 0.0, -0.1],  # too far ahead
+            hip + [0.0, 0.0, 0.0],  # inside the hip
+            hip + [0.0, K.SIDE[leg] * 0.5, -0.1],  # far out sideways: abduction limit
+            hip + [0.0, K.SIDE[leg] * K.ABD_OFFSET, -0.05],  # knee would have to fold past its limit
+        ]
+    )
     q, clipped = K.leg_ik(targets, leg=np.full(len(targets), leg))
     assert np.all(np.isfinite(q))
     assert clipped.all()

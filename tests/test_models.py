@@ -115,8 +115,15 @@ def test_a_shorter_flight_in_a_longer_scene_parks_the_spare_boxes_under_the_floo
     np.testing.assert_allclose(stairs.last_riser_x(np.array([0.25, 0.3]), cfg, np.array([2, 4])), [0.75, 1.4])
 
 
-@pytest.mark.parametrize("kw, words", [({"n_steps": 0}, "n_steps"), ({"n_steps": 11}, "n_steps"),
-                                       ({"tread": 0.1}, "tread"), ({"target_past": 0.2}, "target_past")])
+@pytest.mark.parametrize(
+    "kw, words",
+    [
+        ({"n_steps": 0}, "n_steps"),
+        ({"n_steps": 11}, "n_steps"),
+        ({"tread": 0.1}, "tread"),
+        ({"target_past": 0.2}, "target_past"),
+    ],
+)
 def test_a_flight_that_cannot_be_built_is_refused(kw, words):
     with pytest.raises(ValueError, match=words):
         stairs.StairsConfig(**kw)

@@ -38,19 +38,40 @@ def test_sb3_trains_saves_and_acts_through_eval_run(tmp_path):
 
 
 def test_report_table_has_both_sides():
-    side = {"env_steps": 10, "gradient_steps": 5, "episodes": 2, "time_to_90_s": None,
-            "eval": {f"{h:.2f}": {"success_rate": 0.5} for h in (0.07, 0.10, 0.13)}}
+    side = {
+        "env_steps": 10,
+        "gradient_steps": 5,
+        "episodes": 2,
+        "time_to_90_s": None,
+        "eval": {f"{h:.2f}": {"success_rate": 0.5} for h in (0.07, 0.10, 0.13)},
+    }
     text = format_report({"sb3": side, "jaxstep": {**side, "time_to_90_s": 12.0}})
     assert "SB3 SAC" in text and "jaxstep" in text and "12 s" in text and "not reached" in text
 
 
 def test_bad_minutes_fail_with_one_line():
-    res = subprocess.run([sys.executable, "-m", "eval.peer", "--minutes", "0"], capture_output=True, text=True, timeout=60)
+    res = subprocess.run(
+        [sys.executable, "-m", "eval.peer", "--minutes", "0"], capture_output=True, text=True, timeout=60
+    )
     assert res.returncode == 2 and res.stderr.strip().count("\n") == 0 and "--minutes" in res.stderr
 
 
 def test_a_failing_training_side_fails_with_one_line(tmp_path):
-    res = subprocess.run([sys.executable, "-m", "eval.peer", "--minutes", "0.1", "--out", str(tmp_path),
-                          "--jaxstep-args", "--num-envs 0"], capture_output=True, text=True, timeout=120)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "eval.peer",
+            "--minutes",
+            "0.1",
+            "--out",
+            str(tmp_path),
+            "--jaxstep-args",
+            "--num-envs 0",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert res.returncode == 2 and res.stderr.strip().count("\n") == 0 and "jaxstep.log" in res.stderr
     assert "--num-envs must be > 0" in (tmp_path / "jaxstep.log").read_text()

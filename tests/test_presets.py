@@ -29,6 +29,7 @@ def _in_tmp_path(tmp_path, monkeypatch):
 
 # --- presets ---------------------------------------------------------------------------------------------
 
+
 def test_the_default_preset_is_the_recipe_with_the_backends_sizes():
     cfg = parse_args(["--backend", "cpu"])
     assert cfg.preset == presets.DEFAULT == "stairs"
@@ -58,17 +59,20 @@ def test_the_paper_preset_is_the_papers_setup():
     assert cfg.curriculum_levels == 0 and cfg.pitch_gain == 0.0
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--preset", "best"], "--preset"),
-    (["--curriculum-levels", "-1"], "--curriculum-levels"),
-    (["--curriculum-levels", "5", "--focus-share", "0.3"], "--curriculum-levels"),
-    (["--eval-every", "-5"], "--eval-every"),
-    (["--eval-episodes", "0"], "--eval-episodes"),
-    (["--eval-stairs", "1,11"], "--eval-stairs"),
-    (["--eval-heights", "tall"], "--eval-heights"),
-    (["--like", "/nonexistent/policy.npz"], "policy.npz"),
-    (["--like", str(SHIPPED), "--preset", "paper"], "--like"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--preset", "best"], "--preset"),
+        (["--curriculum-levels", "-1"], "--curriculum-levels"),
+        (["--curriculum-levels", "5", "--focus-share", "0.3"], "--curriculum-levels"),
+        (["--eval-every", "-5"], "--eval-every"),
+        (["--eval-episodes", "0"], "--eval-episodes"),
+        (["--eval-stairs", "1,11"], "--eval-stairs"),
+        (["--eval-heights", "tall"], "--eval-heights"),
+        (["--like", "/nonexistent/policy.npz"], "policy.npz"),
+        (["--like", str(SHIPPED), "--preset", "paper"], "--like"),
+    ],
+)
 def test_bad_presets_curricula_and_like_files_exit_2_with_one_line(args, words, tmp_path, capsys):
     one_line_exit_2([*args, "--backend", "cpu", "--out", str(tmp_path / "run")], words, capsys)
 
@@ -88,21 +92,40 @@ def test_the_flags_come_in_groups_that_hold_every_field_once():
 
 # --- lineage ---------------------------------------------------------------------------------------------
 
+
 def tiny_policy_file(path: Path, cfg: TrainConfig, extra: dict | None = None) -> Path:
     """A policy file of `cfg` with random weights (export_policy's format), without building the networks."""
     from train.export import export_policy
 
     rng = np.random.default_rng(0)
     widths = [22] + [cfg.hidden] * cfg.layers + [8]
-    params = {"params": {f"hidden_{i}": {"kernel": rng.normal(size=(a, b)) * 0.1, "bias": np.zeros(b)}
-                         for i, (a, b) in enumerate(zip(widths[:-1], widths[1:]))}}
+    params = {
+        "params": {
+            f"hidden_{i}": {"kernel": rng.normal(size=(a, b)) * 0.1, "bias": np.zeros(b)}
+            for i, (a, b) in enumerate(zip(widths[:-1], widths[1:]))
+        }
+    }
     norm = SimpleNamespace(mean=np.zeros(22), std=np.ones(22))
     return export_policy(path, norm, params, cfg, cfg.seed, cfg.step, extra=extra)
 
 
 def test_like_retrains_with_the_files_config_field_by_field(tmp_path):
-    cfg = parse_args(["--preset", "grid", "--backend", "cpu", "--hidden", "16", "--seed", "3", "--tread-max", "0.4",
-                      "--out", str(tmp_path / "a")])
+    cfg = parse_args(
+        [
+            "--preset",
+            "grid",
+            "--backend",
+            "cpu",
+            "--hidden",
+            "16",
+            "--seed",
+            "3",
+            "--tread-max",
+            "0.4",
+            "--out",
+            str(tmp_path / "a"),
+        ]
+    )
     path = tiny_policy_file(tmp_path / "p.npz", cfg, extra={"preset": cfg.preset, "env_steps": 123})
     header = json.loads(str(np.load(path)["header"]))
     assert header["train_config"] == dataclasses.asdict(cfg) and header["preset"] == "grid"
@@ -128,6 +151,7 @@ def test_like_refuses_a_file_whose_config_has_fields_of_another_version(tmp_path
 
 # --- the curriculum --------------------------------------------------------------------------------------
 
+
 def test_the_curriculum_promotes_on_success_demotes_on_a_fall_and_redraws_at_the_top():
     level = np.array([0, 3, 3, 3, 0, 9, 9])
     success = np.array([1, 1, 0, 0, 0, 1, 0], bool)
@@ -144,19 +168,31 @@ def test_the_curriculum_runs_the_same_in_jax():
     ranges = ((0.03, 0.18), (1, 10), (0.2, 0.45), (0.5, 1.2))
     d = curriculum.difficulty(level, u, 10)
     want = curriculum.course_at(d, side, *ranges)
-    got = curriculum.course_at(curriculum.difficulty(jnp.asarray(level), jnp.asarray(u), 10), jnp.asarray(side), *ranges)
+    got = curriculum.course_at(
+        curriculum.difficulty(jnp.asarray(level), jnp.asarray(u), 10), jnp.asarray(side), *ranges
+    )
     for a, b in zip(want, got):
         np.testing.assert_allclose(np.asarray(b), a, rtol=1e-5, atol=1e-6)
-    moved = curriculum.next_level(jnp.asarray(level), jnp.array([1, 0, 1], bool), jnp.array([0, 1, 0], bool),
-                                  jnp.array([0.0, 0.0, 0.15]), 10)
+    moved = curriculum.next_level(
+        jnp.asarray(level), jnp.array([1, 0, 1], bool), jnp.array([0, 1, 0], bool), jnp.array([0.0, 0.0, 0.15]), 10
+    )
     np.testing.assert_array_equal(np.asarray(moved), [1, 4, 1])
 
 
 def test_the_curriculum_levels_cover_the_ranges_from_easy_to_hard():
     heights, flights, treads, frictions = (0.03, 0.18), (1, 10), (0.2, 0.45), (0.5, 1.2)
     rng = np.random.default_rng(0)
-    seen = {k: curriculum.course_at(curriculum.difficulty(np.full(4000, k), rng.uniform(size=(4000, 4)), 10),
-                                    rng.uniform(size=4000), heights, flights, treads, frictions) for k in range(10)}
+    seen = {
+        k: curriculum.course_at(
+            curriculum.difficulty(np.full(4000, k), rng.uniform(size=(4000, 4)), 10),
+            rng.uniform(size=4000),
+            heights,
+            flights,
+            treads,
+            frictions,
+        )
+        for k in range(10)
+    }
     h0, t0, n0, f0 = seen[0]
     assert h0.max() < 0.03 + 0.015 + 1e-9 and set(n0) == {1} and f0.min() > 1.2 - 0.07 - 1e-9
     assert np.all(np.abs(t0 - 0.3) <= 0.015 + 1e-9)
@@ -177,8 +213,16 @@ def test_a_cpu_worker_draws_each_envs_course_at_its_level():
 
     courses = stairs.Courses(heights=(0.03, 0.18), treads=(0.2, 0.45), flights=(1, 4), levels=4)
     ep = episode.EpisodeConfig(stairs=stairs.StairsConfig(n_steps=4))
-    envs = _Envs(WorkerSpec(n=2, seed=0, courses=courses, episode=ep, episode_steps=40,
-                            physics=stairs.Physics(friction=(0.5, 1.2), payload=(0.0, 3.0))))
+    envs = _Envs(
+        WorkerSpec(
+            n=2,
+            seed=0,
+            courses=courses,
+            episode=ep,
+            episode_steps=40,
+            physics=stairs.Physics(friction=(0.5, 1.2), payload=(0.0, 3.0)),
+        )
+    )
     envs.reset_all(np.array([0, 3]))
     assert envs.tasks.height[0] < 0.03 + 0.15 / 4 + 1e-9 <= envs.tasks.height[1]
     assert envs.tasks.stairs[0] == 1 and envs.tasks.stairs[1] == 4
@@ -186,6 +230,7 @@ def test_a_cpu_worker_draws_each_envs_course_at_its_level():
 
 
 # --- the in-training evaluator ---------------------------------------------------------------------------
+
 
 def test_the_evaluator_keeps_the_better_of_two_policy_files_without_blocking(tmp_path):
     from train.evaluator import GridEvaluator
@@ -217,11 +262,19 @@ def test_a_cpu_worker_moves_each_env_up_on_a_success_and_down_on_a_fall(monkeypa
     envs = _Envs(WorkerSpec(n=3, seed=0, courses=courses, episode=ep, episode_steps=40))
     envs.reset_all(np.array([1, 2, 3]))
     n = 3
-    verdict = task.Verdict(terms=task.StepReward(*[np.zeros(n)] * len(task.StepReward._fields)), reward=np.zeros(n),
-                           com=np.zeros((n, 3)), fell=np.array([False, True, False]), blowup=np.zeros(n, bool),
-                           success=np.array([True, False, False]), passed=np.zeros(n, int), best_x=np.zeros(n))
-    outcome = episode.StepOutcome(obs=envs.obs.copy(), verdict=verdict,
-                                  result=SimpleNamespace(physics_steps=np.zeros(n)))
+    verdict = task.Verdict(
+        terms=task.StepReward(*[np.zeros(n)] * len(task.StepReward._fields)),
+        reward=np.zeros(n),
+        com=np.zeros((n, 3)),
+        fell=np.array([False, True, False]),
+        blowup=np.zeros(n, bool),
+        success=np.array([True, False, False]),
+        passed=np.zeros(n, int),
+        best_x=np.zeros(n),
+    )
+    outcome = episode.StepOutcome(
+        obs=envs.obs.copy(), verdict=verdict, result=SimpleNamespace(physics_steps=np.zeros(n))
+    )
     monkeypatch.setattr(envs.tasks, "step", lambda actions: outcome)
     out = envs.step(np.zeros((n, 4)))
     np.testing.assert_array_equal(out.level, [2, 1, 3])  # up, down, a time-out would keep it: still running here
@@ -243,15 +296,29 @@ def test_the_mjx_auto_reset_moves_each_finished_env_a_level_and_draws_its_next_e
         unwrapped = property(lambda self: self)
 
         def reset_at(self, rng, level):
-            info = {"rng": rng, "level": level, "height": 0.01 * level.astype(jnp.float32), "tread": jnp.float32(0.3),
-                    "stairs": level + 1}
+            info = {
+                "rng": rng,
+                "level": level,
+                "height": 0.01 * level.astype(jnp.float32),
+                "tread": jnp.float32(0.3),
+                "stairs": level + 1,
+            }
             zero = jnp.zeros(())
-            return brax_base.State(pipeline_state=zero, obs=jnp.zeros(2), reward=zero, done=zero,
-                                   metrics={"success": zero, "fell": zero, "blowup": zero}, info=info)
+            return brax_base.State(
+                pipeline_state=zero,
+                obs=jnp.zeros(2),
+                reward=zero,
+                done=zero,
+                metrics={"success": zero, "fell": zero, "blowup": zero},
+                info=info,
+            )
 
         def step(self, state, action):
-            metrics = {"success": jnp.array([1.0, 0.0, 0.0]), "fell": jnp.array([0.0, 1.0, 0.0]),
-                       "blowup": jnp.zeros(3)}
+            metrics = {
+                "success": jnp.array([1.0, 0.0, 0.0]),
+                "fell": jnp.array([0.0, 1.0, 0.0]),
+                "blowup": jnp.zeros(3),
+            }
             return state.replace(done=jnp.array([1.0, 1.0, 0.0]), metrics=metrics)
 
     stub = Stub()

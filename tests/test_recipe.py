@@ -18,28 +18,31 @@ from train.config import TrainConfig, parse_args
 from train.curves import learning_marks
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--init-alpha", "0"], "init-alpha"),
-    (["--init-alpha", "nan"], "init-alpha"),
-    (["--demo-ratio", "1.0", "--demo-steps", "2"], "demo-ratio"),
-    (["--demo-ratio", "-0.1"], "demo-ratio"),
-    (["--demo-ratio", "0.5", "--demo-steps", "0"], "needs --demo-steps"),
-    (["--demo-ratio", "0.001", "--demo-steps", "2", "--batch-size", "8"], "leaves no demo"),
-    (["--demo-policies", "walk"], "demo-policies"),
-    (["--critic-layer-norm", "maybe"], "critic-layer-norm"),
-    (["--r-fall", "1"], "r-fall"),
-    (["--backend", "gpu"], "backend"),
-    (["--workers", "-1"], "workers"),
-    (["--workers", "9", "--num-envs", "4"], "workers"),
-    (["--checkpoint-minutes", "-1"], "checkpoint-minutes"),
-    (["--obs-frame", "robot"], "obs-frame"),
-    (["--goal-horizon", "0"], "goal-horizon"),
-    (["--goal-rise", "nan"], "goal-rise"),
-    (["--pitch-gain", "1.5"], "pitch-gain"),
-    (["--max-pitch", "nan"], "max-pitch"),
-    (["--stand-height", "0.35"], "stand-height"),
-    (["--stair-bonus", "all"], "stair-bonus"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--init-alpha", "0"], "init-alpha"),
+        (["--init-alpha", "nan"], "init-alpha"),
+        (["--demo-ratio", "1.0", "--demo-steps", "2"], "demo-ratio"),
+        (["--demo-ratio", "-0.1"], "demo-ratio"),
+        (["--demo-ratio", "0.5", "--demo-steps", "0"], "needs --demo-steps"),
+        (["--demo-ratio", "0.001", "--demo-steps", "2", "--batch-size", "8"], "leaves no demo"),
+        (["--demo-policies", "walk"], "demo-policies"),
+        (["--critic-layer-norm", "maybe"], "critic-layer-norm"),
+        (["--r-fall", "1"], "r-fall"),
+        (["--backend", "gpu"], "backend"),
+        (["--workers", "-1"], "workers"),
+        (["--workers", "9", "--num-envs", "4"], "workers"),
+        (["--checkpoint-minutes", "-1"], "checkpoint-minutes"),
+        (["--obs-frame", "robot"], "obs-frame"),
+        (["--goal-horizon", "0"], "goal-horizon"),
+        (["--goal-rise", "nan"], "goal-rise"),
+        (["--pitch-gain", "1.5"], "pitch-gain"),
+        (["--max-pitch", "nan"], "max-pitch"),
+        (["--stand-height", "0.35"], "stand-height"),
+        (["--stair-bonus", "all"], "stair-bonus"),
+    ],
+)
 def test_bad_recipe_flags_exit_2_with_one_line(args, words, tmp_path, capsys):
     expect_one_line_exit_2([*args, "--out", str(tmp_path / "run")], words, capsys)
 
@@ -48,8 +51,18 @@ def test_bad_recipe_flags_exit_2_with_one_line(args, words, tmp_path, capsys):
 def demo_parts():
     from train import loop
 
-    cfg = TrainConfig(num_envs=2, hidden=16, layers=2, batch_size=8, grad_updates_per_step=3, replay_size=32,
-                      demo_steps=5, demo_ratio=0.25, init_alpha=0.01, critic_layer_norm=True)
+    cfg = TrainConfig(
+        num_envs=2,
+        hidden=16,
+        layers=2,
+        batch_size=8,
+        grad_updates_per_step=3,
+        replay_size=32,
+        demo_steps=5,
+        demo_ratio=0.25,
+        init_alpha=0.01,
+        critic_layer_norm=True,
+    )
     return cfg, loop.build(cfg, with_env=False)
 
 
@@ -57,9 +70,14 @@ def _transitions(n, reward):
     from brax.training import types
 
     obs = jnp.full((n, 22), reward, jnp.float32)
-    return types.Transition(observation=obs, action=jnp.zeros((n, 4)), reward=jnp.full((n,), reward, jnp.float32),
-                            discount=jnp.ones((n,)), next_observation=obs,
-                            extras={"state_extras": {"truncation": jnp.zeros((n,))}, "policy_extras": {}})
+    return types.Transition(
+        observation=obs,
+        action=jnp.zeros((n, 4)),
+        reward=jnp.full((n,), reward, jnp.float32),
+        discount=jnp.ones((n,)),
+        next_observation=obs,
+        extras={"state_extras": {"truncation": jnp.zeros((n,))}, "policy_extras": {}},
+    )
 
 
 def test_initial_alpha_and_critic_layer_norm_are_in_the_first_training_state(demo_parts):
@@ -70,8 +88,9 @@ def test_initial_alpha_and_critic_layer_norm_are_in_the_first_training_state(dem
     assert float(jnp.exp(rs.training.alpha_params)) == pytest.approx(0.01, rel=1e-6)
     names = {k for layer in rs.training.q_params["params"].values() for k in layer}
     assert any("LayerNorm" in n for n in names), names
-    plain = loop.build(TrainConfig(num_envs=2, hidden=16, layers=2, init_alpha=1.0, critic_layer_norm=False),
-                       with_env=False)
+    plain = loop.build(
+        TrainConfig(num_envs=2, hidden=16, layers=2, init_alpha=1.0, critic_layer_norm=False), with_env=False
+    )
     ts = loop.init_state(plain, seed=0, env_state=jnp.zeros((2, 22))).training
     assert float(jnp.exp(ts.alpha_params)) == 1.0  # Brax's default stays reachable
     assert not any("LayerNorm" in k for layer in ts.q_params["params"].values() for k in layer)
@@ -106,8 +125,7 @@ def test_learning_marks_find_first_success_and_rolling_rates():
 
 def test_summary_has_the_learning_curve_fields_and_demos_resume(tmp_path):
     run = tmp_path / "run"
-    args = [*TINY, "--backend", "cpu", "--workers", "1", "--demo-steps", "2", "--demo-ratio", "0.25",
-            "--out", str(run)]
+    args = [*TINY, "--backend", "cpu", "--workers", "1", "--demo-steps", "2", "--demo-ratio", "0.25", "--out", str(run)]
     first = run_cli([*args, "--num-timesteps", "8"])
     assert first.returncode == 0, first.stderr[-2000:]
     summary = json.loads((run / "summary.json").read_text())
@@ -134,8 +152,14 @@ def test_sigterm_mid_run_leaves_a_checkpoint_policy_and_curves_that_resume(tmp_p
     run = tmp_path / "run"
     args = [*TINY, "--backend", "cpu", "--workers", "1", "--checkpoint-every", "100000", "--out", str(run)]
     env = {**os.environ, "JAX_PLATFORMS": "cpu"}
-    proc = subprocess.Popen([sys.executable, "-m", "train.sac", *args, "--num-timesteps", "100000"], cwd=ROOT,
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "train.sac", *args, "--num-timesteps", "100000"],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         deadline = time.time() + 300
         while not (run / "tb").exists() and time.time() < deadline and proc.poll() is None:

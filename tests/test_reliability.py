@@ -26,9 +26,13 @@ def _complete_checkpoints(run: Path) -> list[int]:
 def test_sigkill_after_a_checkpoint_loses_at_most_one_interval(tmp_path):
     run = tmp_path / "run"
     env = {**os.environ, "JAX_PLATFORMS": "cpu"}
-    proc = subprocess.Popen([sys.executable, "-m", "train.sac", *TINY, "--num-timesteps", "100000",
-                             "--out", str(run)], cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "train.sac", *TINY, "--num-timesteps", "100000", "--out", str(run)],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         deadline = time.time() + 600
         while not _complete_checkpoints(run) and time.time() < deadline and proc.poll() is None:
@@ -56,8 +60,16 @@ def test_nan_in_one_env_never_reaches_buffer_losses_or_params():
     from train import loop
     from train.config import TrainConfig
 
-    cfg = TrainConfig(num_envs=3, hidden=16, layers=2, min_replay=3, batch_size=3, grad_updates_per_step=2,
-                      steps_per_chunk=2, replay_size=64)
+    cfg = TrainConfig(
+        num_envs=3,
+        hidden=16,
+        layers=2,
+        min_replay=3,
+        batch_size=3,
+        grad_updates_per_step=2,
+        steps_per_chunk=2,
+        replay_size=64,
+    )
     parts = loop.build(cfg)
     rs = loop.init_state(parts, seed=0)
     ps = rs.env.pipeline_state
@@ -65,8 +77,13 @@ def test_nan_in_one_env_never_reaches_buffer_losses_or_params():
     rs, logs = loop.make_chunk(parts)(rs)
     assert float(np.asarray(logs["env"]["blowup"]).max()) > 0  # counted
     assert bool(np.asarray(logs["learned"]).any())
-    for name, tree in (("buffer", rs.buffer.data), ("params", rs.training.policy_params),
-                       ("critic", rs.training.q_params), ("losses", logs["sgd"]), ("obs", rs.env.obs)):
+    for name, tree in (
+        ("buffer", rs.buffer.data),
+        ("params", rs.training.policy_params),
+        ("critic", rs.training.q_params),
+        ("losses", logs["sgd"]),
+        ("obs", rs.env.obs),
+    ):
         for leaf in jax.tree.leaves(tree):
             assert np.all(np.isfinite(np.asarray(leaf))), name
 
@@ -74,31 +91,62 @@ def test_nan_in_one_env_never_reaches_buffer_losses_or_params():
 def test_eval_run_refuses_a_missing_policy_and_writes_nothing(tmp_path):
     out_json = tmp_path / "out.json"
     for policy in (str(tmp_path / "nope.npz"), str(tmp_path)):
-        res = subprocess.run([sys.executable, "-m", "eval.run", "--policy", policy, "--episodes", "1",
-                              "--json", str(out_json)], cwd=ROOT, capture_output=True, text=True)
+        res = subprocess.run(
+            [sys.executable, "-m", "eval.run", "--policy", policy, "--episodes", "1", "--json", str(out_json)],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+        )
         assert res.returncode == 2
         lines = res.stderr.strip().splitlines()
         assert len(lines) == 1 and "policy file not found" in lines[0]
         assert not out_json.exists()
     bad = tmp_path / "corrupt.npz"
     bad.write_bytes(b"not a zip file")
-    res = subprocess.run([sys.executable, "-m", "eval.run", "--policy", str(bad), "--episodes", "1"],
-                         cwd=ROOT, capture_output=True, text=True)
+    res = subprocess.run(
+        [sys.executable, "-m", "eval.run", "--policy", str(bad), "--episodes", "1"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
     assert res.returncode == 2 and "not a readable" in res.stderr and "Traceback" not in res.stderr
 
 
 def test_eval_run_writes_valid_json_for_short_episodes(tmp_path):
     out_json = tmp_path / "out.json"
-    res = subprocess.run([sys.executable, "-m", "eval.run", "--policy", "baseline", "--height", "0.07",
-                          "--episodes", "3", "--seed", "5", "--json", str(out_json)],
-                         cwd=ROOT, capture_output=True, text=True, timeout=600)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "eval.run",
+            "--policy",
+            "baseline",
+            "--height",
+            "0.07",
+            "--episodes",
+            "3",
+            "--seed",
+            "5",
+            "--json",
+            str(out_json),
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert res.returncode == 0, res.stderr
     data = json.loads(out_json.read_text())
     assert {"episodes", "success_rate", "falls", "mean_steps", "records"} <= set(data)
     assert data["episodes"] == len(data["records"]) == 3
     assert [r["seed"] for r in data["records"]] == [5, 6, 7]
-    assert data["gait"] == {"pitch_gain": 0.0, "max_pitch": 0.35, "stand_height": 0.27, "stand_drop": 0.0,
-                            "edge_nz": 0.0}  # the default stable step
+    assert data["gait"] == {
+        "pitch_gain": 0.0,
+        "max_pitch": 0.35,
+        "stand_height": 0.27,
+        "stand_drop": 0.0,
+        "edge_nz": 0.0,
+    }  # the default stable step
 
 
 def test_cpu_evaluation_is_deterministic():
@@ -118,8 +166,10 @@ def test_short_cpu_training_is_deterministic(tmp_path):
     for name in ("a", "b"):
         out = run_cli([*TINY, "--num-timesteps", "16", "--seed", "3", "--out", str(tmp_path / name)])
         assert out.returncode == 0, out.stderr[-2000:]
-        episodes = [{k: v for k, v in e.items() if k != "wall_s"}  # wall time is the one thing allowed to differ
-                    for e in json.loads((tmp_path / name / "episodes.json").read_text())]
+        episodes = [
+            {k: v for k, v in e.items() if k != "wall_s"}  # wall time is the one thing allowed to differ
+            for e in json.loads((tmp_path / name / "episodes.json").read_text())
+        ]
         with np.load(tmp_path / name / "policy.npz") as z:
             weights = [z[k] for k in sorted(z.files) if k.startswith("w")]
         results.append((episodes, weights))
@@ -129,15 +179,18 @@ def test_short_cpu_training_is_deterministic(tmp_path):
 
 
 def test_cpu_evaluation_runs_without_jax():
-    code = ("import sys; sys.modules['jax'] = None\n"
-            "from eval import run\n"
-            "sys.exit(run.main(['--policy', 'baseline', '--height', '0.07', '--episodes', '1']))")
+    code = (
+        "import sys; sys.modules['jax'] = None\n"
+        "from eval import run\n"
+        "sys.exit(run.main(['--policy', 'baseline', '--height', '0.07', '--episodes', '1']))"
+    )
     res = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert json.loads(res.stdout.strip().splitlines()[-1])["episodes"] == 1
 
 
 # --- bad policy files: one strict loader, one line naming the file and the field, exit 2 everywhere -----------
+
 
 def _policy_arrays():
     with np.load(ROOT / "models" / "sac_policy.npz") as z:
@@ -148,12 +201,14 @@ def _policy_arrays():
 def _bad_header(change):
     def make(arrays, header):
         return {**arrays, "header": np.array(json.dumps(change(header)))}
+
     return make
 
 
 def _with(**over):
     def make(arrays, header):
         return {**arrays, **{k: f(arrays[k]) for k, f in over.items()}}
+
     return make
 
 
@@ -164,10 +219,14 @@ BAD_POLICY_FILES = {  # name: (how the shipped file is changed, words the one li
     "pitch_gain": (_bad_header(lambda h: {**h, "gait": {**h["gait"], "pitch_gain": 5}}), "pitch_gain"),
     "stand_height": (_bad_header(lambda h: {**h, "gait": {**h["gait"], "stand_height": 0.05}}), "stand_height"),
     "gait_text": (_bad_header(lambda h: {**h, "gait": {**h["gait"], "max_pitch": "high"}}), "max_pitch"),
-    "goal_horizon_0": (_bad_header(lambda h: {**h, "policy_input": {**h["policy_input"], "goal_horizon": 0}}),
-                       "goal_horizon"),
-    "goal_horizon_neg": (_bad_header(lambda h: {**h, "policy_input": {**h["policy_input"], "goal_horizon": -1}}),
-                         "goal_horizon"),
+    "goal_horizon_0": (
+        _bad_header(lambda h: {**h, "policy_input": {**h["policy_input"], "goal_horizon": 0}}),
+        "goal_horizon",
+    ),
+    "goal_horizon_neg": (
+        _bad_header(lambda h: {**h, "policy_input": {**h["policy_input"], "goal_horizon": -1}}),
+        "goal_horizon",
+    ),
     "policy_input_text": (_bad_header(lambda h: {**h, "policy_input": "body"}), "policy_input"),
     "n_layers_text": (_bad_header(lambda h: {**h, "n_layers": "two"}), "n_layers"),
     "train_config_list": (_bad_header(lambda h: {**h, "train_config": []}), "train_config"),
@@ -221,13 +280,43 @@ def _no_episodes(monkeypatch):
 
 def _tool_args(tool, policy, tmp_path):
     """A short command line of eval tool `tool` running the policy file `policy`."""
-    return {"run": ["--policy", policy, "--episodes", "1", "--workers", "1"],
-            "table4": ["--policy", policy, "--compare", "", "--episodes", "1", "--workers", "1"],
-            "sweep": ["--policy", policy, "--compare", "", "--heights", "0.05", "--episodes", "1", "--backend", "cpu",
-                      "--workers", "1", "--out", str(tmp_path / "sweep")],
-            "select": ["--policies", policy, "--heights", "0.05", "--stairs", "1", "--treads", "0.3", "--episodes", "1",
-                       "--workers", "1", "--out", str(tmp_path / "select.json")],
-            "render": ["--policy", policy, "--out", str(tmp_path / "climb.gif")]}[tool]
+    return {
+        "run": ["--policy", policy, "--episodes", "1", "--workers", "1"],
+        "table4": ["--policy", policy, "--compare", "", "--episodes", "1", "--workers", "1"],
+        "sweep": [
+            "--policy",
+            policy,
+            "--compare",
+            "",
+            "--heights",
+            "0.05",
+            "--episodes",
+            "1",
+            "--backend",
+            "cpu",
+            "--workers",
+            "1",
+            "--out",
+            str(tmp_path / "sweep"),
+        ],
+        "select": [
+            "--policies",
+            policy,
+            "--heights",
+            "0.05",
+            "--stairs",
+            "1",
+            "--treads",
+            "0.3",
+            "--episodes",
+            "1",
+            "--workers",
+            "1",
+            "--out",
+            str(tmp_path / "select.json"),
+        ],
+        "render": ["--policy", policy, "--out", str(tmp_path / "climb.gif")],
+    }[tool]
 
 
 def _main(tool):
@@ -254,8 +343,13 @@ def test_the_eval_tools_refuse_bad_policy_files_with_exit_2_and_one_line(tmp_pat
 
 def test_train_init_policy_refuses_a_header_that_is_not_an_object_with_one_line(tmp_path):
     path = _write_bad_policy(tmp_path, "header_list")
-    res = subprocess.run([sys.executable, "-m", "train.sac", "--init-policy", str(path), "--out", str(tmp_path / "run")],
-                         cwd=ROOT, capture_output=True, text=True, timeout=120)
+    res = subprocess.run(
+        [sys.executable, "-m", "train.sac", "--init-policy", str(path), "--out", str(tmp_path / "run")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     lines = res.stderr.strip().splitlines()
     assert res.returncode == 2 and len(lines) == 1 and str(path) in lines[0] and "JSON object" in lines[0], res.stderr
 
@@ -266,8 +360,13 @@ def test_the_eval_tools_refuse_a_negative_seed_naming_it(tmp_path, monkeypatch, 
         assert _main(tool)([*_tool_args(tool, "baseline", tmp_path), "--seed", "-1"]) == 2, tool
         lines = capsys.readouterr().err.strip().splitlines()
         assert len(lines) == 1 and "--seed" in lines[0] and "-1" in lines[0], (tool, lines)
-    res = subprocess.run([sys.executable, "-m", "eval.run", "--policy", "baseline", "--seed", "-1"], cwd=ROOT,
-                         capture_output=True, text=True, timeout=120)
+    res = subprocess.run(
+        [sys.executable, "-m", "eval.run", "--policy", "baseline", "--seed", "-1"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert res.returncode == 2 and res.stderr.startswith("error: --seed") and "Traceback" not in res.stderr, res.stderr
 
 
@@ -297,9 +396,15 @@ def _group_gone(pgid: int, timeout=10.0) -> bool:
 def test_ctrl_c_on_the_cpu_backend_stops_cleanly_without_restarts_or_fake_falls(tmp_path):
     run = tmp_path / "run"
     env = {**os.environ, "JAX_PLATFORMS": "cpu"}
-    proc = subprocess.Popen([sys.executable, "-m", "train.sac", *CPU_TINY, "--num-timesteps", "100000",
-                             "--out", str(run)], cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True)  # its own group, as a terminal's foreground job
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "train.sac", *CPU_TINY, "--num-timesteps", "100000", "--out", str(run)],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )  # its own group, as a terminal's foreground job
     pgid = os.getpgid(proc.pid)
     try:
         _wait_for(lambda: _complete_checkpoints(run), proc)
@@ -351,8 +456,21 @@ def test_a_diverging_learner_stops_the_run_with_one_line_and_keeps_the_last_fini
 
     run = tmp_path / "run"
     # learning starts at 16 transitions, after the checkpoints at env steps 8 and 16; then Adam at 1e30 blows up
-    out = run_cli([*CPU_TINY, "--num-timesteps", "400", "--min-replay", "16", "--learning-rate", "1e30",
-                   "--keep-checkpoints", "1", "--out", str(run)])
+    out = run_cli(
+        [
+            *CPU_TINY,
+            "--num-timesteps",
+            "400",
+            "--min-replay",
+            "16",
+            "--learning-rate",
+            "1e30",
+            "--keep-checkpoints",
+            "1",
+            "--out",
+            str(run),
+        ]
+    )
     assert out.returncode == 1, out.stderr[-2000:]
     errors = [line for line in out.stderr.strip().splitlines() if line.startswith("error")]
     assert errors == [out.stderr.strip().splitlines()[-1]] and "Traceback" not in out.stderr, out.stderr[-2000:]
@@ -362,10 +480,13 @@ def test_a_diverging_learner_stops_the_run_with_one_line_and_keeps_the_last_fini
     mngr = ocp.CheckpointManager((run / "last-finite").absolute())
     assert mngr.latest_step() == 16
     state = mngr.restore(16, args=ocp.args.Composite(state=ocp.args.StandardRestore()))["state"]
-    assert state and all(np.all(np.isfinite(np.asarray(x))) for x in jax.tree.leaves(state)
-                         if np.issubdtype(np.asarray(x).dtype, np.inexact))
+    assert state and all(
+        np.all(np.isfinite(np.asarray(x)))
+        for x in jax.tree.leaves(state)
+        if np.issubdtype(np.asarray(x).dtype, np.inexact)
+    )
     pol = Policy.load(run / "policy.npz")  # the last checkpoint's policy, not the diverged one (the loader
-    assert pol.header["env_steps"] == 16   # refuses non-finite weights)
+    assert pol.header["env_steps"] == 16  # refuses non-finite weights)
 
 
 def test_a_hung_cpu_worker_is_killed_and_replaced_after_the_timeout():

@@ -1,6 +1,5 @@
 """The stable step: gait maths, MJX macro-step, its CPU twin, their parity, and the outcome codes."""
 
-
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -17,9 +16,18 @@ CFG = gait.StableStepConfig()
 SCENE_CFG = stairs.StairsConfig(riser_x=0.3, max_height=0.35)
 
 # A fixed sequence: all four legs, the front feet step onto the 10 cm stair at steps 2 and 4.
-SEQUENCE = [(2, 0.10, 0.0, 0.12), (0, 0.16, 0.0, 0.15), (3, 0.10, 0.01, 0.12), (1, 0.16, 0.0, 0.15),
-            (2, 0.08, -0.01, 0.10), (0, 0.06, 0.0, 0.12), (3, 0.08, 0.0, 0.10), (1, 0.06, 0.0, 0.12),
-            (2, 0.10, 0.0, 0.15), (0, 0.10, 0.0, 0.15)]
+SEQUENCE = [
+    (2, 0.10, 0.0, 0.12),
+    (0, 0.16, 0.0, 0.15),
+    (3, 0.10, 0.01, 0.12),
+    (1, 0.16, 0.0, 0.15),
+    (2, 0.08, -0.01, 0.10),
+    (0, 0.06, 0.0, 0.12),
+    (3, 0.08, 0.0, 0.10),
+    (1, 0.06, 0.0, 0.12),
+    (2, 0.10, 0.0, 0.15),
+    (0, 0.10, 0.0, 0.15),
+]
 
 
 @pytest.fixture(scope="module")
@@ -58,6 +66,7 @@ def stack(datas):
 
 
 # --- gait maths ----------------------------------------------------------------------------------
+
 
 def test_stability_margin_of_a_hand_computed_triangle():
     tri = np.array([[0.0, 0.0], [0.4, 0.0], [0.0, 0.3]])  # right triangle, hypotenuse 0.5
@@ -145,6 +154,7 @@ def test_bad_actions_are_clipped_before_the_physics():
 
 # --- CPU twin and MJX macro-step -----------------------------------------------------------------
 
+
 def test_cpu_and_mjx_agree_over_a_stair_sequence(scene, step1):
     m, ids, _ = scene
     d_cpu, d_mjx = cpu_start(scene, 0.10), mjx_start(scene, 0.10)
@@ -199,8 +209,12 @@ def test_each_outcome_code_from_a_constructed_case_cpu(scene):
 
 def test_outcomes_and_vmap_match_single_env_runs(scene, step1, step_batch):
     m, ids, _ = scene
-    starts = [mjx_start(scene, 0.0), mjx.put_data(m, _ledge_start(scene)), mjx.put_data(m, _shoved_start(scene)),
-              mjx_start(scene, 0.15)]
+    starts = [
+        mjx_start(scene, 0.0),
+        mjx.put_data(m, _ledge_start(scene)),
+        mjx.put_data(m, _shoved_start(scene)),
+        mjx_start(scene, 0.15),
+    ]
     legs, dxs = jnp.array([2, 0, 2, 1]), jnp.array([0.1, 0.15, 0.1, 0.12])
     dys, hs = jnp.array([0.0, 0.0, 0.0, 0.02]), jnp.array([0.12, 0.08, 0.12, 0.1])
     d_b, r_b = step_batch(stack(starts), legs, dxs, dys, hs)
@@ -218,8 +232,9 @@ def test_no_nan_after_20_random_steps(scene, step_batch):
     d = stack([mjx_start(scene, h) for h in (0.0, 0.05, 0.10, 0.15)])
     for _ in range(20):
         legs = jnp.asarray(rng.integers(0, 4, size=4))
-        dx, dy, h = (jnp.asarray(rng.uniform(*r, size=4), jnp.float32)
-                     for r in (CFG.dx_range, CFG.dy_range, CFG.h_range))
+        dx, dy, h = (
+            jnp.asarray(rng.uniform(*r, size=4), jnp.float32) for r in (CFG.dx_range, CFG.dy_range, CFG.h_range)
+        )
         d, r = step_batch(d, legs, dx, dy, h)
         for leaf in (d.qpos, d.qvel, d.ctrl, r.touch_force):
             assert np.all(np.isfinite(np.asarray(leaf)))
@@ -229,6 +244,7 @@ def test_no_nan_after_20_random_steps(scene, step_batch):
 
 
 # --- the scripted baseline -----------------------------------------------------------------------
+
 
 def test_baseline_walks_and_climbs_on_cpu():
     from eval import baseline, episode
@@ -281,7 +297,9 @@ def test_the_shift_holds_the_trunk_at_the_stand_height_over_the_feet(scene):
         plan = gait.plan_step(meas, *args, gait.StableStepConfig(stand_height=stand))
         assert plan.trunk1[2] == pytest.approx(mean_z + stand)
     plan = gait.plan_step(meas, *args, gait.StableStepConfig(stand_drop=0.5))
-    assert plan.trunk1[2] == pytest.approx(gait.stand_z(gait.commanded_feet(meas), gait.StableStepConfig(stand_drop=0.5)))
+    assert plan.trunk1[2] == pytest.approx(
+        gait.stand_z(gait.commanded_feet(meas), gait.StableStepConfig(stand_drop=0.5))
+    )
     assert CFG.stand_height == 0.27  # the default: the nominal stance (`kinematics.STAND_HEIGHT`)
 
 
@@ -322,7 +340,10 @@ def test_a_touchdown_on_an_edge_lifts_the_foot_on_along_the_swing_once(scene):
     late = gait.tick_update(plan, end, _contact(meas, 0, 0.5), foot + 0.01, clipped, EDGE)
     assert late.touched and late.replace_tick == st.replace_tick
     np.testing.assert_allclose(late.hold_pos, foot + 0.01)
-    assert gait.result_of(late, EDGE).edge_replaced and not gait.result_of(gait.init_tick_state(plan, EDGE), EDGE).edge_replaced
+    assert (
+        gait.result_of(late, EDGE).edge_replaced
+        and not gait.result_of(gait.init_tick_state(plan, EDGE), EDGE).edge_replaced
+    )
     assert EDGE.max_ticks == CFG.max_ticks + EDGE.n_replace + EDGE.n_extend
 
 

@@ -16,15 +16,39 @@ from jaxstep import gait, task
 from train.config import TrainConfig, parse_args
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = ["--preset", "base", "--num-envs", "4", "--hidden", "16", "--layers", "2", "--min-replay", "8", "--batch-size", "8",
-        "--grad-updates-per-step", "2", "--steps-per-chunk", "2", "--checkpoint-every", "8",
-        "--replay-size", "512", "--demo-steps", "0", "--progress", "false"]
+TINY = [
+    "--preset",
+    "base",
+    "--num-envs",
+    "4",
+    "--hidden",
+    "16",
+    "--layers",
+    "2",
+    "--min-replay",
+    "8",
+    "--batch-size",
+    "8",
+    "--grad-updates-per-step",
+    "2",
+    "--steps-per-chunk",
+    "2",
+    "--checkpoint-every",
+    "8",
+    "--replay-size",
+    "512",
+    "--demo-steps",
+    "0",
+    "--progress",
+    "false",
+]
 
 
 def run_cli(args, timeout=600):
     env = {**os.environ, "JAX_PLATFORMS": "cpu"}
-    return subprocess.run([sys.executable, "-m", "train.sac", *args], cwd=ROOT, env=env, capture_output=True,
-                          text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "train.sac", *args], cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout
+    )
 
 
 def expect_one_line_exit_2(argv, words, capsys):
@@ -39,20 +63,32 @@ def expect_one_line_exit_2(argv, words, capsys):
 def test_help_lists_the_flags():
     out = subprocess.run([sys.executable, "-m", "train.sac", "--help"], cwd=ROOT, capture_output=True, text=True)
     assert out.returncode == 0
-    for flag in ("--num-envs", "--num-timesteps", "--height-min", "--height-max", "--seed", "--out", "--resume",
-                 "--hidden", "--grad-updates-per-step"):
+    for flag in (
+        "--num-envs",
+        "--num-timesteps",
+        "--height-min",
+        "--height-max",
+        "--seed",
+        "--out",
+        "--resume",
+        "--hidden",
+        "--grad-updates-per-step",
+    ):
         assert flag in out.stdout
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--num-envs", "0"], "num-envs"),
-    (["--height-min", "0.2", "--height-max", "0.1"], "height-min"),
-    (["--height-min", "-0.05"], ">= 0"),
-    (["--bogus"], "unrecognized"),
-    (["--num-envs", "many"], "invalid int"),
-    (["--demo-steps", "-1"], "demo-steps"),
-    (["--demo-steps", "9", "--num-envs", "4", "--replay-size", "32"], "demo-steps"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--num-envs", "0"], "num-envs"),
+        (["--height-min", "0.2", "--height-max", "0.1"], "height-min"),
+        (["--height-min", "-0.05"], ">= 0"),
+        (["--bogus"], "unrecognized"),
+        (["--num-envs", "many"], "invalid int"),
+        (["--demo-steps", "-1"], "demo-steps"),
+        (["--demo-steps", "9", "--num-envs", "4", "--replay-size", "32"], "demo-steps"),
+    ],
+)
 def test_bad_cli_values_exit_2_with_one_line(args, words, tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
         parse_args([*args, "--out", str(tmp_path / "run")])
@@ -120,10 +156,12 @@ def test_exported_numpy_policy_matches_jax(tiny_parts, tmp_path):
     act_np = Policy.load(path).act(obs)
     np.testing.assert_allclose(act_np, np.asarray(act_jax), atol=1e-5)
     # and it loads and acts with JAX blocked
-    code = ("import sys; sys.modules['jax'] = None\n"
-            "import numpy as np\nfrom eval.policy import Policy\n"
-            f"p = Policy.load({str(path)!r}); a = p.act(np.zeros(22)); assert a.shape == (4,)\n"
-            "assert 'jax' not in [m for m in sys.modules if sys.modules[m] is not None]\nprint('ok')")
+    code = (
+        "import sys; sys.modules['jax'] = None\n"
+        "import numpy as np\nfrom eval.policy import Policy\n"
+        f"p = Policy.load({str(path)!r}); a = p.act(np.zeros(22)); assert a.shape == (4,)\n"
+        "assert 'jax' not in [m for m in sys.modules if sys.modules[m] is not None]\nprint('ok')"
+    )
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
     assert out.stdout.strip() == "ok", out.stderr
 
@@ -136,8 +174,15 @@ def test_a_body_frame_policy_acts_in_numpy_and_in_the_mjx_sweep_as_in_training(g
     from train import loop
     from train.export import export_policy
 
-    cfg = TrainConfig(num_envs=2, hidden=32, layers=2, obs_frame="body", goal_horizon=0.4, goal_rise=goal_rise,
-                      obs_footholds=footholds)
+    cfg = TrainConfig(
+        num_envs=2,
+        hidden=32,
+        layers=2,
+        obs_frame="body",
+        goal_horizon=0.4,
+        goal_rise=goal_rise,
+        obs_footholds=footholds,
+    )
     parts = loop.build(cfg, with_env=False)
     params = parts.networks.policy_network.init(jax.random.PRNGKey(3))
     width = task.OBS_SIZE_FOOTHOLDS if footholds else task.OBS_SIZE
@@ -153,8 +198,12 @@ def test_a_body_frame_policy_acts_in_numpy_and_in_the_mjx_sweep_as_in_training(g
     assert episode.on_own_gait(policy, episode.EpisodeConfig()).task.footholds == footholds  # what it runs on
     act_jax, _ = parts.make_policy((norm, params), deterministic=True)(obs, jax.random.PRNGKey(0))
     np.testing.assert_allclose(policy.act(obs), np.asarray(act_jax), atol=1e-5)
-    np.testing.assert_allclose(np.asarray(_jax_policy(policy)(jax.numpy.asarray(obs), 0)), np.asarray(act_jax), atol=1e-5)
-    as_world = Policy(policy.weights, policy.biases, policy.obs_mean, policy.obs_std, {**policy.header, "policy_input": None})
+    np.testing.assert_allclose(
+        np.asarray(_jax_policy(policy)(jax.numpy.asarray(obs), 0)), np.asarray(act_jax), atol=1e-5
+    )
+    as_world = Policy(
+        policy.weights, policy.biases, policy.obs_mean, policy.obs_std, {**policy.header, "policy_input": None}
+    )
     assert as_world.frame == "world" and not np.allclose(as_world.act(obs), policy.act(obs), atol=1e-3)
 
 
@@ -171,22 +220,25 @@ def test_a_policy_file_records_its_gait_and_its_episodes_run_on_it(tiny_parts, t
     cfg = dataclasses.replace(cfg, pitch_gain=0.7, max_pitch=0.4, stand_height=0.24, stand_drop=0.3)
     trained = gait.StableStepConfig(pitch_gain=0.7, max_pitch=0.4, stand_height=0.24, stand_drop=0.3)
     assert loop.env_config(cfg).step == trained  # what training steps
-    pitched = Policy.load(export_policy(tmp_path / "p.npz", norm, params, cfg, seed=0,
-                                        step_cfg=cfg.step))
+    pitched = Policy.load(export_policy(tmp_path / "p.npz", norm, params, cfg, seed=0, step_cfg=cfg.step))
     assert pitched.step_cfg == trained
     shipped = load_policy("sac")
     for name in gait.GAIT_LIMITS:  # trained and run alike
-        assert getattr(shipped.step_cfg, name) == shipped.header["train_config"].get(name, getattr(gait.StableStepConfig(), name))
+        assert getattr(shipped.step_cfg, name) == shipped.header["train_config"].get(
+            name, getattr(gait.StableStepConfig(), name)
+        )
     level = Policy(pitched.weights, pitched.biases, pitched.obs_mean, pitched.obs_std, {**pitched.header, "gait": None})
     assert level.step_cfg == gait.StableStepConfig()  # older files (no `gait`): the default, a level trunk
     no_height = {**pitched.header, "gait": {"pitch_gain": 0.7, "max_pitch": 0.4}}  # files of before --stand-height
-    assert Policy(pitched.weights, pitched.biases, pitched.obs_mean, pitched.obs_std, no_height).step_cfg == \
-        gait.StableStepConfig(pitch_gain=0.7, max_pitch=0.4)
+    assert Policy(
+        pitched.weights, pitched.biases, pitched.obs_mean, pitched.obs_std, no_height
+    ).step_cfg == gait.StableStepConfig(pitch_gain=0.7, max_pitch=0.4)
     # the crawls beside a policy file take its gait; flags override it
     flags = argparse.Namespace(pitch_gain=None, max_pitch=None, stand_height=None, stand_drop=None)
     assert crawl_gait(flags, pitched) == pitched.step_cfg
-    assert crawl_gait(argparse.Namespace(**{**vars(flags), "pitch_gain": 0.2}), pitched) == \
-        dataclasses.replace(pitched.step_cfg, pitch_gain=0.2)
+    assert crawl_gait(argparse.Namespace(**{**vars(flags), "pitch_gain": 0.2}), pitched) == dataclasses.replace(
+        pitched.step_cfg, pitch_gain=0.2
+    )
     assert crawl_gait(flags) == gait.StableStepConfig()
     for name, bad in (("pitch-gain", 1.5), ("stand-height", 0.1), ("stand-drop", 0.9)):
         with pytest.raises(ValueError, match=name):
@@ -212,9 +264,12 @@ def test_bad_policy_files_are_refused_with_a_reason(tiny_parts, tmp_path):
     with np.load(good) as z:
         arrays = {k: z[k] for k in z.files}
     header = json.loads(str(arrays["header"]))
-    for change, words in ((dict(version=99), "version"), (dict(format="other"), "format"),
-                          (dict(obs_layout=[["goal", 3, "m"]]), "observation layout"),
-                          (dict(policy_input={"frame": "robot"}), "frame")):
+    for change, words in (
+        (dict(version=99), "version"),
+        (dict(format="other"), "format"),
+        (dict(obs_layout=[["goal", 3, "m"]]), "observation layout"),
+        (dict(policy_input={"frame": "robot"}), "frame"),
+    ):
         bad = tmp_path / "bad.npz"
         np.savez(bad, **{**arrays, "header": np.array(json.dumps({**header, **change}))})
         with pytest.raises(PolicyFileError, match=words):
@@ -252,7 +307,9 @@ def _tiny_policy_file(tmp_path, env_steps=5000, **cfg_fields):
     parts = loop.build(cfg, with_env=False)
     params = parts.networks.policy_network.init(jax.random.PRNGKey(7))
     obs = np.random.default_rng(1).normal(size=(128, task.OBS_SIZE)).astype(np.float32) * 0.3 + 0.1
-    norm = loop.update_normalizer(cfg, running_statistics.init_state(specs.Array((task.OBS_SIZE,), np.dtype("float32"))), obs)
+    norm = loop.update_normalizer(
+        cfg, running_statistics.init_state(specs.Array((task.OBS_SIZE,), np.dtype("float32"))), obs
+    )
     return export_policy(tmp_path / "init.npz", norm, params, cfg, seed=0, extra={"env_steps": env_steps})
 
 
@@ -260,10 +317,14 @@ def _random_transitions(obs, rng):
     """A Brax SAC batch of 8 transitions: observations obs[:8] -> obs[8:16], random actions and rewards."""
     from brax.training import types
 
-    return types.Transition(observation=obs[:8], action=jax.numpy.asarray(rng.uniform(-1, 1, (8, 4)), jax.numpy.float32),
-                            reward=jax.numpy.asarray(rng.normal(size=8), jax.numpy.float32),
-                            discount=jax.numpy.ones(8), next_observation=obs[8:16],
-                            extras={"state_extras": {"truncation": jax.numpy.zeros(8)}, "policy_extras": {}})
+    return types.Transition(
+        observation=obs[:8],
+        action=jax.numpy.asarray(rng.uniform(-1, 1, (8, 4)), jax.numpy.float32),
+        reward=jax.numpy.asarray(rng.normal(size=8), jax.numpy.float32),
+        discount=jax.numpy.ones(8),
+        next_observation=obs[8:16],
+        extras={"state_extras": {"truncation": jax.numpy.zeros(8)}, "policy_extras": {}},
+    )
 
 
 def test_a_policy_file_starts_a_run_whose_actor_and_alpha_are_held_for_actor_hold_updates(tmp_path):
@@ -273,8 +334,9 @@ def test_a_policy_file_starts_a_run_whose_actor_and_alpha_are_held_for_actor_hol
     from train.export import load_actor
 
     path = _tiny_policy_file(tmp_path)
-    cfg = TrainConfig(num_envs=4, hidden=16, layers=2, batch_size=8, grad_updates_per_step=2, init_policy=str(path),
-                      actor_hold=3)
+    cfg = TrainConfig(
+        num_envs=4, hidden=16, layers=2, batch_size=8, grad_updates_per_step=2, init_policy=str(path), actor_hold=3
+    )
     parts = loop.build(cfg, with_env=False)
     ts = load_actor(loop.init_state(parts, seed=0, env_state=np.zeros((4, task.OBS_SIZE), np.float32)).training, cfg)
     file = Policy.load(path)
@@ -284,7 +346,9 @@ def test_a_policy_file_starts_a_run_whose_actor_and_alpha_are_held_for_actor_hol
     np.testing.assert_allclose(np.asarray(ts.normalizer_params.std), file.obs_std, rtol=1e-6)
     assert loop.as_int(ts.normalizer_params.count) == 5000  # the file's training steps
     obs = jax.numpy.asarray(np.random.default_rng(2).normal(size=(64, task.OBS_SIZE)), jax.numpy.float32)
-    act_jax, _ = parts.make_policy((ts.normalizer_params, ts.policy_params), deterministic=True)(obs, jax.random.PRNGKey(0))
+    act_jax, _ = parts.make_policy((ts.normalizer_params, ts.policy_params), deterministic=True)(
+        obs, jax.random.PRNGKey(0)
+    )
     np.testing.assert_allclose(file.act(np.asarray(obs)), np.asarray(act_jax), atol=1e-5)  # the same actor
     # a batch of random transitions; the first 3 updates move the critic and keep the actor
     rng = np.random.default_rng(3)
@@ -319,14 +383,28 @@ def test_the_actor_learns_at_its_own_rate():
     batch = _random_transitions(obs, rng)
     moved = {}
     for actor_lr in (0.0, 1e-6):
-        cfg = TrainConfig(num_envs=4, hidden=16, layers=2, batch_size=8, grad_updates_per_step=1, learning_rate=1e-3,
-                          actor_learning_rate=actor_lr)
+        cfg = TrainConfig(
+            num_envs=4,
+            hidden=16,
+            layers=2,
+            batch_size=8,
+            grad_updates_per_step=1,
+            learning_rate=1e-3,
+            actor_learning_rate=actor_lr,
+        )
         parts = loop.build(cfg, with_env=False)
         ts = loop.init_state(parts, seed=0, env_state=np.zeros((4, task.OBS_SIZE), np.float32)).training
         after = jax.jit(parts.sgd_step)((ts, jax.random.PRNGKey(1)), batch)[0][0]
-        moved[actor_lr] = [np.abs(np.asarray(a) - np.asarray(b)).max() for a, b in
-                           ((after.policy_params["params"]["hidden_0"]["kernel"], ts.policy_params["params"]["hidden_0"]["kernel"]),
-                            (after.q_params["params"]["MLP_0"]["hidden_0"]["kernel"], ts.q_params["params"]["MLP_0"]["hidden_0"]["kernel"]))]
+        moved[actor_lr] = [
+            np.abs(np.asarray(a) - np.asarray(b)).max()
+            for a, b in (
+                (after.policy_params["params"]["hidden_0"]["kernel"], ts.policy_params["params"]["hidden_0"]["kernel"]),
+                (
+                    after.q_params["params"]["MLP_0"]["hidden_0"]["kernel"],
+                    ts.q_params["params"]["MLP_0"]["hidden_0"]["kernel"],
+                ),
+            )
+        ]
     assert 1e-4 < moved[0.0][0] <= 1.05e-3  # 0: the critic's rate (float32 rounding aside)
     assert 0 < moved[1e-6][0] <= 1.05e-6
     assert moved[1e-6][1] == pytest.approx(moved[0.0][1])  # the critic's rate is unchanged
@@ -346,14 +424,23 @@ def test_the_bc_term_keeps_a_fine_tuned_actor_near_the_loaded_one(tmp_path):
     from train.export import load_actor
 
     path = _tiny_policy_file(tmp_path)
-    base = TrainConfig(num_envs=4, hidden=16, layers=2, batch_size=8, grad_updates_per_step=1, init_policy=str(path),
-                       learning_rate=3e-3)
+    base = TrainConfig(
+        num_envs=4,
+        hidden=16,
+        layers=2,
+        batch_size=8,
+        grad_updates_per_step=1,
+        init_policy=str(path),
+        learning_rate=3e-3,
+    )
     rng = np.random.default_rng(4)
     gaps = {}
     for weight in (0.0, 100.0):
         cfg = dataclasses.replace(base, bc_weight=weight)
         parts = loop.build(cfg, with_env=False)
-        ts = load_actor(loop.init_state(parts, seed=0, env_state=np.zeros((4, task.OBS_SIZE), np.float32)).training, cfg)
+        ts = load_actor(
+            loop.init_state(parts, seed=0, env_state=np.zeros((4, task.OBS_SIZE), np.float32)).training, cfg
+        )
         anchor = loop.anchor_actor(dataclasses.replace(cfg, bc_weight=1.0), parts.networks)
         step = jax.jit(parts.sgd_step)
         carry = (ts, jax.random.PRNGKey(1))
@@ -433,12 +520,14 @@ def test_the_target_entropy_sets_which_way_the_automatic_alpha_goes():
 def test_an_init_policy_that_does_not_fit_the_flags_exits_2_with_one_line(tmp_path, capsys):
     path = _tiny_policy_file(tmp_path)
     base = ["--preset", "base", "--init-policy", str(path), "--out", str(tmp_path / "run")]
-    for extra, words in ((["--hidden", "32", "--layers", "2"], "hidden layers"),
-                         (["--hidden", "16", "--layers", "3"], "hidden layers"),
-                         (["--hidden", "16", "--layers", "2", "--obs-frame", "body"], "frame"),
-                         (["--hidden", "16", "--layers", "2", "--obs-footholds"], "observation layout"),
-                         (["--hidden", "16", "--layers", "2", "--actor-hold", "-1"], "actor-hold"),
-                         (["--hidden", "16", "--layers", "2", "--bc-weight", "-1"], "bc-weight")):
+    for extra, words in (
+        (["--hidden", "32", "--layers", "2"], "hidden layers"),
+        (["--hidden", "16", "--layers", "3"], "hidden layers"),
+        (["--hidden", "16", "--layers", "2", "--obs-frame", "body"], "frame"),
+        (["--hidden", "16", "--layers", "2", "--obs-footholds"], "observation layout"),
+        (["--hidden", "16", "--layers", "2", "--actor-hold", "-1"], "actor-hold"),
+        (["--hidden", "16", "--layers", "2", "--bc-weight", "-1"], "bc-weight"),
+    ):
         expect_one_line_exit_2([*base, *extra], words, capsys)
     expect_one_line_exit_2(["--init-policy", str(tmp_path / "none.npz")], "not found", capsys)
     expect_one_line_exit_2(["--bc-weight", "1", "--out", str(tmp_path / "run")], "needs --init-policy", capsys)
@@ -448,7 +537,9 @@ def test_an_init_policy_that_does_not_fit_the_flags_exits_2_with_one_line(tmp_pa
 def test_a_run_from_a_policy_file_exports_the_held_actor(tmp_path):
     path = _tiny_policy_file(tmp_path, env_steps=10**6)
     run = tmp_path / "run"
-    out = run_cli([*TINY, "--num-timesteps", "16", "--init-policy", str(path), "--actor-hold", "1000", "--out", str(run)])
+    out = run_cli(
+        [*TINY, "--num-timesteps", "16", "--init-policy", str(path), "--actor-hold", "1000", "--out", str(run)]
+    )
     assert out.returncode == 0, out.stderr[-2000:]
     start, trained = Policy.load(path), Policy.load(run / "policy.npz")
     assert json.loads(out.stdout.strip().splitlines()[-1])["gradient_steps"] > 0

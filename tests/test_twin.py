@@ -33,16 +33,41 @@ def test_the_twin_keeps_the_recorded_baseline_outcomes(height):
     cfg = episode.EpisodeConfig(height=float(height))
     got = episode.run_episodes(baseline.BaselinePolicy(), episode.Scene(cfg.stairs), cfg, [r["seed"] for r in recorded])
     for old, new in zip(recorded, got):
-        assert (new["success"], new["fell"], new["steps"], new["physics_steps"], new["outcomes"]) == \
-               (old["success"], old["fell"], old["steps"], old["physics_steps"], old["outcomes"])
+        assert (new["success"], new["fell"], new["steps"], new["physics_steps"], new["outcomes"]) == (
+            old["success"],
+            old["fell"],
+            old["steps"],
+            old["physics_steps"],
+            old["outcomes"],
+        )
         assert new["final_x"] == pytest.approx(old["final_x"], abs=1e-9)
 
 
 def _eval_run(tmp_path: Path, workers: int) -> dict:
     out = tmp_path / f"w{workers}.json"
-    res = subprocess.run([sys.executable, "-m", "eval.run", "--policy", "edge-aware", "--height", "0.07",
-                          "--episodes", "5", "--seed", "20", "--workers", str(workers), "--json", str(out)],
-                         cwd=ROOT, capture_output=True, text=True, timeout=600)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "eval.run",
+            "--policy",
+            "edge-aware",
+            "--height",
+            "0.07",
+            "--episodes",
+            "5",
+            "--seed",
+            "20",
+            "--workers",
+            str(workers),
+            "--json",
+            str(out),
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert res.returncode == 0, res.stderr[-2000:]
     return json.loads(out.read_text())
 
@@ -55,8 +80,13 @@ def test_two_workers_give_the_records_of_one(tmp_path):
 
 @pytest.mark.parametrize("tool", ["eval.run", "eval.table4", "eval.sweep"])
 def test_bad_workers_exit_2_with_one_line(tool):
-    res = subprocess.run([sys.executable, "-m", tool, "--workers", "0", "--episodes", "1"], cwd=ROOT,
-                         capture_output=True, text=True, timeout=300)
+    res = subprocess.run(
+        [sys.executable, "-m", tool, "--workers", "0", "--episodes", "1"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     lines = res.stderr.strip().splitlines()
     assert res.returncode == 2 and len(lines) == 1 and "--workers" in lines[0], res.stderr
 
@@ -130,8 +160,9 @@ def test_overlapped_learning_stores_every_step_and_learns_from_the_buffer_before
 
     runs = {}
     for overlap in ("true", "false"):
-        cfg = config.parse_args([*TINY, "--backend", "cpu", "--workers", "1", "--steps-per-chunk", "4",
-                                 "--overlap", overlap])
+        cfg = config.parse_args(
+            [*TINY, "--backend", "cpu", "--workers", "1", "--steps-per-chunk", "4", "--overlap", overlap]
+        )
         parts = loop.build(cfg, with_env=False)
         pool = sac.start_cpu_envs(cfg, loop.env_config(cfg))
         try:

@@ -59,8 +59,13 @@ def save(mngr: ocp.CheckpointManager, step: int, rs: RunState, meta: dict, with_
     if mngr.latest_step() == step:
         return
     meta = {**meta, "with_buffer": with_buffer}
-    mngr.save(step, args=ocp.args.Composite(state=ocp.args.StandardSave(_pack(_tree(rs, with_buffer))),
-                                            meta=ocp.args.JsonSave(meta)), force=True)
+    mngr.save(
+        step,
+        args=ocp.args.Composite(
+            state=ocp.args.StandardSave(_pack(_tree(rs, with_buffer))), meta=ocp.args.JsonSave(meta)
+        ),
+        force=True,
+    )
     mngr.wait_until_finished()
 
 
@@ -117,8 +122,13 @@ def restore(mngr: ocp.CheckpointManager, template: RunState) -> tuple[RunState, 
     abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, _pack(template_tree))
     packed = mngr.restore(step, args=ocp.args.Composite(state=ocp.args.StandardRestore(abstract)))["state"]
     tree = _unpack(packed, template_tree)
-    rs = RunState(training=tree["training"], env=tree["env"], buffer=tree.get("buffer", template.buffer),
-                  demo=tree["demo"], key=tree["key"])
+    rs = RunState(
+        training=tree["training"],
+        env=tree["env"],
+        buffer=tree.get("buffer", template.buffer),
+        demo=tree["demo"],
+        key=tree["key"],
+    )
     return rs, meta, step
 
 

@@ -110,24 +110,52 @@ class _Envs:
         ended = v.fell | v.success
         done = ended | limit
         metrics = {f"reward/{n}": np.asarray(x, dtype=np.float64) for n, x in zip(task.StepReward._fields, v.terms)}
-        metrics.update(success=v.success.astype(float), fell=v.fell.astype(float), blowup=v.blowup.astype(float),
-                       height=heights, tread=treads, stairs=flights, friction=friction, payload=payload,
-                       com_x=v.com[:, 0].copy(),
-                       physics_steps=np.asarray(out.result.physics_steps, dtype=float))
-        finished = {"done": done.astype(float), "success": (v.success & done).astype(float),
-                    "fell": (v.fell & done).astype(float), "blowup": (v.blowup & done).astype(float),
-                    "return": np.where(done, self.ret, 0.0), "length": np.where(done, self.tasks.steps, 0).astype(float),
-                    "height": np.where(done, heights, 0.0), "tread": np.where(done, treads, 0.0),
-                    "stairs": np.where(done, flights, 0.0), "level": np.where(done, levels, 0.0)}
+        metrics.update(
+            success=v.success.astype(float),
+            fell=v.fell.astype(float),
+            blowup=v.blowup.astype(float),
+            height=heights,
+            tread=treads,
+            stairs=flights,
+            friction=friction,
+            payload=payload,
+            com_x=v.com[:, 0].copy(),
+            physics_steps=np.asarray(out.result.physics_steps, dtype=float),
+        )
+        finished = {
+            "done": done.astype(float),
+            "success": (v.success & done).astype(float),
+            "fell": (v.fell & done).astype(float),
+            "blowup": (v.blowup & done).astype(float),
+            "return": np.where(done, self.ret, 0.0),
+            "length": np.where(done, self.tasks.steps, 0).astype(float),
+            "height": np.where(done, heights, 0.0),
+            "tread": np.where(done, treads, 0.0),
+            "stairs": np.where(done, flights, 0.0),
+            "level": np.where(done, levels, 0.0),
+        }
         if self.spec.courses.levels:
-            self.level[done] = curriculum.next_level(self.level[done], v.success[done], v.fell[done],
-                                                     self.rng.uniform(size=int(done.sum())), self.spec.courses.levels)
+            self.level[done] = curriculum.next_level(
+                self.level[done],
+                v.success[done],
+                v.fell[done],
+                self.rng.uniform(size=int(done.sum())),
+                self.spec.courses.levels,
+            )
         self.obs[:] = out.obs
         for i in np.flatnonzero(done):
             self.reset(i)
-        return BatchStep(obs=self.obs.copy(), reward=np.asarray(v.reward, dtype=float), done=done.astype(float),
-                         truncation=(limit & ~ended).astype(float), ep_steps=self.tasks.steps.copy(),
-                         course=self.course(), level=self.level.copy(), metrics=metrics, finished=finished)
+        return BatchStep(
+            obs=self.obs.copy(),
+            reward=np.asarray(v.reward, dtype=float),
+            done=done.astype(float),
+            truncation=(limit & ~ended).astype(float),
+            ep_steps=self.tasks.steps.copy(),
+            course=self.course(),
+            level=self.level.copy(),
+            metrics=metrics,
+            finished=finished,
+        )
 
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)  # the main process's to handle: the workers ignore them
@@ -159,8 +187,17 @@ class CpuEnvPool:
     """`num_envs` CPU-twin envs split over `workers` processes (spawned, so the caller may hold JAX).
     `timeout` [s]: the longest a worker may take to answer a step before it is killed and replaced."""
 
-    def __init__(self, num_envs: int, workers: int, seed: int, courses, episode_cfg, episode_steps: int,
-                 physics: stairs.Physics = stairs.Physics(), timeout: float = 120.0):
+    def __init__(
+        self,
+        num_envs: int,
+        workers: int,
+        seed: int,
+        courses,
+        episode_cfg,
+        episode_steps: int,
+        physics: stairs.Physics = stairs.Physics(),
+        timeout: float = 120.0,
+    ):
         if not 1 <= workers <= num_envs:
             raise ValueError(f"--workers must be in [1, --num-envs], got {workers}")
         bounds = np.linspace(0, num_envs, workers + 1).round().astype(int)
@@ -168,8 +205,17 @@ class CpuEnvPool:
         self.num_envs, self.seed, self.restarts, self.timeout = num_envs, seed, 0, timeout
         self._closed = False
         self.episode_cfg = episode_cfg
-        self._specs = [WorkerSpec(n=s.stop - s.start, seed=0, courses=courses, physics=physics,
-                                  episode=episode_cfg, episode_steps=episode_steps) for s in self.slices]
+        self._specs = [
+            WorkerSpec(
+                n=s.stop - s.start,
+                seed=0,
+                courses=courses,
+                physics=physics,
+                episode=episode_cfg,
+                episode_steps=episode_steps,
+            )
+            for s in self.slices
+        ]
         self._ctx = multiprocessing.get_context("spawn")
         self._procs, self._conns = [None] * workers, [None] * workers
         self._starts = [0] * workers
@@ -241,11 +287,29 @@ class CpuEnvPool:
         zeros, ones = np.zeros(n), np.ones(n)
         metrics = {name: zeros.copy() for name in task.METRIC_NAMES}
         metrics.update({"reward/fall": r_fall, "fell": ones})
-        finished = {"done": ones, "success": zeros, "fell": ones, "blowup": zeros,
-                    "return": r_fall, "length": (self.ep_steps[sl] + 1).astype(float), "height": zeros,
-                    "tread": zeros, "stairs": zeros, "level": zeros}
-        return BatchStep(obs=obs, reward=r_fall, done=ones, truncation=zeros, ep_steps=np.zeros(n, dtype=np.int64),
-                         course=course, level=self.level[sl].copy(), metrics=metrics, finished=finished)
+        finished = {
+            "done": ones,
+            "success": zeros,
+            "fell": ones,
+            "blowup": zeros,
+            "return": r_fall,
+            "length": (self.ep_steps[sl] + 1).astype(float),
+            "height": zeros,
+            "tread": zeros,
+            "stairs": zeros,
+            "level": zeros,
+        }
+        return BatchStep(
+            obs=obs,
+            reward=r_fall,
+            done=ones,
+            truncation=zeros,
+            ep_steps=np.zeros(n, dtype=np.int64),
+            course=course,
+            level=self.level[sl].copy(),
+            metrics=metrics,
+            finished=finished,
+        )
 
     def step(self, actions: np.ndarray) -> BatchStep:
         """One stable step of every env for actions (N, 4); finished envs restart."""
@@ -265,15 +329,17 @@ class CpuEnvPool:
     def recv(self) -> BatchStep:
         """The results of the step `send` started."""
         parts = [self._recv(w, self._sent[sl]) for w, sl in enumerate(self.slices)]
-        out = BatchStep(obs=np.concatenate([p.obs for p in parts]),
-                        reward=np.concatenate([p.reward for p in parts]),
-                        done=np.concatenate([p.done for p in parts]),
-                        truncation=np.concatenate([p.truncation for p in parts]),
-                        ep_steps=np.concatenate([p.ep_steps for p in parts]),
-                        course=np.concatenate([p.course for p in parts]),
-                        level=np.concatenate([p.level for p in parts]),
-                        metrics={k: np.concatenate([p.metrics[k] for p in parts]) for k in parts[0].metrics},
-                        finished={k: np.concatenate([p.finished[k] for p in parts]) for k in FINISHED_FIELDS})
+        out = BatchStep(
+            obs=np.concatenate([p.obs for p in parts]),
+            reward=np.concatenate([p.reward for p in parts]),
+            done=np.concatenate([p.done for p in parts]),
+            truncation=np.concatenate([p.truncation for p in parts]),
+            ep_steps=np.concatenate([p.ep_steps for p in parts]),
+            course=np.concatenate([p.course for p in parts]),
+            level=np.concatenate([p.level for p in parts]),
+            metrics={k: np.concatenate([p.metrics[k] for p in parts]) for k in parts[0].metrics},
+            finished={k: np.concatenate([p.finished[k] for p in parts]) for k in FINISHED_FIELDS},
+        )
         self.ep_steps, self.course, self.level = out.ep_steps.copy(), out.course.copy(), out.level.copy()
         return out
 

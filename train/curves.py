@@ -29,8 +29,11 @@ def first_success(episodes: list[dict]) -> dict | None:
 
 def _mark(episodes: list[dict], i: int) -> dict:
     e = episodes[i]
-    return {"episode": i + 1, "env_steps": int(e["env_step"]) if "env_step" in e else None,
-            "wall_s": float(e["wall_s"])}
+    return {
+        "episode": i + 1,
+        "env_steps": int(e["env_step"]) if "env_step" in e else None,
+        "wall_s": float(e["wall_s"]),
+    }
 
 
 def learning_marks(episodes: list[dict], window: int = WINDOW) -> dict:

@@ -29,8 +29,9 @@ def initialize(cfg: TrainConfig) -> None:
     if cfg.num_processes > 1:
         import jax
 
-        jax.distributed.initialize(coordinator_address=cfg.coordinator, num_processes=cfg.num_processes,
-                                   process_id=cfg.process_id)
+        jax.distributed.initialize(
+            coordinator_address=cfg.coordinator, num_processes=cfg.num_processes, process_id=cfg.process_id
+        )
 
 
 def writes_files(cfg: TrainConfig) -> bool:
@@ -44,16 +45,19 @@ def resolve_devices(cfg: TrainConfig, backend: str, local_devices: int) -> int:
     devices, or where the envs are not MJX's."""
     n = cfg.devices or (local_devices if backend == "mjx" else 1)
     if backend != "mjx" and (n > 1 or cfg.num_processes > 1):
-        raise ValueError(f"--devices {n} / --num-processes {cfg.num_processes}: data parallelism is for --backend mjx"
-                         f" (this run's envs: {backend})")
+        raise ValueError(
+            f"--devices {n} / --num-processes {cfg.num_processes}: data parallelism is for --backend mjx"
+            f" (this run's envs: {backend})"
+        )
     if n > local_devices:
         raise ValueError(f"--devices {n} is more than the {local_devices} local device(s) JAX sees")
     if cfg.num_processes > 1 and n != local_devices:
         raise ValueError(f"--devices {n}: a run over several processes trains on all {local_devices} local devices")
     shards = n * cfg.num_processes
     if cfg.num_envs % shards:
-        raise ValueError(f"--num-envs {cfg.num_envs} does not divide by the {shards} devices (--devices x "
-                         "--num-processes)")
+        raise ValueError(
+            f"--num-envs {cfg.num_envs} does not divide by the {shards} devices (--devices x --num-processes)"
+        )
     for name, size in (("batch-size", cfg.batch_size - cfg.demo_batch), ("demo-ratio", cfg.demo_batch)):
         if size % shards:
             raise ValueError(f"--{name}: {size} transitions of every batch do not split over {shards} devices")

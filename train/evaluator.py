@@ -28,8 +28,13 @@ class Score(NamedTuple):
     by_steps: dict  # flight length -> mean success
 
     def record(self) -> dict:
-        return {"env_step": self.env_step, "policy": str(self.policy), "mean_success": self.mean_success,
-                "worst": self.worst, "by_steps": self.by_steps}
+        return {
+            "env_step": self.env_step,
+            "policy": str(self.policy),
+            "mean_success": self.mean_success,
+            "worst": self.worst,
+            "by_steps": self.by_steps,
+        }
 
 
 def eval_workers(backend: str) -> int:
@@ -40,9 +45,29 @@ def eval_workers(backend: str) -> int:
 
 def select_command(cfg, policy: Path, out: Path) -> list[str]:
     """The `eval.select` command line that scores `policy` on `cfg`'s evaluation grid into `out` (JSON)."""
-    return [sys.executable, "-m", "eval.select", "--policies", str(policy), "--heights", cfg.eval_heights,
-            "--stairs", cfg.eval_stairs, "--treads", cfg.eval_treads, "--episodes", str(cfg.eval_episodes),
-            "--seed", "0", "--workers", str(eval_workers(cfg.backend)), "--progress", "false", "--out", str(out)]
+    return [
+        sys.executable,
+        "-m",
+        "eval.select",
+        "--policies",
+        str(policy),
+        "--heights",
+        cfg.eval_heights,
+        "--stairs",
+        cfg.eval_stairs,
+        "--treads",
+        cfg.eval_treads,
+        "--episodes",
+        str(cfg.eval_episodes),
+        "--seed",
+        "0",
+        "--workers",
+        str(eval_workers(cfg.backend)),
+        "--progress",
+        "false",
+        "--out",
+        str(out),
+    ]
 
 
 class GridEvaluator:
@@ -71,8 +96,14 @@ class GridEvaluator:
         log = open(self.dir / f"select_{env_step:010d}.log", "w")
         env = {**os.environ, "JAX_PLATFORMS": "cpu"}
         nice = ["nice", "-n", str(self.nice)] if self.nice and shutil.which("nice") else []
-        proc = subprocess.Popen([*nice, *select_command(self.cfg, copy, out)], stdout=log, stderr=subprocess.STDOUT,
-                                stdin=subprocess.DEVNULL, env=env, start_new_session=True)
+        proc = subprocess.Popen(
+            [*nice, *select_command(self.cfg, copy, out)],
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            env=env,
+            start_new_session=True,
+        )
         log.close()
         self._job = (proc, env_step, copy, out)
         return True
@@ -84,8 +115,11 @@ class GridEvaluator:
         proc, env_step, copy, out = self._job
         self._job = None
         if proc.returncode != 0 or not out.is_file():
-            print(f"evaluation of {copy.name} failed (exit {proc.returncode}); see {out.with_suffix('.log')}",
-                  file=sys.stderr, flush=True)
+            print(
+                f"evaluation of {copy.name} failed (exit {proc.returncode}); see {out.with_suffix('.log')}",
+                file=sys.stderr,
+                flush=True,
+            )
             return []
         row = json.loads(out.read_text())["policies"][0]
         score = Score(env_step, copy, float(row["mean_success"]), row["worst"], row["by_steps"])
@@ -94,8 +128,13 @@ class GridEvaluator:
             from train.export import rewrite_header
 
             self.best = score
-            grid = {"heights": self.cfg.eval_heights, "stairs": self.cfg.eval_stairs, "treads": self.cfg.eval_treads,
-                    "episodes": self.cfg.eval_episodes, "seed": 0}
+            grid = {
+                "heights": self.cfg.eval_heights,
+                "stairs": self.cfg.eval_stairs,
+                "treads": self.cfg.eval_treads,
+                "episodes": self.cfg.eval_episodes,
+                "seed": 0,
+            }
             rewrite_header(copy, self.best_path, {"picked_by": {**score.record(), "grid": grid}})
         return [score]
 

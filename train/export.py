@@ -27,30 +27,51 @@ def _layers(policy_params) -> list[tuple[np.ndarray, np.ndarray]]:
     return [(np.asarray(params[n]["kernel"]), np.asarray(params[n]["bias"])) for n in _layer_names(policy_params)]
 
 
-def export_policy(path: str | Path, normalizer_params, policy_params, train_cfg, seed: int,
-                  step_cfg: gait.StableStepConfig = gait.StableStepConfig(), extra: dict | None = None) -> Path:
+def export_policy(
+    path: str | Path,
+    normalizer_params,
+    policy_params,
+    train_cfg,
+    seed: int,
+    step_cfg: gait.StableStepConfig = gait.StableStepConfig(),
+    extra: dict | None = None,
+) -> Path:
     """Writes the policy file; returns its path."""
     layers = _layers(policy_params)
     footholds = bool(getattr(train_cfg, "obs_footholds", False))
     header = {
-        "format": FORMAT, "version": VERSION, "name": "sac",
-        "obs_layout": [list(x) for x in task.obs_layout(footholds)], "obs_size": task.obs_size(footholds),
-        "action_layout": [list(x) for x in task.ACTION_LAYOUT], "action_size": task.ACTION_SIZE,
+        "format": FORMAT,
+        "version": VERSION,
+        "name": "sac",
+        "obs_layout": [list(x) for x in task.obs_layout(footholds)],
+        "obs_size": task.obs_size(footholds),
+        "action_layout": [list(x) for x in task.ACTION_LAYOUT],
+        "action_size": task.ACTION_SIZE,
         "action_ranges": {"dx": list(step_cfg.dx_range), "dy": list(step_cfg.dy_range), "h": list(step_cfg.h_range)},
         "gait": {name: getattr(step_cfg, name) for name in GAIT_FIELDS},
-        "policy_input": {"frame": getattr(train_cfg, "obs_frame", "world"),
-                         "goal_horizon": getattr(train_cfg, "goal_horizon", 0.5),
-                         "goal_rise": getattr(train_cfg, "goal_rise_cap", None)},
-        "n_layers": len(layers), "activation": "relu", "output": "tanh(first action_size outputs)",
+        "policy_input": {
+            "frame": getattr(train_cfg, "obs_frame", "world"),
+            "goal_horizon": getattr(train_cfg, "goal_horizon", 0.5),
+            "goal_rise": getattr(train_cfg, "goal_rise_cap", None),
+        },
+        "n_layers": len(layers),
+        "activation": "relu",
+        "output": "tanh(first action_size outputs)",
         "train_config": dataclasses.asdict(train_cfg) if dataclasses.is_dataclass(train_cfg) else dict(train_cfg),
         "seed": seed,
-        "versions": {"jaxstep": jaxstep.__version__, "jax": jax.__version__, "brax": brax.__version__,
-                     "mujoco": mujoco.__version__},
+        "versions": {
+            "jaxstep": jaxstep.__version__,
+            "jax": jax.__version__,
+            "brax": brax.__version__,
+            "mujoco": mujoco.__version__,
+        },
         **(extra or {}),
     }
-    arrays = {"header": np.array(json.dumps(header)),
-              "obs_mean": np.asarray(normalizer_params.mean, np.float32),
-              "obs_std": np.asarray(normalizer_params.std, np.float32)}
+    arrays = {
+        "header": np.array(json.dumps(header)),
+        "obs_mean": np.asarray(normalizer_params.mean, np.float32),
+        "obs_std": np.asarray(normalizer_params.std, np.float32),
+    }
     for i, (w, b) in enumerate(layers):
         arrays[f"w{i}"], arrays[f"b{i}"] = w.astype(np.float32), b.astype(np.float32)
     return _save(path, arrays)
@@ -80,8 +101,13 @@ def git_commit(root: Path = Path(__file__).resolve().parents[1]) -> str | None:
 
     try:
         sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=10)
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
-                               capture_output=True, text=True, timeout=10)
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=root,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
     except (OSError, subprocess.TimeoutExpired):
         return None
     if sha.returncode != 0:
@@ -99,13 +125,18 @@ def actor_from_file(policy_params, normalizer_params, train_cfg):
 
     pol = train_cfg.check_init_policy()  # layout, policy input and layer widths fit the actor being built
     dtype = normalizer_params.mean.dtype
-    loaded = {name: {"kernel": jnp.asarray(w, dtype), "bias": jnp.asarray(b, dtype)}
-              for name, w, b in zip(_layer_names(policy_params), pol.weights, pol.biases)}
+    loaded = {
+        name: {"kernel": jnp.asarray(w, dtype), "bias": jnp.asarray(b, dtype)}
+        for name, w, b in zip(_layer_names(policy_params), pol.weights, pol.biases)
+    }
     count = max(int(pol.header.get("env_steps", 1)), 1)
     std = jnp.asarray(pol.obs_std, dtype)
     norm = normalizer_params.replace(
-        count=types.UInt64(hi=count >> 32, lo=count & 0xFFFFFFFF), mean=jnp.asarray(pol.obs_mean, dtype), std=std,
-        summed_variance=std ** 2 * count)
+        count=types.UInt64(hi=count >> 32, lo=count & 0xFFFFFFFF),
+        mean=jnp.asarray(pol.obs_mean, dtype),
+        std=std,
+        summed_variance=std**2 * count,
+    )
     return {**policy_params, "params": loaded}, norm
 
 

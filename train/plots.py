@@ -15,7 +15,7 @@ def rolling(x: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray, np.ndar
     x = np.asarray(x, dtype=np.float64)
     mean, std, n = np.empty(len(x)), np.empty(len(x)), np.empty(len(x))
     for i in range(len(x)):
-        w = x[max(0, i - window + 1): i + 1]
+        w = x[max(0, i - window + 1) : i + 1]
         mean[i], std[i], n[i] = w.mean(), w.std(), len(w)
     return mean, std, n
 

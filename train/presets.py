@@ -19,37 +19,102 @@ DEFAULT = "stairs"
 # SAC at alpha0 0.01 with a LayerNorm critic, edge-aware crawl demonstrations, eq. 2's fall at -3 and eq. 6
 # at the climb's rate.
 RECIPE = {
-    "hidden": 256, "layers": 2, "obs_frame": "body", "goal_horizon": 3.0, "goal_rise": 0.0,
-    "pitch_gain": 1.0, "max_pitch": 0.5, "stand_drop": 0.3,
-    "learning_rate": 1e-4, "init_alpha": 0.01, "critic_layer_norm": True,
-    "demo_steps": 128, "demo_policies": "edge-aware", "r_fall": -3.0, "stair_bonus": "rate",
+    "hidden": 256,
+    "layers": 2,
+    "obs_frame": "body",
+    "goal_horizon": 3.0,
+    "goal_rise": 0.0,
+    "pitch_gain": 1.0,
+    "max_pitch": 0.5,
+    "stand_drop": 0.3,
+    "learning_rate": 1e-4,
+    "init_alpha": 0.01,
+    "critic_layer_norm": True,
+    "demo_steps": 128,
+    "demo_policies": "edge-aware",
+    "r_fall": -3.0,
+    "stair_bonus": "rate",
 }
 
 PRESETS: dict[str, dict] = {
     # TrainConfig's own field defaults and no recipe: the start of a recipe of one's own (and of the tests)
     "base": {},
     # the courses users meet, learnt through the adaptive curriculum; its grid is the shipping rule's
-    "stairs": {**RECIPE, "height_min": 0.03, "height_max": 0.18, "flight_min": 1, "flight_max": 10,
-               "tread_min": 0.2, "tread_max": 0.45, "friction_min": 0.5, "friction_max": 1.2,
-               "payload_min": 0.0, "payload_max": 3.0, "curriculum_levels": 10,
-               "eval_heights": "0.05,0.10,0.15", "eval_stairs": "1,3,6,10", "eval_treads": "0.3"},
+    "stairs": {
+        **RECIPE,
+        "height_min": 0.03,
+        "height_max": 0.18,
+        "flight_min": 1,
+        "flight_max": 10,
+        "tread_min": 0.2,
+        "tread_max": 0.45,
+        "friction_min": 0.5,
+        "friction_max": 1.2,
+        "payload_min": 0.0,
+        "payload_max": 3.0,
+        "curriculum_levels": 10,
+        "eval_heights": "0.05,0.10,0.15",
+        "eval_stairs": "1,3,6,10",
+        "eval_treads": "0.3",
+    },
     # the same recipe on the shipped policy's own grid: flights of 1-4 steps of 5-15 cm, treads 0.25-0.35 m
-    "grid": {**RECIPE, "height_min": 0.05, "height_max": 0.15, "flight_min": 1, "flight_max": 4,
-             "tread_min": 0.25, "tread_max": 0.35, "curriculum_levels": 10,
-             "eval_heights": "0.05,0.10,0.15", "eval_stairs": "1,2,3,4", "eval_treads": "0.25,0.3,0.35"},
+    "grid": {
+        **RECIPE,
+        "height_min": 0.05,
+        "height_max": 0.15,
+        "flight_min": 1,
+        "flight_max": 4,
+        "tread_min": 0.25,
+        "tread_max": 0.35,
+        "curriculum_levels": 10,
+        "eval_heights": "0.05,0.10,0.15",
+        "eval_stairs": "1,2,3,4",
+        "eval_treads": "0.25,0.3,0.35",
+    },
     # the paper's setup: one 10 cm stair, the world frame, 4 x 512 nets, Brax SAC's defaults, eq. 2's -0.3
-    "paper": {"height_min": 0.10, "height_max": 0.10, "flight_min": 1, "flight_max": 1, "tread_min": 0.3,
-              "tread_max": 0.3, "obs_frame": "world", "hidden": 512, "layers": 4, "learning_rate": 1e-4,
-              "discounting": 0.9, "init_alpha": 1.0, "critic_layer_norm": False, "demo_steps": 0,
-              "r_fall": -0.3, "stair_bonus": "each", "eval_heights": "0.07,0.10,0.13", "eval_stairs": "1"},
+    "paper": {
+        "height_min": 0.10,
+        "height_max": 0.10,
+        "flight_min": 1,
+        "flight_max": 1,
+        "tread_min": 0.3,
+        "tread_max": 0.3,
+        "obs_frame": "world",
+        "hidden": 512,
+        "layers": 4,
+        "learning_rate": 1e-4,
+        "discounting": 0.9,
+        "init_alpha": 1.0,
+        "critic_layer_norm": False,
+        "demo_steps": 0,
+        "r_fall": -0.3,
+        "stair_bonus": "each",
+        "eval_heights": "0.07,0.10,0.13",
+        "eval_stairs": "1",
+    },
 }
 
 # Envs, batch, gradient updates per batched step and run length per backend: the CPU twin's 32 envs on
 # 2 cores, and the GPU run that keeps the learner fed (1024 MJX envs, 256 updates of batch 512).
-_CPU = {"num_envs": 32, "batch_size": 256, "grad_updates_per_step": 8, "min_replay": 1024, "steps_per_chunk": 4,
-        "num_timesteps": 750_000, "eval_every": 50_000}
-_MJX = {"num_envs": 1024, "batch_size": 512, "grad_updates_per_step": 256, "min_replay": 16384,
-        "steps_per_chunk": 4, "num_timesteps": 1_200_000, "eval_every": 100_000, "checkpoint_minutes": 2.0}
+_CPU = {
+    "num_envs": 32,
+    "batch_size": 256,
+    "grad_updates_per_step": 8,
+    "min_replay": 1024,
+    "steps_per_chunk": 4,
+    "num_timesteps": 750_000,
+    "eval_every": 50_000,
+}
+_MJX = {
+    "num_envs": 1024,
+    "batch_size": 512,
+    "grad_updates_per_step": 256,
+    "min_replay": 16384,
+    "steps_per_chunk": 4,
+    "num_timesteps": 1_200_000,
+    "eval_every": 100_000,
+    "checkpoint_minutes": 2.0,
+}
 SIZES: dict[str, dict[str, dict]] = {
     "base": {"cpu": {}, "mjx": {}},
     "stairs": {"cpu": _CPU, "mjx": _MJX},

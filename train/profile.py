@@ -44,8 +44,21 @@ def _timed(fn, state, reps: int):
 def _config(flags: str, num_envs: int, steps_per_chunk: int):
     from train.config import parse_args
 
-    return parse_args([*shlex.split(flags), "--num-envs", str(num_envs), "--steps-per-chunk", str(steps_per_chunk),
-                       "--backend", "mjx", "--out", "/tmp/jaxstep-profile", "--progress", "false"])
+    return parse_args(
+        [
+            *shlex.split(flags),
+            "--num-envs",
+            str(num_envs),
+            "--steps-per-chunk",
+            str(steps_per_chunk),
+            "--backend",
+            "mjx",
+            "--out",
+            "/tmp/jaxstep-profile",
+            "--progress",
+            "false",
+        ]
+    )
 
 
 def _chunk(parts):
@@ -72,8 +85,9 @@ def _with_demo_buffer(parts, rs):
     return rs._replace(demo=parts.demo_replay.insert(parts.demo_replay.init(rs.key), batch))
 
 
-def profile(env_counts, recipes: dict[str, str], reps: int, steps_per_chunk: int, full: bool,
-            save=lambda partial: None) -> dict:
+def profile(
+    env_counts, recipes: dict[str, str], reps: int, steps_per_chunk: int, full: bool, save=lambda partial: None
+) -> dict:
     """The measurements; `save(partial_result)` is called after each one (a run cut short keeps them)."""
     import dataclasses
 
@@ -104,8 +118,13 @@ def profile(env_counts, recipes: dict[str, str], reps: int, steps_per_chunk: int
 
         rs = _with_demo_buffer(parts, states[n_fill])
         sec, comp, _ = _timed(jax.jit(learn), rs, reps)
-        learning[name] = {"s_per_batched_step": sec, "compile_s": comp, "updates": cfg.grad_updates_per_step,
-                          "batch_size": cfg.batch_size, "flags": flags}
+        learning[name] = {
+            "s_per_batched_step": sec,
+            "compile_s": comp,
+            "updates": cfg.grad_updates_per_step,
+            "batch_size": cfg.batch_size,
+            "flags": flags,
+        }
         print(json.dumps({"learning": name, **learning[name]}), flush=True)
         save({"acting": acting, "learning": learning, "rows": rows})
     for n in env_counts:
@@ -114,22 +133,32 @@ def profile(env_counts, recipes: dict[str, str], reps: int, steps_per_chunk: int
     for n in env_counts:
         for name, flags in recipes.items():
             a, s = acting[n]["s_per_batched_step"], learning[name]["s_per_batched_step"]
-            row = {"num_envs": n, "recipe": name, "acting_s": a, "learner_s": s, "learner_share": s / (a + s),
-                   "env_steps_per_s": n / (a + s)}
+            row = {
+                "num_envs": n,
+                "recipe": name,
+                "acting_s": a,
+                "learner_s": s,
+                "learner_share": s / (a + s),
+                "env_steps_per_s": n / (a + s),
+            }
             if full and n == max(env_counts):  # one measured training chunk as a check of the sum
                 cfg = dataclasses.replace(_config(flags, n, steps_per_chunk), min_replay=0)
                 parts = loop.build(cfg)
                 sec, comp, states[n] = _timed(_chunk(parts), _with_demo_buffer(parts, states[n]), reps)
-                row.update(measured_step_s=sec / steps_per_chunk, measured_env_steps_per_s=n * steps_per_chunk / sec,
-                           measured_compile_s=comp)
+                row.update(
+                    measured_step_s=sec / steps_per_chunk,
+                    measured_env_steps_per_s=n * steps_per_chunk / sec,
+                    measured_compile_s=comp,
+                )
             rows.append(row)
             print(json.dumps(row), flush=True)
     return {"acting": acting, "learning": learning, "rows": rows}
 
 
 def main(argv=None) -> int:
-    p = ArgumentParser(prog="python -m train.profile", description=__doc__,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = ArgumentParser(
+        prog="python -m train.profile", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--num-envs", default="1024,4096", help="comma list of env counts")
     p.add_argument("--recipe", action="append", default=[], help="NAME=FLAGS (train.sac flags); repeatable")
     p.add_argument("--reps", type=int, default=3, help="timed calls per measurement")
@@ -146,8 +175,13 @@ def main(argv=None) -> int:
         return fail(e)
     import jax
 
-    about = {"date": time.strftime("%Y-%m-%d"), "device": str(jax.devices()[0].device_kind),
-             "backend": jax.default_backend(), "jax": jax.__version__, "python": platform.python_version()}
+    about = {
+        "date": time.strftime("%Y-%m-%d"),
+        "device": str(jax.devices()[0].device_kind),
+        "backend": jax.default_backend(),
+        "jax": jax.__version__,
+        "python": platform.python_version(),
+    }
 
     def save(partial: dict) -> None:
         if args.json_out:

@@ -41,12 +41,22 @@ def _episodes_from_logs(logs, start_env_step: int, num_envs: int, wall_s: float)
     fin = {k: np.asarray(v) for k, v in logs["finished"].items()}
     rows = []
     for t, i in zip(*np.nonzero(fin["done"] > 0)):
-        rows.append({"env_step": start_env_step + (int(t) + 1) * num_envs, "env": int(i), "wall_s": round(wall_s, 2),
-                     "success": bool(fin["success"][t, i] > 0), "fell": bool(fin["fell"][t, i] > 0),
-                     "blowup": bool(fin["blowup"][t, i] > 0), "return": float(fin["return"][t, i]),
-                     "length": int(fin["length"][t, i]), "height": float(fin["height"][t, i]),
-                     "tread": round(float(fin["tread"][t, i]), 4), "stairs": int(fin["stairs"][t, i]),
-                     "level": int(fin["level"][t, i])})
+        rows.append(
+            {
+                "env_step": start_env_step + (int(t) + 1) * num_envs,
+                "env": int(i),
+                "wall_s": round(wall_s, 2),
+                "success": bool(fin["success"][t, i] > 0),
+                "fell": bool(fin["fell"][t, i] > 0),
+                "blowup": bool(fin["blowup"][t, i] > 0),
+                "return": float(fin["return"][t, i]),
+                "length": int(fin["length"][t, i]),
+                "height": float(fin["height"][t, i]),
+                "tread": round(float(fin["tread"][t, i]), 4),
+                "stairs": int(fin["stairs"][t, i]),
+                "level": int(fin["level"][t, i]),
+            }
+        )
     return rows
 
 
@@ -61,8 +71,14 @@ class Logger:
         if cfg.progress:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=cfg.num_timesteps, initial=start, unit="step", dynamic_ncols=True,
-                            file=sys.stderr, mininterval=1.0)
+            self.bar = tqdm(
+                total=cfg.num_timesteps,
+                initial=start,
+                unit="step",
+                dynamic_ncols=True,
+                file=sys.stderr,
+                mininterval=1.0,
+            )
 
     def log(self, step: int, advanced: int, scalars: dict, postfix: dict) -> None:
         for k, v in scalars.items():
@@ -137,13 +153,29 @@ def divergence_message(step: int, what: str, out: Path) -> str:
     from train import checkpoint as ckpt
 
     saved = ckpt.complete_steps(out / ckpt.LAST_FINITE)
-    where = (f"the last finite checkpoint (env step {saved[-1]}) is in {out / ckpt.LAST_FINITE}" if saved
-             else "no checkpoint was saved before it")
+    where = (
+        f"the last finite checkpoint (env step {saved[-1]}) is in {out / ckpt.LAST_FINITE}"
+        if saved
+        else "no checkpoint was saved before it"
+    )
     return f"the learner diverged at env step {step} (non-finite {what}); {where}"
 
 
-RUN_OUTPUTS = ("checkpoints", "last-finite", "policies", "evals", "tb", "policy.npz", "best_policy.npz",
-               "episodes.json", "config.json", "summary.json", "success_rate.png", "return.png", "curriculum.png")
+RUN_OUTPUTS = (
+    "checkpoints",
+    "last-finite",
+    "policies",
+    "evals",
+    "tb",
+    "policy.npz",
+    "best_policy.npz",
+    "episodes.json",
+    "config.json",
+    "summary.json",
+    "success_rate.png",
+    "return.png",
+    "curriculum.png",
+)
 
 
 def remove_outputs(out: Path, keep: str = "") -> None:
@@ -160,8 +192,17 @@ def remove_outputs(out: Path, keep: str = "") -> None:
             path.unlink()
 
 
-SHAPE_FIELDS = ("num_envs", "hidden", "layers", "replay_size", "batch_size", "grad_updates_per_step",
-                "critic_layer_norm", "demo_ratio", "devices")  # what fixes the layout of the saved state
+SHAPE_FIELDS = (
+    "num_envs",
+    "hidden",
+    "layers",
+    "replay_size",
+    "batch_size",
+    "grad_updates_per_step",
+    "critic_layer_norm",
+    "demo_ratio",
+    "devices",
+)  # what fixes the layout of the saved state
 
 
 def check_resumable(cfg: TrainConfig, saved: dict) -> None:
@@ -169,8 +210,9 @@ def check_resumable(cfg: TrainConfig, saved: dict) -> None:
     names = SHAPE_FIELDS + (("demo_steps",) if cfg.demo_ratio > 0 else ())
     for name in names:
         if name in saved and saved[name] != getattr(cfg, name):
-            raise ValueError(f"--resume: --{name.replace('_', '-')} is {getattr(cfg, name)} but the checkpoint has "
-                             f"{saved[name]}")
+            raise ValueError(
+                f"--resume: --{name.replace('_', '-')} is {getattr(cfg, name)} but the checkpoint has {saved[name]}"
+            )
 
 
 def train(cfg: TrainConfig) -> dict:
@@ -183,8 +225,12 @@ def train(cfg: TrainConfig) -> dict:
     from train import loop
 
     devices.initialize(cfg)  # several processes: before any other use of JAX
-    cfg = dataclasses.replace(cfg, devices=devices.resolve_devices(  # the count the checkpoints record
-        cfg, resolve_backend(cfg.backend, jax.default_backend()), jax.local_device_count()))
+    cfg = dataclasses.replace(
+        cfg,
+        devices=devices.resolve_devices(  # the count the checkpoints record
+            cfg, resolve_backend(cfg.backend, jax.default_backend()), jax.local_device_count()
+        ),
+    )
     t0 = time.time()  # wall times count from here: set-up, demonstrations and compilation included
     cfg, out = devices.process_view(cfg)
     stop = StopSignal()  # from here on a signal stops the run after the step in flight (set-up included)
@@ -217,8 +263,13 @@ def start_cpu_envs(cfg: TrainConfig, env_cfg):
     from train.cpu_envs import CpuEnvPool
 
     workers = cfg.workers or min(cfg.num_envs, parallel.default_workers())
-    ep = episode.EpisodeConfig(stairs=env_cfg.stairs, step=env_cfg.step, task=env_cfg.task,
-                               start_xy_noise=env_cfg.start_xy_noise, start_yaw_noise=env_cfg.start_yaw_noise)
+    ep = episode.EpisodeConfig(
+        stairs=env_cfg.stairs,
+        step=env_cfg.step,
+        task=env_cfg.task,
+        start_xy_noise=env_cfg.start_xy_noise,
+        start_yaw_noise=env_cfg.start_yaw_noise,
+    )
     return CpuEnvPool(cfg.num_envs, workers, cfg.seed, env_cfg.courses, ep, env_cfg.episode_steps, env_cfg.physics)
 
 
@@ -254,9 +305,16 @@ def start_run(cfg: TrainConfig, backend: str, parts, mngr, pool) -> Run:
         if saved.get("backend", backend) != backend:
             raise ValueError(f"--resume: the checkpoint was trained with --backend {saved['backend']}, not {backend}")
         rs, meta, _ = ckpt.restore(mngr, rs)
-        run = Run(rs=rs, episodes=meta.get("episodes", []), wall0=float(meta.get("wall_s", 0.0)),
-                  demo_transitions=int(meta.get("demo_transitions", 0)), levels=meta.get("levels", []),
-                  evaluations=meta.get("evaluations", []), best=meta.get("best"), commit=run.commit)
+        run = Run(
+            rs=rs,
+            episodes=meta.get("episodes", []),
+            wall0=float(meta.get("wall_s", 0.0)),
+            demo_transitions=int(meta.get("demo_transitions", 0)),
+            levels=meta.get("levels", []),
+            evaluations=meta.get("evaluations", []),
+            best=meta.get("best"),
+            commit=run.commit,
+        )
         if cfg.demo_steps:
             print("--demo-steps: ignored on --resume (the restored run keeps its own buffer)", file=sys.stderr)
         if cfg.init_policy:
@@ -266,8 +324,11 @@ def start_run(cfg: TrainConfig, backend: str, parts, mngr, pool) -> Run:
             run.rs = rs._replace(env=jnp.asarray(pool.reset(None if level is None else np.asarray(level)), jnp.float32))
     elif cfg.demo_steps:
         demo = loop.demo_policy(cfg)
-        prefill = (loop.make_prefill(parts, demo, cfg.demo_steps) if pool is None
-                   else loop.make_cpu_prefill(parts, pool, demo, cfg.demo_steps))
+        prefill = (
+            loop.make_prefill(parts, demo, cfg.demo_steps)
+            if pool is None
+            else loop.make_cpu_prefill(parts, pool, demo, cfg.demo_steps)
+        )
         run.rs = prefill(rs)
         run.demo_transitions = cfg.demo_steps * cfg.num_envs
     return run
@@ -277,8 +338,13 @@ def lineage(cfg: TrainConfig, run: Run, step: int, complete: bool) -> dict:
     """What a policy file records of the run that wrote it, besides its train_config (every field)."""
     import jax.numpy as jnp
 
-    return {"preset": cfg.preset, "commit": run.commit, "env_steps": step, "complete": complete,
-            "alpha": float(np.ravel(jnp.exp(run.rs.training.alpha_params))[0])}  # for --init-alpha of a fine-tune
+    return {
+        "preset": cfg.preset,
+        "commit": run.commit,
+        "env_steps": step,
+        "complete": complete,
+        "alpha": float(np.ravel(jnp.exp(run.rs.training.alpha_params))[0]),
+    }  # for --init-alpha of a fine-tune
 
 
 def record_levels(cfg: TrainConfig, run: Run, step: int, levels, logger) -> None:
@@ -300,8 +366,11 @@ def record_scores(run: Run, scores, logger) -> None:
         run.evaluations.append(s.record())
         logger.writer.add_scalar("eval/mean_success", s.mean_success, s.env_step)
         logger.writer.add_scalar("eval/worst_cell", s.worst["success_rate"], s.env_step)
-        print(json.dumps({"evaluated": s.env_step, "mean_success": round(s.mean_success, 3),
-                          "worst": s.worst}), file=sys.stderr, flush=True)
+        print(
+            json.dumps({"evaluated": s.env_step, "mean_success": round(s.mean_success, 3), "worst": s.worst}),
+            file=sys.stderr,
+            flush=True,
+        )
 
 
 class Trainer:
@@ -317,16 +386,22 @@ class Trainer:
         self.cfg, self.backend, self.parts, self.mngr, self.pool, self.out = cfg, backend, parts, mngr, pool, out
         self.t0, self.stop = t0, stop
         self.run = run = start_run(cfg, backend, parts, mngr, pool)
-        (out / "config.json").write_text(json.dumps({**dataclasses.asdict(cfg), "resolved_backend": backend,
-                                                     "commit": run.commit}, indent=1))
+        (out / "config.json").write_text(
+            json.dumps({**dataclasses.asdict(cfg), "resolved_backend": backend, "commit": run.commit}, indent=1)
+        )
         self.chunk = loop.make_chunk(parts) if pool is None else loop.make_cpu_chunk(parts, pool)
         self.step = loop.env_steps(run.rs)
         self.logger = Logger(cfg, out, self.step)
         self.with_buffer = cfg.save_buffer and ckpt.buffer_megabytes(run.rs) <= cfg.max_buffer_mb
         self.evaluator = None
         if cfg.eval_every:
-            best = run.best and Score(run.best["env_step"], Path(run.best["policy"]), run.best["mean_success"],
-                                      run.best["worst"], run.best["by_steps"])
+            best = run.best and Score(
+                run.best["env_step"],
+                Path(run.best["policy"]),
+                run.best["mean_success"],
+                run.best["worst"],
+                run.best["by_steps"],
+            )
             self.evaluator = GridEvaluator(cfg, out, best)
         self.last_eval, self.env_levels = self.step, None
         self.marks = learning_marks(run.episodes)  # landmarks reached before a resume are not announced again
@@ -345,8 +420,15 @@ class Trainer:
         from train.export import export_policy
 
         ts = loop.unreplicate(self.parts, self.run.rs.training)  # several devices: device 0's copy
-        return export_policy(path, ts.normalizer_params, ts.policy_params, self.cfg, self.cfg.seed, self.cfg.step,
-                             extra=lineage(self.cfg, self.run, self.step, complete))
+        return export_policy(
+            path,
+            ts.normalizer_params,
+            ts.policy_params,
+            self.cfg,
+            self.cfg.seed,
+            self.cfg.step,
+            extra=lineage(self.cfg, self.run, self.step, complete),
+        )
 
     def save(self, complete: bool = False) -> None:
         """Checkpoint, and export the policy, episode records and curves so far (usable while training runs)."""
@@ -354,10 +436,18 @@ class Trainer:
         from train.plots import plot_curriculum
 
         cfg, run, out, step = self.cfg, self.run, self.out, self.step
-        meta = {"config": dataclasses.asdict(cfg), "backend": self.backend, "env_steps": step,
-                "episodes": run.episodes, "wall_s": run.wall0 + time.time() - self.t0,
-                "demo_transitions": run.demo_transitions, "levels": run.levels, "evaluations": run.evaluations,
-                "best": self.best, "env_levels": None if self.env_levels is None else [int(x) for x in self.env_levels]}
+        meta = {
+            "config": dataclasses.asdict(cfg),
+            "backend": self.backend,
+            "env_steps": step,
+            "episodes": run.episodes,
+            "wall_s": run.wall0 + time.time() - self.t0,
+            "demo_transitions": run.demo_transitions,
+            "levels": run.levels,
+            "evaluations": run.evaluations,
+            "best": self.best,
+            "env_levels": None if self.env_levels is None else [int(x) for x in self.env_levels],
+        }
         ckpt.save(self.mngr, step, run.rs, meta, self.with_buffer)
         ckpt.keep_last_finite(self.mngr, step, out)  # every state saved has passed the check after its chunk
         ckpt.dump_json(out / "episodes.json", run.episodes)
@@ -394,20 +484,27 @@ class Trainer:
         recent_s = [e["success"] for e in run.episodes[-50:]]
         recent_r = [e["return"] for e in run.episodes[-100:]]
         sgd = jax.tree.map(lambda x: float(np.mean(np.asarray(x))), logs["sgd"])
-        scalars = {"train/env_steps_per_s": advanced / dt, "train/episodes": len(run.episodes),
-                   "train/worker_restarts": pool.restarts if pool is not None else 0,
-                   **{f"sgd/{k}": v for k, v in sgd.items()},
-                   **{f"env/{k}": float(np.mean(np.asarray(v))) for k, v in logs["env"].items()}}
+        scalars = {
+            "train/env_steps_per_s": advanced / dt,
+            "train/episodes": len(run.episodes),
+            "train/worker_restarts": pool.restarts if pool is not None else 0,
+            **{f"sgd/{k}": v for k, v in sgd.items()},
+            **{f"env/{k}": float(np.mean(np.asarray(v))) for k, v in logs["env"].items()},
+        }
         if recent_s:
-            scalars.update({"episode/success_rate_50": float(np.mean(recent_s)),
-                            "episode/return_100": float(np.mean(recent_r))})
+            scalars.update(
+                {"episode/success_rate_50": float(np.mean(recent_s)), "episode/return_100": float(np.mean(recent_r))}
+            )
         for name, mark in learning_marks(run.episodes).items():
             if mark is not None and self.marks.get(name) is None:
                 self.marks[name] = mark
                 print(json.dumps({"reached": name, **mark}), file=sys.stderr, flush=True)
-        postfix = {"sps": f"{advanced / dt:.0f}", "eps": len(run.episodes),
-                   "succ": f"{np.mean(recent_s):.2f}" if recent_s else "-",
-                   "ret": f"{np.mean(recent_r):.1f}" if recent_r else "-"}
+        postfix = {
+            "sps": f"{advanced / dt:.0f}",
+            "eps": len(run.episodes),
+            "succ": f"{np.mean(recent_s):.2f}" if recent_s else "-",
+            "ret": f"{np.mean(recent_r):.1f}" if recent_r else "-",
+        }
         self.step += advanced
         self.logger.log(self.step, advanced, scalars, postfix)
         self.env_levels = np.asarray(logs["level"])[-1].astype(np.int64)
@@ -429,8 +526,9 @@ class Trainer:
         while self.step < cfg.num_timesteps and not self.stop.received:
             self.log_chunk(*self.train_chunk())
             self.evaluate()
-            if (self.step - last_ckpt >= cfg.checkpoint_every
-                    or (cfg.checkpoint_minutes and time.time() - last_ckpt_time >= 60.0 * cfg.checkpoint_minutes)):
+            if self.step - last_ckpt >= cfg.checkpoint_every or (
+                cfg.checkpoint_minutes and time.time() - last_ckpt_time >= 60.0 * cfg.checkpoint_minutes
+            ):
                 self.save()
                 last_ckpt, last_ckpt_time = self.step, time.time()
             if wall_limit and time.time() - self.t0 >= wall_limit and self.step < cfg.num_timesteps:
@@ -450,18 +548,26 @@ class Trainer:
         self.save(complete=not stopped_early)
         self.logger.close()
         recent, steady, pool = run.episodes[-200:], self.steady, self.pool
-        summary = {"env_steps": step, "episodes": len(run.episodes), "wall_s": run.wall0 + time.time() - self.t0,
-                   "backend": self.backend, "preset": self.cfg.preset, "commit": run.commit,
-                   "worker_restarts": pool.restarts if pool is not None else 0,
-                   "gradient_steps": loop.as_int(run.rs.training.gradient_steps),
-                   "demo_transitions": run.demo_transitions,
-                   "stopped_early": stopped_early, "stopped_by": self.stop.received,
-                   "env_steps_per_s": (step - steady[0]) / max(loop_end - steady[1], 1e-9) if steady else None,
-                   "success_rate_last_200": float(np.mean([e["success"] for e in recent])) if recent else None,
-                   "return_last_200": float(np.mean([e["return"] for e in recent])) if recent else None,
-                   "curriculum_top_share": (run.levels[-1][-1] / max(sum(run.levels[-1][1:]), 1)) if run.levels
-                   else None,
-                   "evaluations": run.evaluations, "best": self.best, **learning_marks(run.episodes)}
+        summary = {
+            "env_steps": step,
+            "episodes": len(run.episodes),
+            "wall_s": run.wall0 + time.time() - self.t0,
+            "backend": self.backend,
+            "preset": self.cfg.preset,
+            "commit": run.commit,
+            "worker_restarts": pool.restarts if pool is not None else 0,
+            "gradient_steps": loop.as_int(run.rs.training.gradient_steps),
+            "demo_transitions": run.demo_transitions,
+            "stopped_early": stopped_early,
+            "stopped_by": self.stop.received,
+            "env_steps_per_s": (step - steady[0]) / max(loop_end - steady[1], 1e-9) if steady else None,
+            "success_rate_last_200": float(np.mean([e["success"] for e in recent])) if recent else None,
+            "return_last_200": float(np.mean([e["return"] for e in recent])) if recent else None,
+            "curriculum_top_share": (run.levels[-1][-1] / max(sum(run.levels[-1][1:]), 1)) if run.levels else None,
+            "evaluations": run.evaluations,
+            "best": self.best,
+            **learning_marks(run.episodes),
+        }
         (self.out / "summary.json").write_text(json.dumps(summary, indent=1))
         print(json.dumps(summary), flush=True)
         return summary

@@ -39,9 +39,23 @@ def run_one(out: Path, base: str, flags: str, seed: int, minutes: float) -> dict
     out.mkdir(parents=True, exist_ok=True)
     summary = out / "summary.json"
     if not summary.exists():
-        cmd = [sys.executable, "-m", "train.sac", *shlex.split(base), *shlex.split(flags), "--seed", str(seed),
-               "--max-minutes", str(minutes), "--num-timesteps", str(10**12), "--progress", "false",
-               "--out", str(out)]
+        cmd = [
+            sys.executable,
+            "-m",
+            "train.sac",
+            *shlex.split(base),
+            *shlex.split(flags),
+            "--seed",
+            str(seed),
+            "--max-minutes",
+            str(minutes),
+            "--num-timesteps",
+            str(10**12),
+            "--progress",
+            "false",
+            "--out",
+            str(out),
+        ]
         with open(out / "train.log", "w") as log:
             rc = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT).returncode
         if rc != 0:
@@ -56,8 +70,10 @@ def evaluate(policy: Path, episodes: int, workers: int) -> dict:
     from eval.run import load_policy
 
     pol = load_policy(str(policy))
-    return {f"{h:.2f}": run_eval(pol, episode.EpisodeConfig(height=h), episodes, EVAL_SEED, workers)["success_rate"]
-            for h in EVAL_HEIGHTS}
+    return {
+        f"{h:.2f}": run_eval(pol, episode.EpisodeConfig(height=h), episodes, EVAL_SEED, workers)["success_rate"]
+        for h in EVAL_HEIGHTS
+    }
 
 
 def _cell(mark: dict | None, key: str):
@@ -66,9 +82,14 @@ def _cell(mark: dict | None, key: str):
 
 def row_of(variant: str, seed: int, summary: dict, evals: dict, episodes: list[dict]) -> dict:
     last = episodes[-200:]
-    row = {"variant": variant, "seed": seed, "env_steps": summary["env_steps"], "episodes": summary["episodes"],
-           "wall_s": round(summary["wall_s"], 1),
-           "train_success_last_200": round(float(np.mean([e["success"] for e in last])), 3) if last else None}
+    row = {
+        "variant": variant,
+        "seed": seed,
+        "env_steps": summary["env_steps"],
+        "episodes": summary["episodes"],
+        "wall_s": round(summary["wall_s"], 1),
+        "train_success_last_200": round(float(np.mean([e["success"] for e in last])), 3) if last else None,
+    }
     for mark in ("first_success", "success_50", "success_90"):
         row[f"{mark}_env_steps"] = _cell(summary.get(mark), "env_steps")
         row[f"{mark}_wall_s"] = _cell(summary.get(mark), "wall_s")
@@ -88,14 +109,18 @@ def markdown(rows: list[dict]) -> str:
         steps, wall = r[f"{mark}_env_steps"], r[f"{mark}_wall_s"]
         return "never" if steps is None else f"{steps:,} / {wall / 60:.1f} min"
 
-    head = ("| variant | seed | env steps | episodes | first success | 50 % rolling | 90 % rolling | "
-            "train success, last 200 | eval 7 / 10 / 13 cm |")
+    head = (
+        "| variant | seed | env steps | episodes | first success | 50 % rolling | 90 % rolling | "
+        "train success, last 200 | eval 7 / 10 / 13 cm |"
+    )
     lines = [head, "|---|---:|---:|---:|---|---|---|---:|---|"]
     for r in rows:
         evals = " / ".join(fmt(r[f"eval_{h:.2f}"], True) for h in EVAL_HEIGHTS)
-        lines.append(f"| {r['variant']} | {r['seed']} | {fmt(r['env_steps'])} | {fmt(r['episodes'])} | "
-                     f"{when(r, 'first_success')} | {when(r, 'success_50')} | {when(r, 'success_90')} | "
-                     f"{fmt(r['train_success_last_200'], True)} | {evals} |")
+        lines.append(
+            f"| {r['variant']} | {r['seed']} | {fmt(r['env_steps'])} | {fmt(r['episodes'])} | "
+            f"{when(r, 'first_success')} | {when(r, 'success_50')} | {when(r, 'success_90')} | "
+            f"{fmt(r['train_success_last_200'], True)} | {evals} |"
+        )
     return "\n".join(lines)
 
 
@@ -108,10 +133,19 @@ def plot(curves: dict[str, list[tuple[np.ndarray, np.ndarray]]], path: Path, win
             if len(succ) < window:
                 continue
             rolling = np.convolve(succ, np.ones(window) / window, mode="valid")
-            ax.plot(wall[window - 1:] / 60, 100 * rolling, color=f"C{k}", alpha=0.9 if j == 0 else 0.5,
-                    label=name if j == 0 else None)
-    ax.set(xlabel="training wall time [min]", ylabel=f"rolling training success, window {window} [%]",
-           ylim=(-3, 103), title="Recipe study")
+            ax.plot(
+                wall[window - 1 :] / 60,
+                100 * rolling,
+                color=f"C{k}",
+                alpha=0.9 if j == 0 else 0.5,
+                label=name if j == 0 else None,
+            )
+    ax.set(
+        xlabel="training wall time [min]",
+        ylabel=f"rolling training success, window {window} [%]",
+        ylim=(-3, 103),
+        title="Recipe study",
+    )
     ax.legend(fontsize=8, loc="upper left")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -119,8 +153,9 @@ def plot(curves: dict[str, list[tuple[np.ndarray, np.ndarray]]], path: Path, win
 
 
 def main(argv=None) -> int:
-    p = ArgumentParser(prog="python -m train.study", description=__doc__,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = ArgumentParser(
+        prog="python -m train.study", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--out", default="runs/study", help="output directory")
     p.add_argument("--minutes", type=float, default=15.0, help="training wall time of each run [min]")
     p.add_argument("--seeds", default="0", help="comma list of seeds, the same for every variant")
@@ -153,17 +188,22 @@ def main(argv=None) -> int:
             episodes = json.loads((run / "episodes.json").read_text())
             evals = evaluate(run / "policy.npz", args.eval_episodes, args.workers)
             rows.append(row_of(name, seed, summary, evals, episodes))
-            curves.setdefault(name, []).append((np.array([e["wall_s"] for e in episodes]),
-                                                np.array([e["success"] for e in episodes], dtype=float)))
+            curves.setdefault(name, []).append(
+                (np.array([e["wall_s"] for e in episodes]), np.array([e["success"] for e in episodes], dtype=float))
+            )
             print(json.dumps(rows[-1]), flush=True)
     with open(out / "study.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
     table = markdown(rows)
-    (out / "study.md").write_text(f"base: `{args.base}`, {args.minutes:g} min per run\n\n"
-                                  + "\n".join(f"- {n}: `{v or '(base only)'}`" for n, v in variants.items())
-                                  + "\n\n" + table + "\n")
+    (out / "study.md").write_text(
+        f"base: `{args.base}`, {args.minutes:g} min per run\n\n"
+        + "\n".join(f"- {n}: `{v or '(base only)'}`" for n, v in variants.items())
+        + "\n\n"
+        + table
+        + "\n"
+    )
     plot(curves, out / "study.png")
     print(table)
     return 0
