@@ -1,7 +1,7 @@
 # Two commands do all set-up on a fresh machine with only Python >= 3.11 and make:
 #   make train   - creates .venv if missing, installs jaxstep, trains the default preset (train/presets.py: MJX envs
 #                  on a GPU, the CPU twin otherwise); `make train ARGS="--preset grid --seed 1"` passes flags on
-#   make test    - same set-up, runs the test suite
+#   make test    - same set-up, runs the linter, the formatter's check and the test suite
 # On a machine with an NVIDIA GPU (nvidia-smi works) the CUDA build of JAX is installed too.
 
 PYTHON ?= python3
@@ -28,6 +28,8 @@ train: $(STAMP)
 	$(BIN)/python -m train.sac $(ARGS)
 
 test: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 	$(BIN)/python -m pytest $(PYTEST_ARGS)
 	$(BIN)/python -m eval.report --check
 
