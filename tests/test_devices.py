@@ -4,6 +4,7 @@ JAX reads `--xla_force_host_platform_device_count` only when it starts, so every
 runs in a subprocess of its own with XLA_FLAGS set.
 """
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -13,7 +14,9 @@ from pathlib import Path
 
 import pytest
 
+from train import checkpoint as ckpt
 from train.config import parse_args
+from train.sac import check_resumable
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["--preset", "base", "--backend", "mjx", "--num-envs", "4", "--hidden", "16", "--layers", "2", "--batch-size",
@@ -23,10 +26,8 @@ TINY = ["--preset", "base", "--backend", "mjx", "--num-envs", "4", "--hidden", "
 
 
 def two_devices_env(tmp_path: Path) -> dict:
-    """The environment of a subprocess whose JAX has two CPU devices (compilations cached in `tmp_path`)."""
-    return {**os.environ, "JAX_PLATFORMS": "cpu", "XLA_FLAGS": "--xla_force_host_platform_device_count=2",
-            "JAX_COMPILATION_CACHE_DIR": str(tmp_path / "jax_cache"),
-            "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0", "JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES": "0"}
+    """The environment of a subprocess whose JAX has two CPU devices (and conftest's compilation cache)."""
+    return {**os.environ, "JAX_PLATFORMS": "cpu", "XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
 
 
 def run_module(module, args, tmp_path, timeout=600):
@@ -123,10 +124,10 @@ def test_two_devices_train_checkpoint_resume_and_export(tmp_path):
     assert summary["env_steps"] == 8 and summary["gradient_steps"] >= 1, summary
     assert json.loads((run / "config.json").read_text())["devices"] == 2
 
-    other = run_module("train.sac", [*TINY, "--devices", "1", "--num-timesteps", "16", "--resume", "--out", str(run)],
-                       tmp_path)
-    assert other.returncode == 2
-    assert other.stderr.strip().splitlines()[-1] == "error: --resume: --devices is 1 but the checkpoint has 2"
+    saved = ckpt.latest_meta(ckpt.manager(run, 3))["config"]  # what `start_run` checks a resume against
+    one = dataclasses.replace(parse_args([*TINY, "--resume", "--out", str(run)]), devices=1)
+    with pytest.raises(ValueError, match="^--resume: --devices is 1 but the checkpoint has 2$"):
+        check_resumable(one, saved)
 
     again = run_module("train.sac", [*TINY, "--devices", "2", "--num-timesteps", "16", "--checkpoint-every", "8",
                                      "--resume", "--out", str(run)], tmp_path)

@@ -347,7 +347,7 @@ def replicate(parts: SacParts, tree):
         return tree
     n = parts.devices
     stacked = jax.tree.map(lambda x: jnp.broadcast_to(x, (n,) + jnp.shape(x)), tree)
-    return jax.pmap(lambda x: x, devices=local_devices(parts))(stacked)
+    return jax.pmap(lambda x: x, axis_name=AXIS, devices=local_devices(parts))(stacked)
 
 
 def unreplicate(parts: SacParts, tree):
@@ -368,8 +368,9 @@ def device_keys(parts: SacParts, key, count: int):
 
 def sharded_state(parts: SacParts, ts: TrainingState, key, k_env, k_buffer, k_demo) -> RunState:
     """The `RunState` over several devices: `ts` replicated, each device's envs (reset), replay buffer, demo
-    buffer and PRNG key its own (every leaf: [devices, ...])."""
-    pmap = functools.partial(jax.pmap, devices=local_devices(parts))
+    buffer and PRNG key its own (every leaf: [devices, ...]). Every pmap names `AXIS`, so that the leaves' sharding
+    is the chunk's own (another mesh axis name would make its second call compile again)."""
+    pmap = functools.partial(jax.pmap, axis_name=AXIS, devices=local_devices(parts))
     env = pmap(parts.env.reset)(device_keys(parts, k_env, parts.local_envs))
     buffer = pmap(parts.replay.init)(device_keys(parts, k_buffer, 0))
     demo = pmap(parts.demo_replay.init)(device_keys(parts, k_demo, 0)) if parts.demo_replay is not None else None
