@@ -19,10 +19,42 @@ from train.config import parse_args
 from train.sac import check_resumable
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = ["--preset", "base", "--backend", "mjx", "--num-envs", "4", "--hidden", "16", "--layers", "2", "--batch-size",
-        "8", "--grad-updates-per-step", "1", "--min-replay", "8", "--demo-steps", "0", "--eval-every", "0",
-        "--height-min", "0.1", "--height-max", "0.1", "--flight-min", "1", "--flight-max", "1",
-        "--replay-size", "512", "--steps-per-chunk", "2", "--progress", "false"]
+TINY = [
+    "--preset",
+    "base",
+    "--backend",
+    "mjx",
+    "--num-envs",
+    "4",
+    "--hidden",
+    "16",
+    "--layers",
+    "2",
+    "--batch-size",
+    "8",
+    "--grad-updates-per-step",
+    "1",
+    "--min-replay",
+    "8",
+    "--demo-steps",
+    "0",
+    "--eval-every",
+    "0",
+    "--height-min",
+    "0.1",
+    "--height-max",
+    "0.1",
+    "--flight-min",
+    "1",
+    "--flight-max",
+    "1",
+    "--replay-size",
+    "512",
+    "--steps-per-chunk",
+    "2",
+    "--progress",
+    "false",
+]
 
 
 def two_devices_env(tmp_path: Path) -> dict:
@@ -31,8 +63,14 @@ def two_devices_env(tmp_path: Path) -> dict:
 
 
 def run_module(module, args, tmp_path, timeout=600):
-    return subprocess.run([sys.executable, "-m", module, *args], cwd=ROOT, env=two_devices_env(tmp_path),
-                          capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", module, *args],
+        cwd=ROOT,
+        env=two_devices_env(tmp_path),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 GRADIENTS = textwrap.dedent("""
@@ -104,21 +142,36 @@ GRADIENTS = textwrap.dedent("""
 
 def test_first_update_gradients_on_two_devices_match_one(tmp_path):
     flags = [*TINY, "--out", str(tmp_path / "unused")]
-    res = subprocess.run([sys.executable, "-c", GRADIENTS, json.dumps(flags)], cwd=ROOT, env=two_devices_env(tmp_path),
-                         capture_output=True, text=True, timeout=600)
+    res = subprocess.run(
+        [sys.executable, "-c", GRADIENTS, json.dumps(flags)],
+        cwd=ROOT,
+        env=two_devices_env(tmp_path),
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert res.returncode == 0, res.stderr[-3000:]
     gaps = json.loads(res.stdout.strip().splitlines()[-1])
     assert gaps["init_same"] == 0.0
     assert gaps["full_vs_half"] > 1e-2, gaps  # the check below can tell a half batch's gradient from the full one's
-    for name in ("devices_agree", "full_vs_pmean", "update_full_vs_pmean", "update_devices_agree",
-                 "sampled_pmean_vs_mean", "sampled_devices_agree"):
+    for name in (
+        "devices_agree",
+        "full_vs_pmean",
+        "update_full_vs_pmean",
+        "update_devices_agree",
+        "sampled_pmean_vs_mean",
+        "sampled_devices_agree",
+    ):
         assert gaps[name] < 1e-5, (name, gaps)
 
 
 def test_two_devices_train_checkpoint_resume_and_export(tmp_path):
     run = tmp_path / "run"
-    first = run_module("train.sac", [*TINY, "--devices", "2", "--num-timesteps", "8", "--checkpoint-every", "8",
-                                     "--out", str(run)], tmp_path)
+    first = run_module(
+        "train.sac",
+        [*TINY, "--devices", "2", "--num-timesteps", "8", "--checkpoint-every", "8", "--out", str(run)],
+        tmp_path,
+    )
     assert first.returncode == 0, first.stderr[-3000:]
     summary = json.loads(first.stdout.strip().splitlines()[-1])
     assert summary["env_steps"] == 8 and summary["gradient_steps"] >= 1, summary
@@ -129,8 +182,11 @@ def test_two_devices_train_checkpoint_resume_and_export(tmp_path):
     with pytest.raises(ValueError, match="^--resume: --devices is 1 but the checkpoint has 2$"):
         check_resumable(one, saved)
 
-    again = run_module("train.sac", [*TINY, "--devices", "2", "--num-timesteps", "16", "--checkpoint-every", "8",
-                                     "--resume", "--out", str(run)], tmp_path)
+    again = run_module(
+        "train.sac",
+        [*TINY, "--devices", "2", "--num-timesteps", "16", "--checkpoint-every", "8", "--resume", "--out", str(run)],
+        tmp_path,
+    )
     assert again.returncode == 0, again.stderr[-3000:]
     summary = json.loads(again.stdout.strip().splitlines()[-1])
     assert summary["env_steps"] == 16 and summary["gradient_steps"] >= 3, summary
@@ -142,27 +198,37 @@ def test_two_devices_train_checkpoint_resume_and_export(tmp_path):
 
 
 def test_more_devices_than_there_are_exit_2(tmp_path):
-    res = run_module("train.sac", [*TINY, "--devices", "4", "--num-timesteps", "8", "--out", str(tmp_path / "run")],
-                     tmp_path, timeout=300)
+    res = run_module(
+        "train.sac",
+        [*TINY, "--devices", "4", "--num-timesteps", "8", "--out", str(tmp_path / "run")],
+        tmp_path,
+        timeout=300,
+    )
     assert res.returncode == 2
     err = res.stderr.strip().splitlines()
     assert len(err) == 1 and "--devices 4" in err[0] and "2 local device" in err[0], err
     assert not (tmp_path / "run").exists()
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--devices", "3"], "--num-envs 4 does not divide by --devices 3"),
-    (["--devices", "-1"], "--devices must be >= 0"),
-    (["--devices", "2", "--backend", "cpu"], "--devices > 1 needs --backend mjx"),
-    (["--num-processes", "2", "--backend", "cpu", "--coordinator", "h:1"], "--num-processes > 1 needs --backend mjx"),
-    (["--coordinator", "localhost:1234"], "--coordinator needs --num-processes > 1"),
-    (["--num-processes", "2"], "--num-processes > 1 needs --coordinator HOST:PORT"),
-    (["--num-processes", "2", "--coordinator", "nohost"], "--coordinator HOST:PORT"),
-    (["--num-processes", "2", "--coordinator", "h:1", "--process-id", "2"], "--process-id must be in"),
-    (["--process-id", "-1"], "--process-id must be in"),
-    (["--num-processes", "0"], "--num-processes must be >= 1"),
-    (["--num-processes", "3", "--coordinator", "h:1"], "--num-envs 4 does not divide"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--devices", "3"], "--num-envs 4 does not divide by --devices 3"),
+        (["--devices", "-1"], "--devices must be >= 0"),
+        (["--devices", "2", "--backend", "cpu"], "--devices > 1 needs --backend mjx"),
+        (
+            ["--num-processes", "2", "--backend", "cpu", "--coordinator", "h:1"],
+            "--num-processes > 1 needs --backend mjx",
+        ),
+        (["--coordinator", "localhost:1234"], "--coordinator needs --num-processes > 1"),
+        (["--num-processes", "2"], "--num-processes > 1 needs --coordinator HOST:PORT"),
+        (["--num-processes", "2", "--coordinator", "nohost"], "--coordinator HOST:PORT"),
+        (["--num-processes", "2", "--coordinator", "h:1", "--process-id", "2"], "--process-id must be in"),
+        (["--process-id", "-1"], "--process-id must be in"),
+        (["--num-processes", "0"], "--num-processes must be >= 1"),
+        (["--num-processes", "3", "--coordinator", "h:1"], "--num-envs 4 does not divide"),
+    ],
+)
 def test_bad_device_flags_exit_2_with_one_line(args, words, tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
         parse_args([*TINY, *args, "--out", str(tmp_path / "run")])

@@ -92,21 +92,34 @@ class SacParts:
 def env_config(cfg: TrainConfig) -> EnvConfig:
     """The training task of `cfg` (stair heights, treads, flights, physics and start noise; eq. 2's fall reward
     and how eq. 6 pays on a flight)."""
-    return EnvConfig(height_min=cfg.height_min, height_max=cfg.height_max,
-                     stairs=StairsConfig(n_steps=cfg.flight_max, tread=cfg.tread_min),
-                     tread_range=(cfg.tread_min, cfg.tread_max), steps_range=(cfg.flight_min, cfg.flight_max),
-                     physics=cfg.physics, start_xy_noise=cfg.start_xy_noise, start_yaw_noise=cfg.start_yaw_noise,
-                     step=cfg.step, curriculum_levels=cfg.curriculum_levels, **focus_config(cfg),
-                     task=dataclasses.replace(TaskConfig(), r_fall=cfg.r_fall, stair_bonus=cfg.stair_bonus,
-                                              footholds=cfg.obs_footholds))
+    return EnvConfig(
+        height_min=cfg.height_min,
+        height_max=cfg.height_max,
+        stairs=StairsConfig(n_steps=cfg.flight_max, tread=cfg.tread_min),
+        tread_range=(cfg.tread_min, cfg.tread_max),
+        steps_range=(cfg.flight_min, cfg.flight_max),
+        physics=cfg.physics,
+        start_xy_noise=cfg.start_xy_noise,
+        start_yaw_noise=cfg.start_yaw_noise,
+        step=cfg.step,
+        curriculum_levels=cfg.curriculum_levels,
+        **focus_config(cfg),
+        task=dataclasses.replace(
+            TaskConfig(), r_fall=cfg.r_fall, stair_bonus=cfg.stair_bonus, footholds=cfg.obs_footholds
+        ),
+    )
 
 
 def focus_config(cfg: TrainConfig) -> dict:
     """The EnvConfig fields of `cfg`'s focus courses (`stairs.Courses`); none without a focus share."""
     if cfg.focus_share == 0:
         return {}
-    return {"focus_share": cfg.focus_share, "focus_height": (cfg.focus_height_min, cfg.focus_height_max),
-            "focus_steps": (cfg.focus_flight_min, cfg.focus_flight_max), "focus_tread": cfg.focus_treads}
+    return {
+        "focus_share": cfg.focus_share,
+        "focus_height": (cfg.focus_height_min, cfg.focus_height_max),
+        "focus_steps": (cfg.focus_flight_min, cfg.focus_flight_max),
+        "focus_tread": cfg.focus_treads,
+    }
 
 
 def make_env(cfg: TrainConfig) -> StairClimbEnv:
@@ -132,10 +145,13 @@ def make_networks(cfg: TrainConfig, obs_size: int, action_size: int) -> sac_netw
         return running_statistics.normalize(policy_input(cfg, obs), normalizer_params)
 
     return sac_networks.make_sac_networks(
-        observation_size=obs_size, action_size=action_size,
+        observation_size=obs_size,
+        action_size=action_size,
         preprocess_observations_fn=preprocess,
-        hidden_layer_sizes=(cfg.hidden,) * cfg.layers, activation=linen.relu,
-        q_network_layer_norm=cfg.critic_layer_norm)
+        hidden_layer_sizes=(cfg.hidden,) * cfg.layers,
+        activation=linen.relu,
+        q_network_layer_norm=cfg.critic_layer_norm,
+    )
 
 
 def demo_policy(cfg: TrainConfig):
@@ -148,8 +164,9 @@ def demo_policy(cfg: TrainConfig):
     return baseline.SplitDemo(tuple(crawls[n]() for n in cfg.demo_policies.split(",") if n))
 
 
-def build(cfg: TrainConfig, base_env: StairClimbEnv | None = None, with_env: bool = True, devices: int = 1,
-          processes: int = 1) -> SacParts:
+def build(
+    cfg: TrainConfig, base_env: StairClimbEnv | None = None, with_env: bool = True, devices: int = 1, processes: int = 1
+) -> SacParts:
     """The SAC parts of `cfg`; `with_env=False` leaves out the MJX env (`parts.env` is None) for a run
     whose envs step elsewhere (`--backend cpu`). Over `devices` local devices x `processes` processes (more
     than one in all: pmapped, see the module's doc) each device holds 1 / shards of the envs and the replay
@@ -163,23 +180,35 @@ def build(cfg: TrainConfig, base_env: StairClimbEnv | None = None, with_env: boo
     policy_opt = optax.adam(learning_rate=cfg.actor_lr)
     q_opt = optax.adam(learning_rate=cfg.learning_rate)
     dummy_obs = jnp.zeros((obs_size,))
-    dummy = types.Transition(observation=dummy_obs, action=jnp.zeros((task.ACTION_SIZE,)), reward=0.0,
-                             discount=0.0, next_observation=dummy_obs,
-                             extras={"state_extras": {"truncation": 0.0}, "policy_extras": {}})
+    dummy = types.Transition(
+        observation=dummy_obs,
+        action=jnp.zeros((task.ACTION_SIZE,)),
+        reward=0.0,
+        discount=0.0,
+        next_observation=dummy_obs,
+        extras={"state_extras": {"truncation": 0.0}, "policy_extras": {}},
+    )
     replay = replay_buffers.UniformSamplingQueue(
-        max_replay_size=cfg.replay_size // shards, dummy_data_sample=dummy,
-        sample_batch_size=(cfg.batch_size - cfg.demo_batch) * cfg.grad_updates_per_step // shards)
+        max_replay_size=cfg.replay_size // shards,
+        dummy_data_sample=dummy,
+        sample_batch_size=(cfg.batch_size - cfg.demo_batch) * cfg.grad_updates_per_step // shards,
+    )
     demo_replay = None
     if cfg.demo_ratio > 0:
         demo_replay = replay_buffers.UniformSamplingQueue(
-            max_replay_size=cfg.demo_steps * cfg.num_envs // shards, dummy_data_sample=dummy,
-            sample_batch_size=cfg.demo_batch * cfg.grad_updates_per_step // shards)
+            max_replay_size=cfg.demo_steps * cfg.num_envs // shards,
+            dummy_data_sample=dummy,
+            sample_batch_size=cfg.demo_batch * cfg.grad_updates_per_step // shards,
+        )
     alpha_loss, critic_loss, actor_loss = sac_losses.make_losses(
-        sac_network=nets, reward_scaling=cfg.reward_scaling, discounting=cfg.discounting,
-        action_size=task.ACTION_SIZE)
+        sac_network=nets, reward_scaling=cfg.reward_scaling, discounting=cfg.discounting, action_size=task.ACTION_SIZE
+    )
     anchor = anchor_actor(cfg, nets) if cfg.bc_weight > 0 else None
-    losses = (retargeted_alpha_loss(alpha_loss, cfg.target_entropy), critic_loss,
-              anchored_actor_loss(actor_loss, nets, anchor))
+    losses = (
+        retargeted_alpha_loss(alpha_loss, cfg.target_entropy),
+        critic_loss,
+        anchored_actor_loss(actor_loss, nets, anchor),
+    )
     alpha_update = gradients.gradient_update_fn(losses[0], alpha_opt, pmap_axis_name=axis)
     critic_update = gradients.gradient_update_fn(losses[1], q_opt, pmap_axis_name=axis)
     actor_update = gradients.gradient_update_fn(losses[2], policy_opt, pmap_axis_name=axis, has_aux=True)
@@ -192,36 +221,80 @@ def build(cfg: TrainConfig, base_env: StairClimbEnv | None = None, with_env: boo
             a_loss, alpha_params, alpha_state = jnp.zeros(()), ts.alpha_params, ts.alpha_optimizer_state
         else:
             a_loss, alpha_params, alpha_state = alpha_update(
-                ts.alpha_params, ts.policy_params, ts.normalizer_params, transitions, k_alpha,
-                optimizer_state=ts.alpha_optimizer_state)
+                ts.alpha_params,
+                ts.policy_params,
+                ts.normalizer_params,
+                transitions,
+                k_alpha,
+                optimizer_state=ts.alpha_optimizer_state,
+            )
             alpha = jnp.exp(ts.alpha_params)
         c_loss, q_params, q_state = critic_update(
-            ts.q_params, ts.policy_params, ts.normalizer_params, ts.target_q_params, alpha, transitions,
-            k_critic, optimizer_state=ts.q_optimizer_state)
+            ts.q_params,
+            ts.policy_params,
+            ts.normalizer_params,
+            ts.target_q_params,
+            alpha,
+            transitions,
+            k_critic,
+            optimizer_state=ts.q_optimizer_state,
+        )
         (p_loss, bc_gap), policy_params, policy_state = actor_update(
-            ts.policy_params, ts.normalizer_params, ts.q_params, alpha, transitions, k_actor,
-            bc_weight(cfg, ts.gradient_steps), optimizer_state=ts.policy_optimizer_state)
+            ts.policy_params,
+            ts.normalizer_params,
+            ts.q_params,
+            alpha,
+            transitions,
+            k_actor,
+            bc_weight(cfg, ts.gradient_steps),
+            optimizer_state=ts.policy_optimizer_state,
+        )
         if cfg.actor_hold:  # static: the first `actor_hold` updates keep the actor and alpha
             # The actor's Adam moments go on learning its gradients' scale, so that its first free updates are
             # not Adam's cold start (steps of the full rate along the gradient's sign) against a young critic.
             held = actor_held(ts.gradient_steps, cfg.actor_hold)
             policy_params, alpha_params, alpha_state = jax.tree.map(
                 lambda old, new: jnp.where(held, old, new),
-                (ts.policy_params, ts.alpha_params, ts.alpha_optimizer_state), (policy_params, alpha_params, alpha_state))
+                (ts.policy_params, ts.alpha_params, ts.alpha_optimizer_state),
+                (policy_params, alpha_params, alpha_state),
+            )
         if cfg.fixed_alpha:  # after the hold, so that a resumed state's own alpha gives way to the flag's
             alpha_params = jnp.log(alpha)
         target = jax.tree.map(lambda x, y: x * (1 - cfg.tau) + y * cfg.tau, ts.target_q_params, q_params)
-        ts = ts.replace(policy_optimizer_state=policy_state, policy_params=policy_params,
-                        q_optimizer_state=q_state, q_params=q_params, target_q_params=target,
-                        gradient_steps=ts.gradient_steps + 1, alpha_optimizer_state=alpha_state,
-                        alpha_params=alpha_params)
-        metrics = {"critic_loss": c_loss, "actor_loss": p_loss, "alpha_loss": a_loss, "alpha": jnp.exp(alpha_params),
-                   "bc_gap": bc_gap}
+        ts = ts.replace(
+            policy_optimizer_state=policy_state,
+            policy_params=policy_params,
+            q_optimizer_state=q_state,
+            q_params=q_params,
+            target_q_params=target,
+            gradient_steps=ts.gradient_steps + 1,
+            alpha_optimizer_state=alpha_state,
+            alpha_params=alpha_params,
+        )
+        metrics = {
+            "critic_loss": c_loss,
+            "actor_loss": p_loss,
+            "alpha_loss": a_loss,
+            "alpha": jnp.exp(alpha_params),
+            "bc_gap": bc_gap,
+        }
         return (ts, key), metrics
 
-    return SacParts(cfg=cfg, env=env, networks=nets, make_policy=sac_networks.make_inference_fn(nets),
-                    replay=replay, demo_replay=demo_replay, sgd_step=sgd_step, alpha_opt=alpha_opt,
-                    policy_opt=policy_opt, q_opt=q_opt, losses=losses, devices=devices, processes=processes)
+    return SacParts(
+        cfg=cfg,
+        env=env,
+        networks=nets,
+        make_policy=sac_networks.make_inference_fn(nets),
+        replay=replay,
+        demo_replay=demo_replay,
+        sgd_step=sgd_step,
+        alpha_opt=alpha_opt,
+        policy_opt=policy_opt,
+        q_opt=q_opt,
+        losses=losses,
+        devices=devices,
+        processes=processes,
+    )
 
 
 def sgd_gradients(parts: SacParts, ts: TrainingState, transitions, key):
@@ -233,15 +306,24 @@ def sgd_gradients(parts: SacParts, ts: TrainingState, transitions, key):
     alpha_loss, critic_loss, actor_loss = parts.losses
     _, k_alpha, k_critic, k_actor = jax.random.split(key, 4)
     alpha = jnp.exp(ts.alpha_params) if not cfg.fixed_alpha else jnp.float32(cfg.fixed_alpha)
-    grads = {"critic": gradients.loss_and_pgrad(critic_loss, parts.axis)(
-                 ts.q_params, ts.policy_params, ts.normalizer_params, ts.target_q_params, alpha, transitions,
-                 k_critic)[1],
-             "actor": gradients.loss_and_pgrad(actor_loss, parts.axis, has_aux=True)(
-                 ts.policy_params, ts.normalizer_params, ts.q_params, alpha, transitions, k_actor,
-                 bc_weight(cfg, ts.gradient_steps))[1]}
+    grads = {
+        "critic": gradients.loss_and_pgrad(critic_loss, parts.axis)(
+            ts.q_params, ts.policy_params, ts.normalizer_params, ts.target_q_params, alpha, transitions, k_critic
+        )[1],
+        "actor": gradients.loss_and_pgrad(actor_loss, parts.axis, has_aux=True)(
+            ts.policy_params,
+            ts.normalizer_params,
+            ts.q_params,
+            alpha,
+            transitions,
+            k_actor,
+            bc_weight(cfg, ts.gradient_steps),
+        )[1],
+    }
     if not cfg.fixed_alpha:
         grads["alpha"] = gradients.loss_and_pgrad(alpha_loss, parts.axis)(
-            ts.alpha_params, ts.policy_params, ts.normalizer_params, transitions, k_alpha)[1]
+            ts.alpha_params, ts.policy_params, ts.normalizer_params, transitions, k_alpha
+        )[1]
     return grads
 
 
@@ -298,7 +380,7 @@ def bc_weight(cfg: TrainConfig, gradient_steps: types.UInt64) -> jax.Array:
     """`cfg.bc_weight`, falling linearly to 0 over the `cfg.bc_decay` updates after the actor hold (0: it stays)."""
     if not cfg.bc_decay:
         return jnp.float32(cfg.bc_weight)
-    free = gradient_steps.lo.astype(jnp.float32) + 2.0 ** 32 * gradient_steps.hi.astype(jnp.float32) - cfg.actor_hold
+    free = gradient_steps.lo.astype(jnp.float32) + 2.0**32 * gradient_steps.hi.astype(jnp.float32) - cfg.actor_hold
     return cfg.bc_weight * jnp.clip(1.0 - free / cfg.bc_decay, 0.0, 1.0)
 
 
@@ -317,12 +399,17 @@ def init_state(parts: SacParts, seed: int, env_state=None) -> RunState:
     policy_params = parts.networks.policy_network.init(k_policy)
     q_params = parts.networks.q_network.init(k_q)
     ts = TrainingState(
-        policy_optimizer_state=parts.policy_opt.init(policy_params), policy_params=policy_params,
-        q_optimizer_state=parts.q_opt.init(q_params), q_params=q_params,
+        policy_optimizer_state=parts.policy_opt.init(policy_params),
+        policy_params=policy_params,
+        q_optimizer_state=parts.q_opt.init(q_params),
+        q_params=q_params,
         target_q_params=jax.tree.map(jnp.copy, q_params),  # own buffers: the chunk donates its input
-        gradient_steps=types.UInt64(hi=0, lo=0), env_steps=types.UInt64(hi=0, lo=0),
-        alpha_optimizer_state=parts.alpha_opt.init(log_alpha), alpha_params=log_alpha,
-        normalizer_params=fresh_normalizer(parts.cfg))
+        gradient_steps=types.UInt64(hi=0, lo=0),
+        env_steps=types.UInt64(hi=0, lo=0),
+        alpha_optimizer_state=parts.alpha_opt.init(log_alpha),
+        alpha_params=log_alpha,
+        normalizer_params=fresh_normalizer(parts.cfg),
+    )
     if parts.axis is not None:
         assert env_state is None, "several devices: the envs are MJX's"
         return sharded_state(parts, ts, key, k_env, k_buffer, k_demo)
@@ -337,7 +424,7 @@ def local_devices(parts: SacParts) -> list | None:
     over several processes spans every process's devices)."""
     if parts.devices == jax.local_device_count():
         return None
-    return jax.local_devices()[:parts.devices]
+    return jax.local_devices()[: parts.devices]
 
 
 def replicate(parts: SacParts, tree):
@@ -374,14 +461,20 @@ def sharded_state(parts: SacParts, ts: TrainingState, key, k_env, k_buffer, k_de
     env = pmap(parts.env.reset)(device_keys(parts, k_env, parts.local_envs))
     buffer = pmap(parts.replay.init)(device_keys(parts, k_buffer, 0))
     demo = pmap(parts.demo_replay.init)(device_keys(parts, k_demo, 0)) if parts.demo_replay is not None else None
-    return RunState(training=replicate(parts, ts), env=env, buffer=buffer, demo=demo,
-                    key=pmap(lambda k: k)(device_keys(parts, key, 0)))
+    return RunState(
+        training=replicate(parts, ts),
+        env=env,
+        buffer=buffer,
+        demo=demo,
+        key=pmap(lambda k: k)(device_keys(parts, key, 0)),
+    )
 
 
 def merge_device_logs(logs: dict) -> dict:
     """The logs of a pmapped chunk ([device, step, ...]) as one device's ([step, ...]), on the host: the
     per-env arrays ("finished", "level") side by side, device-major (env i as on one device), the rest (averaged
     over the devices in the chunk) device 0's."""
+
     def per_env(x):
         x = np.asarray(x)
         return np.moveaxis(x, 0, 1).reshape((x.shape[1], -1) + x.shape[3:])
@@ -394,8 +487,11 @@ def merge_device_logs(logs: dict) -> dict:
 def store_demonstrations(parts: SacParts, rs: RunState, transitions) -> RunState:
     """Demonstration transitions into the normaliser and into the demo buffer (or, without one, the
     online replay buffer)."""
-    ts = rs.training.replace(normalizer_params=update_normalizer(parts.cfg, rs.training.normalizer_params,
-                                                                 transitions.observation, parts.axis))
+    ts = rs.training.replace(
+        normalizer_params=update_normalizer(
+            parts.cfg, rs.training.normalizer_params, transitions.observation, parts.axis
+        )
+    )
     if parts.demo_replay is not None:
         return rs._replace(training=ts, demo=parts.demo_replay.insert(rs.demo, transitions))
     return rs._replace(training=ts, buffer=parts.replay.insert(rs.buffer, transitions))
@@ -456,9 +552,11 @@ def update(parts: SacParts, ts: TrainingState, buffer, demo, key):
 def observe(parts: SacParts, rs: RunState, transitions) -> RunState:
     """One batched env step's transitions into the normaliser and the replay buffer."""
     ts = rs.training.replace(
-        normalizer_params=update_normalizer(parts.cfg, rs.training.normalizer_params, transitions.observation,
-                                            parts.axis),
-        env_steps=rs.training.env_steps + parts.cfg.num_envs)  # all devices' steps, as Brax's sac.train counts
+        normalizer_params=update_normalizer(
+            parts.cfg, rs.training.normalizer_params, transitions.observation, parts.axis
+        ),
+        env_steps=rs.training.env_steps + parts.cfg.num_envs,
+    )  # all devices' steps, as Brax's sac.train counts
     return rs._replace(training=ts, buffer=parts.replay.insert(rs.buffer, transitions))
 
 
@@ -473,8 +571,18 @@ def learn(parts: SacParts, rs: RunState, key):
     def wait(args):
         ts, buffer, demo = args
         zero = jnp.zeros(())
-        return ts, buffer, demo, {"critic_loss": zero, "actor_loss": zero, "alpha_loss": zero,
-                                  "alpha": jnp.exp(ts.alpha_params), "bc_gap": zero}
+        return (
+            ts,
+            buffer,
+            demo,
+            {
+                "critic_loss": zero,
+                "actor_loss": zero,
+                "alpha_loss": zero,
+                "alpha": jnp.exp(ts.alpha_params),
+                "bc_gap": zero,
+            },
+        )
 
     ts, buffer, demo, sgd_metrics = jax.lax.cond(ready, go, wait, (rs.training, rs.buffer, rs.demo))
     return rs._replace(training=ts, buffer=buffer, demo=demo), sgd_metrics, ready
@@ -497,12 +605,19 @@ def make_chunk(parts: SacParts):
         policy = parts.make_policy((ts.normalizer_params, ts.policy_params))
         env_state, transitions = acting.actor_step(env, rs.env, policy, k_act, extra_fields=("truncation",))
         rs, sgd_metrics, ready = observe_and_learn(parts, rs._replace(env=env_state, key=key), transitions, k_sgd)
-        means = {"sgd": sgd_metrics, "reward": jnp.mean(transitions.reward),
-                 "env": jax.tree.map(jnp.mean, env_state.metrics)}
+        means = {
+            "sgd": sgd_metrics,
+            "reward": jnp.mean(transitions.reward),
+            "env": jax.tree.map(jnp.mean, env_state.metrics),
+        }
         if axis is not None:
             means = jax.lax.pmean(means, axis_name=axis)
-        logs = {"finished": env_state.info["finished"], "learned": ready,
-                "level": env_state.info.get("level", jnp.zeros(parts.local_envs)), **means}
+        logs = {
+            "finished": env_state.info["finished"],
+            "learned": ready,
+            "level": env_state.info.get("level", jnp.zeros(parts.local_envs)),
+            **means,
+        }
         return rs, logs
 
     def chunk(rs: RunState):
@@ -530,14 +645,18 @@ def env_steps(rs: RunState) -> int:
 
 # --- the CPU backend: envs step in worker processes (train.cpu_envs), the learner stays jitted ----------
 
+
 def cpu_transitions(obs, actions, out) -> types.Transition:
     """Brax transitions of one batched step of `train.cpu_envs.CpuEnvPool` (as `acting.actor_step`)."""
     f32 = jnp.float32
-    return types.Transition(observation=jnp.asarray(obs, f32), action=jnp.asarray(actions, f32),
-                            reward=jnp.asarray(out.reward, f32), discount=jnp.asarray(1.0 - out.done, f32),
-                            next_observation=jnp.asarray(out.obs, f32),
-                            extras={"state_extras": {"truncation": jnp.asarray(out.truncation, f32)},
-                                    "policy_extras": {}})
+    return types.Transition(
+        observation=jnp.asarray(obs, f32),
+        action=jnp.asarray(actions, f32),
+        reward=jnp.asarray(out.reward, f32),
+        discount=jnp.asarray(1.0 - out.done, f32),
+        next_observation=jnp.asarray(out.obs, f32),
+        extras={"state_extras": {"truncation": jnp.asarray(out.truncation, f32)}, "policy_extras": {}},
+    )
 
 
 def make_cpu_prefill(parts: SacParts, pool, demo, steps: int):
@@ -586,8 +705,16 @@ def make_cpu_chunk(parts: SacParts, pool):
             rs = store(rs._replace(env=jnp.asarray(out.obs, jnp.float32)), transitions)  # own buffer: rs is donated
             if not cfg.overlap:
                 rs, sgd_metrics, ready = learn_now(rs, k_sgd)
-            logs.append({"finished": out.finished, "sgd": sgd_metrics, "learned": ready, "reward": np.mean(out.reward),
-                         "level": out.level, "env": {k: np.mean(v) for k, v in out.metrics.items()}})
+            logs.append(
+                {
+                    "finished": out.finished,
+                    "sgd": sgd_metrics,
+                    "learned": ready,
+                    "reward": np.mean(out.reward),
+                    "level": out.level,
+                    "env": {k: np.mean(v) for k, v in out.metrics.items()},
+                }
+            )
         return rs, jax.tree.map(lambda *x: np.stack([np.asarray(v) for v in x]), *logs)
 
     return chunk
