@@ -14,9 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from train import checkpoint as ckpt
 from train.config import parse_args
-from train.sac import check_resumable
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = [
@@ -165,7 +163,11 @@ def test_first_update_gradients_on_two_devices_match_one(tmp_path):
         assert gaps[name] < 1e-5, (name, gaps)
 
 
-def test_two_devices_train_checkpoint_resume_and_export(tmp_path):
+def test_two_devices_train_checkpoint_resume_and_export(tmp_path, monkeypatch):
+    monkeypatch.setenv("XLA_FLAGS", os.environ.get("XLA_FLAGS", ""))  # train.sac sets its GPU default once imported
+    from train import checkpoint as ckpt
+    from train.sac import check_resumable
+
     run = tmp_path / "run"
     first = run_module(
         "train.sac",
