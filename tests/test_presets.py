@@ -327,3 +327,11 @@ def test_the_mjx_auto_reset_moves_each_finished_env_a_level_and_draws_its_next_e
     np.testing.assert_array_equal(np.asarray(out.info["level"]), [2, 1, 3])
     np.testing.assert_array_equal(np.asarray(out.info["stairs"]), [3, 2, 4])  # the new episodes at the new levels
     np.testing.assert_array_equal(np.asarray(out.info["finished"]["level"]), [1, 2, 0])
+
+
+def test_an_out_that_is_a_file_or_under_one_exits_2_with_one_line_before_anything_runs(tmp_path, capsys):
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    one_line_exit_2(["--backend", "cpu", "--out", str(afile)], "--out", capsys)
+    one_line_exit_2(["--backend", "cpu", "--out", str(afile / "run")], "not a directory", capsys)
+    assert afile.read_text() == "x"

@@ -7,7 +7,7 @@ import dataclasses
 import math
 from pathlib import Path
 
-from jaxstep.cli import ArgumentParser, fail, parse_bool
+from jaxstep.cli import ArgumentParser, check_writable, fail, parse_bool
 from jaxstep.gait import GAIT_LIMITS, StableStepConfig, check_gait
 from jaxstep.task import POLICY_FRAMES, STAIR_BONUSES, obs_layout
 from models.stairs import FRICTION_LIMITS, MAX_FLIGHT, MAX_TREAD, MIN_TREAD, PAYLOAD_LIMITS, Physics
@@ -458,6 +458,7 @@ class TrainConfig:
             )
         if self.min_replay < 0 or self.min_replay > self.replay_size:
             raise ValueError(f"--min-replay must be in [0, --replay-size], got {self.min_replay}")
+        check_writable(self.out, "--out", directory=True)
         if self.resume and not (Path(self.out) / "checkpoints").is_dir():
             raise ValueError(f"--resume: no checkpoints in {self.out}")
         if self.resume and self.force:
