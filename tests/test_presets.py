@@ -335,3 +335,39 @@ def test_an_out_that_is_a_file_or_under_one_exits_2_with_one_line_before_anythin
     one_line_exit_2(["--backend", "cpu", "--out", str(afile)], "--out", capsys)
     one_line_exit_2(["--backend", "cpu", "--out", str(afile / "run")], "not a directory", capsys)
     assert afile.read_text() == "x"
+
+
+def test_a_run_scores_its_actor_during_training_and_keeps_the_best_files_checkpoint(tmp_path):
+    from tests.test_train import TINY, run_cli
+    from train import checkpoint as ckpt
+
+    run = tmp_path / "run"
+    args = [
+        *TINY,
+        "--backend",
+        "cpu",
+        "--workers",
+        "1",
+        "--num-timesteps",
+        "16",
+        "--checkpoint-every",
+        "1000",
+        "--eval-every",
+        "8",
+        "--eval-episodes",
+        "1",
+        "--eval-heights",
+        "0.05",
+        "--eval-stairs",
+        "1",
+        "--out",
+        str(run),
+    ]
+    res = run_cli(args)
+    assert res.returncode == 0, res.stderr[-2000:]
+    summary = json.loads((run / "summary.json").read_text())
+    steps = [e["env_step"] for e in summary["evaluations"]]
+    assert steps[-1] == summary["env_steps"] == 16 and len(steps) >= 2  # during training and at its end
+    picked = json.loads(str(np.load(run / "best_policy.npz")["header"]))["picked_by"]
+    assert picked["env_step"] == summary["best"]["env_step"] and picked["grid"]["stairs"] == "1"
+    assert ckpt.complete_steps(run / ckpt.BEST) == [picked["env_step"]]

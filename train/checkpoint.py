@@ -19,6 +19,7 @@ from train.loop import RunState
 
 
 LAST_FINITE = "last-finite"  # the run directory's copy of its latest checkpoint whose state was all finite
+BEST = "best"  # the run directory's copy of the checkpoint whose actor scored best on the evaluation grid
 
 
 def manager(out: str | Path, keep: int, name: str = "checkpoints") -> ocp.CheckpointManager:
@@ -86,10 +87,15 @@ def complete_steps(root: Path) -> list[int]:
 
 
 def keep_last_finite(mngr: ocp.CheckpointManager, step: int, out: Path) -> Path:
-    """Makes `out/last-finite/STEP` the checkpoint `step` of `mngr` (hard-linked: no second write) and removes
-    the older one, so that the rotation of --keep-checkpoints never takes the last state known to be finite.
-    The copy is an orbax directory as `checkpoints/` (`manager(out, 1, LAST_FINITE)` reads it)."""
-    root = Path(out) / LAST_FINITE
+    """Makes `out/last-finite/STEP` the checkpoint `step` of `mngr` (`keep_copy`), so that the rotation of
+    --keep-checkpoints never takes the last state known to be finite."""
+    return keep_copy(mngr, step, out, LAST_FINITE)
+
+
+def keep_copy(mngr: ocp.CheckpointManager, step: int, out: Path, name: str) -> Path:
+    """Makes `out/name/STEP` the checkpoint `step` of `mngr` (hard-linked: no second write) and removes the
+    older one there. The copy is an orbax directory as `checkpoints/` (`manager(out, 1, name)` reads it)."""
+    root = Path(out) / name
     dst = root / str(step)
     if step not in complete_steps(root):
         tmp = root / f".{step}.tmp"

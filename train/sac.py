@@ -11,7 +11,8 @@ removes that run's outputs first).
 
 After every chunk the SGD losses and the learner's parameters are checked: a non-finite one ends the run
 with exit status 1 and one line, with no checkpoint or policy of that state written. `last-finite/` holds
-the latest checkpoint (all finite), whichever --keep-checkpoints rotates out.
+the latest checkpoint (all finite), whichever --keep-checkpoints rotates out; with --eval-every, `best/` holds
+the checkpoint whose actor scored best on the evaluation grid (`best_policy.npz` is its policy).
 """
 
 from __future__ import annotations
@@ -164,6 +165,7 @@ def divergence_message(step: int, what: str, out: Path) -> str:
 RUN_OUTPUTS = (
     "checkpoints",
     "last-finite",
+    "best",
     "policies",
     "evals",
     "tb",
@@ -510,14 +512,27 @@ class Trainer:
         self.env_levels = np.asarray(logs["level"])[-1].astype(np.int64)
         record_levels(self.cfg, run, self.step, self.env_levels, self.logger)
 
-    def evaluate(self) -> None:
-        """Collects finished evaluations; starts one of the current actor every --eval-every env steps."""
+    def evaluate(self) -> bool:
+        """Collects finished evaluations; every --eval-every env steps checkpoints the current state and starts
+        scoring its actor. Returns whether it checkpointed."""
         if self.evaluator is None:
-            return
-        record_scores(self.run, self.evaluator.poll(), self.logger)
-        if self.step - self.last_eval >= self.cfg.eval_every and not self.evaluator.busy:
-            self.evaluator.submit(self.export(self.out / "evals" / "current.npz", False), self.step)
-            self.last_eval = self.step
+            return False
+        self.record(self.evaluator.poll())
+        if self.step - self.last_eval < self.cfg.eval_every or self.evaluator.busy:
+            return False
+        self.save()  # the checkpoint of the state scored, which `best/` keeps if it scores best
+        self.evaluator.submit(self.out / "policy.npz", self.step)
+        self.last_eval = self.step
+        return True
+
+    def record(self, scores) -> None:
+        """Finished evaluations into the run and TensorBoard; a new best's checkpoint is kept in `best/`."""
+        from train import checkpoint as ckpt
+
+        record_scores(self.run, scores, self.logger)
+        best = self.evaluator.best
+        if any(s is best for s in scores) and best.env_step in ckpt.complete_steps(Path(self.mngr.directory)):
+            ckpt.keep_copy(self.mngr, best.env_step, self.out, ckpt.BEST)
 
     def loop(self) -> tuple[bool, float]:
         """Chunks until --num-timesteps, --max-minutes or a signal; returns (stopped early, loop end time)."""
@@ -525,7 +540,8 @@ class Trainer:
         last_ckpt, last_ckpt_time, wall_limit = self.step, time.time(), cfg.max_minutes * 60.0
         while self.step < cfg.num_timesteps and not self.stop.received:
             self.log_chunk(*self.train_chunk())
-            self.evaluate()
+            if self.evaluate():
+                last_ckpt, last_ckpt_time = self.step, time.time()
             if self.step - last_ckpt >= cfg.checkpoint_every or (
                 cfg.checkpoint_minutes and time.time() - last_ckpt_time >= 60.0 * cfg.checkpoint_minutes
             ):
@@ -541,11 +557,11 @@ class Trainer:
 
         ev, run, step = self.evaluator, self.run, self.step
         if ev is not None:
-            record_scores(run, ev.close(wait=self.stop.received is None), self.logger)
-            if not self.stop.received and step - self.last_eval > 0:
-                ev.submit(self.export(self.out / "evals" / "current.npz", not stopped_early), step)
-                record_scores(run, ev.close(wait=True), self.logger)
+            self.record(ev.close(wait=self.stop.received is None))
         self.save(complete=not stopped_early)
+        if ev is not None and not self.stop.received and step - self.last_eval > 0:
+            ev.submit(self.out / "policy.npz", step)  # the last policy is scored too, unless a signal stopped the run
+            self.record(ev.close(wait=True))
         self.logger.close()
         recent, steady, pool = run.episodes[-200:], self.steady, self.pool
         summary = {
