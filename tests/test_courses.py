@@ -271,6 +271,7 @@ def test_eval_tools_refuse_bad_flights_physics_and_gaits_with_one_line(tool, arg
         timeout=120,
     )
     assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert [a for a in args if a.startswith("--")][-1] in res.stderr  # the line names the flag at fault
 
 
 def test_a_flight_runs_the_same_in_the_cpu_twin_and_mjx():
