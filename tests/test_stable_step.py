@@ -163,11 +163,12 @@ def test_cpu_and_mjx_agree_over_a_stair_sequence(scene, step1):
         d_mjx, r_mjx = step1(d_mjx, leg, dx, dy, h)
         assert int(r_mjx.outcome) == r_cpu.outcome == gait.TOUCHDOWN
         feet_mjx = np.asarray(d_mjx.site_xpos[ids.foot_sites])
-        np.testing.assert_allclose(feet_mjx, d_cpu.site_xpos[ids.foot_sites], atol=0.01)
-        np.testing.assert_allclose(np.asarray(d_mjx.xpos[ids.trunk_body]), d_cpu.xpos[ids.trunk_body], atol=0.01)
+        # measured on the CPU: 1.3 um (feet), 0.7 um (trunk), 0.007 degrees over the sequence
+        np.testing.assert_allclose(feet_mjx, d_cpu.site_xpos[ids.foot_sites], atol=1e-4)
+        np.testing.assert_allclose(np.asarray(d_mjx.xpos[ids.trunk_body]), d_cpu.xpos[ids.trunk_body], atol=1e-4)
         q_mjx, q_cpu = np.asarray(d_mjx.xquat[ids.trunk_body]), d_cpu.xquat[ids.trunk_body]
         angle = 2 * np.arccos(min(1.0, abs(float(np.dot(q_mjx, q_cpu)))))
-        assert np.degrees(angle) < 2.0
+        assert np.degrees(angle) < 0.1
     # the front feet really are on the 10 cm stair top
     np.testing.assert_allclose(d_cpu.site_xpos[ids.foot_sites[:2], 2], 0.10 + 0.02, atol=0.005)
     assert np.all(d_cpu.site_xpos[ids.foot_sites[:2], 0] > SCENE_CFG.riser_x + 0.02)
