@@ -1,12 +1,14 @@
 """An adaptive per-env terrain curriculum over course difficulty, as legged_gym's terrain levels.
 
-Every training env holds a level k in [0, levels). An episode at level k draws each axis of its course
-(riser height, steps of the flight, tread, grip) from the k-th band of that axis's difficulty,
-d in [k / levels, (k + 1) / levels): d = 0 is the easiest course of the training ranges (the lowest riser,
-one step, the tread nearest `EASY_TREAD`, the highest grip) and d -> 1 the hardest (the tallest riser, the
-longest flight, the tread at either end of its range, the lowest grip). After the episode the env moves up
-a level on a success and down one on a fall (a time-out keeps it); an env that succeeds at the top level is
-sent back to a level drawn uniformly, so that the whole range stays in the experience.
+Every training env holds a level k in [0, levels). The level is the riser band, as legged_gym's rows: an
+episode at level k draws its riser height's difficulty from the k-th band, d in [k / levels, (k + 1) / levels),
+and each other axis of its course (steps of the flight, tread, grip) from [0, (k + 1) / levels), up to the same
+cap, so that a level mixes its hardest flights with easier ones. d = 0 is the easiest course of the training
+ranges (the lowest riser, one step, the tread nearest `EASY_TREAD`, the highest grip) and d -> 1 the hardest
+(the tallest riser, the longest flight, the tread at either end of its range, the lowest grip). After the
+episode the env moves up a level on a success and down one on a fall (a time-out keeps it); an env that
+succeeds at the top level is sent back to a level drawn uniformly, so that the whole range stays in the
+experience.
 
 The functions are pure and take their uniform draws as arguments, so that the same maths serves the MJX
 env (`xp` = jax.numpy, inside the vmapped reset) and the CPU twin's worker processes (`xp` = numpy).
@@ -20,9 +22,13 @@ EASY_TREAD = 0.3  # [m] the tread of difficulty 0 (clipped into the tread range)
 
 
 def difficulty(level, u, levels: int):
-    """level (...) int, u (..., A) uniform in [0, 1) -> (..., A) difficulty in [level / levels, (level + 1) / levels)."""
+    """level (...) int, u (..., A) uniform in [0, 1) -> (..., A) difficulty: axis 0 (the riser) in the level's
+    band [level / levels, (level + 1) / levels), the other axes in [0, (level + 1) / levels)."""
     xp = xp_of(u)
-    return (xp.asarray(level)[..., None] + u) / levels
+    k = xp.asarray(level)[..., None]
+    band = (k + u) / levels
+    capped = u * (k + 1) / levels
+    return xp.where(xp.arange(u.shape[-1]) == 0, band, capped)
 
 
 def course_at(d, side, heights, flights, treads, frictions=None):

@@ -197,8 +197,11 @@ def test_the_curriculum_levels_cover_the_ranges_from_easy_to_hard():
     assert h0.max() < 0.03 + 0.015 + 1e-9 and set(n0) == {1} and f0.min() > 1.2 - 0.07 - 1e-9
     assert np.all(np.abs(t0 - 0.3) <= 0.015 + 1e-9)
     h9, t9, n9, f9 = seen[9]
-    assert h9.min() >= 0.18 - 0.015 - 1e-9 and set(n9) == {10} and f9.max() <= 0.57 + 1e-9
-    assert t9.min() < 0.21 and t9.max() > 0.44
+    assert h9.min() >= 0.18 - 0.015 - 1e-9 and set(n9) == set(range(1, 11))  # the top riser band, every flight
+    assert f9.min() < 0.51 and f9.max() > 1.19 and t9.min() < 0.21 and t9.max() > 0.44
+    h4, _, n4, f4 = seen[4]  # the other axes reach up to the level's cap, no further
+    assert 0.09 - 1e-9 <= h4.min() and h4.max() < 0.105 + 1e-9 and set(n4) == set(range(1, 6))
+    assert f4.min() >= 1.2 - 0.35 - 1e-9
     every = [np.concatenate([seen[k][i] for k in range(10)]) for i in range(4)]
     assert every[0].min() == pytest.approx(0.03, abs=1e-3) and every[0].max() == pytest.approx(0.18, abs=1e-3)
     assert set(every[2]) == set(range(1, 11))
