@@ -37,7 +37,7 @@ for p in "$dir/policy.npz" "$dir/jaxstep/policy.npz"; do
   [ -f "$p" ] && [ ! -f "$OUT/policy.npz" ] && cp "$p" "$OUT/"
 done
 (cd runs && find "$run" -path '*/checkpoints' -prune -o -path '*/tb' -prune -o -type f \
-   -path '*/policies' -prune -o \( -name '*.json' -o -name '*.png' -o -name '*.log' -o -name '*.txt' -o -name policy.npz \) \
+   -path '*/policies' -prune -o \( -name '*.json' -o -name '*.png' -o -name '*.log' -o -name '*.txt' -o -name policy.npz -o -name best_policy.npz \) \
    -print | tar czf "$OUT/$run.tgz" -T -)
 if [ -d "$dir/policies" ]; then
   kept=() total=0
