@@ -63,12 +63,12 @@ class EdgeAwareCrawl:
 
     def foot_step(self, foot_x, course=None):
         """foot_x: (B,) foot x [m] (NumPy or JAX); course: None (the risers of `stairs_cfg`) or
-        (tread (B,) [m], steps (B,)) of each episode's flight, at most `stairs_cfg.n_steps` steps
+        (tread (B,) [m], steps (B,)) of each episode's flight, at most `stairs_cfg.n_stairs` steps
         -> (dx, h): (B,) each [m]."""
         xp = K.xp_of(foot_x)
         c, (lo, hi) = self.stairs_cfg, self.step_cfg.dx_range
         tread, steps = (c.tread, None) if course is None else (xp.asarray(course[0]), xp.asarray(course[1]))
-        gaps = stairs.risers_x(tread, c, steps) - foot_x[:, None]  # (B, n_steps)
+        gaps = stairs.risers_x(tread, c, steps) - foot_x[:, None]  # (B, n_stairs)
         gap = xp.min(xp.where(gaps > -self.over, gaps, xp.inf), axis=1)  # to the next riser; inf past the last
         far = gap - self.approach > self.dx - 0.02  # a normal step ends near or short of the waiting point
         closing = gap > self.approach + 0.03

@@ -9,7 +9,7 @@ standing robot and of a robot whose joints swing (the solver works harder when t
 stable-step macro-steps/s with the physics steps inside them (the steps each env really used, not the
 masked ones of finished envs), their ratio to the raw rate (the efficiency the while_loop keeps), and
 the spread of per-env step lengths. Also the jit compile time of the macro-step, and, on one thread,
-the batched CPU MuJoCo twin (`eval.cpu_step.stable_step_batch`) beside raw C `mj_step` of a robot
+the batched CPU MuJoCo twin (`jaxstep.cpu_step.stable_step_batch`) beside raw C `mj_step` of a robot
 standing and walking in place (efficiency = physics steps inside the twin's macro-steps per second /
 raw steps/s of the standing robot; and of the moving one). Envs get random stair heights (5-15 cm) and crawl steps with random
 dx and h, as in training.
@@ -31,7 +31,8 @@ import numpy as np
 import jaxstep  # noqa: F401  (first: quiets mujoco.mjx's warp notice, jaxstep.compat.quiet_warp_notice)
 from mujoco import mjx
 
-from eval import baseline, cpu_step
+from jaxstep import cpu_step
+from eval import baseline
 from jaxstep import gait
 from jaxstep.cli import check_writable, fail, write_atomic
 from jaxstep.stable_step import stable_step

@@ -4,7 +4,7 @@ Same observation, action mapping, rewards and termination as the Brax env (`jaxs
 through `jaxstep.task` (`action_to_step`, `observation`, `judge_step`), only the physics differ (CPU
 MuJoCo here, MJX there). One env step is one stable step. Each episode draws its stair height
 uniformly from `height_range` unless `reset(options={"height": h})` fixes it; likewise the tread from
-`tread_range` (default: `tread` always) and the number of steps from `stairs_range` (default: `stairs`
+`tread_range` (default: `tread` always) and the number of stairs from `stairs_range` (default: `stairs`
 always), or `options={"tread": t, "stairs": n}`. The target is 1 m past the last riser. `pitch_gain`
 pitches the trunk with the feet's slope (`jaxstep.gait.feet_pitch`; 0: level), at most `max_pitch` [rad];
 `stand_height` [m] is the trunk's height over the feet, lowered by `stand_drop` x the front feet's rise over
@@ -28,7 +28,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from eval import episode
+from jaxstep import cpu_episode
 from jaxstep import task
 from jaxstep.gait import StableStepConfig, check_gait
 from models.stairs import Courses, StairsConfig
@@ -61,13 +61,13 @@ class StairClimbGymEnv(gymnasium.Env):
         footholds: bool = False,
         edge_nz: float = StableStepConfig().edge_nz,
     ):
-        flights = tuple(int(n) for n in (stairs_range or (stairs, stairs)))
+        n_stairs = tuple(int(n) for n in (stairs_range or (stairs, stairs)))
         treads = tuple(float(t) for t in (tread_range or (tread, tread)))
-        scfg = StairsConfig(n_steps=max(flights[1], 1), tread=treads[0])
+        scfg = StairsConfig(n_stairs=max(n_stairs[1], 1), tread=treads[0])
         lo, hi = (float(x) for x in height_range)
         if not 0.0 <= lo <= hi <= scfg.max_height:
             raise ValueError(f"need 0 <= height_range[0] <= height_range[1] <= {scfg.max_height} m, got {height_range}")
-        self.courses = Courses(heights=(lo, hi), treads=treads, flights=flights)
+        self.courses = Courses(heights=(lo, hi), treads=treads, stairs=n_stairs)
         self.courses.check(scfg)
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
@@ -80,7 +80,7 @@ class StairClimbGymEnv(gymnasium.Env):
             edge_nz=float(edge_nz),
         )
         check_gait(step, flags=False)
-        self.cfg = episode.EpisodeConfig(
+        self.cfg = cpu_episode.EpisodeConfig(
             stairs=scfg,
             start_xy_noise=start_xy_noise,
             start_yaw_noise=start_yaw_noise,
@@ -88,8 +88,8 @@ class StairClimbGymEnv(gymnasium.Env):
             task=task.TaskConfig(footholds=bool(footholds)),
         )
         self.max_steps = task.episode_limit(self.cfg.task, self.courses.farthest_target_x(scfg))
-        self.scene = episode.Scene(scfg)
-        self.task = episode.CpuTask(self.scene, self.cfg)
+        self.scene = cpu_episode.Scene(scfg)
+        self.task = cpu_episode.CpuTask(self.scene, self.cfg)
         bound = np.concatenate(
             [
                 np.full(w, 1.0 if unit == "1" else POSITION_BOUND, dtype=np.float32)
@@ -105,7 +105,7 @@ class StairClimbGymEnv(gymnasium.Env):
         options = options or {}
         h, t, n = self.courses.draw(self.np_random)
         h, t, n = float(options.get("height", h)), float(options.get("tread", t)), int(options.get("stairs", n))
-        obs = self.task.reset(h, *episode.draw_start_noise(self.cfg, self.np_random), tread=t, steps=n)
+        obs = self.task.reset(h, *cpu_episode.draw_start_noise(self.cfg, self.np_random), tread=t, steps=n)
         return obs.astype(np.float32), {"height": h, "tread": t, "stairs": n}
 
     def step(self, action):

@@ -1,6 +1,6 @@
 """Evaluation episodes on all cores: blocks of seeds run on the batched CPU twin in worker processes.
 
-A record depends only on its policy, episode config and seed (`episode.run_episodes` is
+A record depends only on its policy, episode config and seed (`cpu_episode.run_episodes` is
 batch-invariant), so any number of workers gives the records of one worker, in the same order.
 """
 
@@ -12,7 +12,7 @@ import os
 import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
-from eval import episode
+from jaxstep import cpu_episode
 
 MAX_BATCH = 32  # envs stepped together in one worker (the twin's efficiency grows with the batch)
 _SCENES: dict = {}  # per process: one compiled scene per stairs layout
@@ -26,14 +26,14 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
-def _scene(layout) -> episode.Scene:
+def _scene(layout) -> cpu_episode.Scene:
     if layout not in _SCENES:
-        _SCENES[layout] = episode.Scene(layout)
+        _SCENES[layout] = cpu_episode.Scene(layout)
     return _SCENES[layout]
 
 
-def _run_block(policy, cfg: episode.EpisodeConfig, seeds: list[int]) -> list[dict]:
-    return episode.run_episodes(policy, _scene(cfg.stairs), cfg, seeds, batch=len(seeds))
+def _run_block(policy, cfg: cpu_episode.EpisodeConfig, seeds: list[int]) -> list[dict]:
+    return cpu_episode.run_episodes(policy, _scene(cfg.stairs), cfg, seeds, batch=len(seeds))
 
 
 def _blocks(seeds: list[int], workers: int) -> list[list[int]]:
@@ -62,7 +62,7 @@ def run_jobs(jobs, workers: int = 1, progress: bool = False, desc: str = "episod
     if workers == 1:
         for k, (j, block) in enumerate(tasks):
             policy, cfg, _ = jobs[j]
-            results[k] = episode.run_episodes(
+            results[k] = cpu_episode.run_episodes(
                 policy, _scene(cfg.stairs), cfg, block, batch=MAX_BATCH, progress=bar.update if bar else None
             )
     else:
@@ -81,6 +81,6 @@ def run_jobs(jobs, workers: int = 1, progress: bool = False, desc: str = "episod
     return out
 
 
-def run_seeds(policy, cfg: episode.EpisodeConfig, seeds, workers: int = 1, progress: bool = False) -> list[dict]:
+def run_seeds(policy, cfg: cpu_episode.EpisodeConfig, seeds, workers: int = 1, progress: bool = False) -> list[dict]:
     """Records of one episode per seed, in seed order (see `run_jobs`)."""
     return run_jobs([(policy, cfg, list(seeds))], workers, progress)[0]

@@ -36,7 +36,7 @@ def time_to_rate(episodes: list[dict], rate: float = 0.9, window: int = 50):
 
 
 def _evaluate(kind: str, path: str, height: float, episodes: int, seed: int) -> dict:
-    from eval import episode
+    from jaxstep import cpu_episode
     from eval.run import evaluate, load_policy
 
     if kind == "sb3":
@@ -45,7 +45,7 @@ def _evaluate(kind: str, path: str, height: float, episodes: int, seed: int) -> 
         policy = SB3Policy(path)
     else:
         policy = load_policy(path)
-    res = evaluate(policy, episode.EpisodeConfig(height=height), episodes, seed)
+    res = evaluate(policy, cpu_episode.EpisodeConfig(height=height), episodes, seed)
     return {k: res[k] for k in ("episodes", "success_rate", "falls", "mean_steps")}
 
 

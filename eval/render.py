@@ -18,13 +18,13 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco  # noqa: E402
 
-from eval import episode  # noqa: E402
+from jaxstep import cpu_episode  # noqa: E402
 from eval.run import POLICY_HELP, add_goal_horizon_flag, flight, load_policy  # noqa: E402
 from jaxstep.cli import ArgumentParser, check_writable, fail, require_positive, require_seed, write_atomic  # noqa: E402
 from models import stairs  # noqa: E402
 
 
-def tracking_camera(scene: episode.Scene) -> mujoco.MjvCamera:
+def tracking_camera(scene: cpu_episode.Scene) -> mujoco.MjvCamera:
     """A camera that follows the trunk from the front left."""
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
@@ -33,9 +33,11 @@ def tracking_camera(scene: episode.Scene) -> mujoco.MjvCamera:
     return cam
 
 
-def render_episode(policy, cfg: episode.EpisodeConfig, seed: int, every: int = 25, width: int = 480, height: int = 270):
+def render_episode(
+    policy, cfg: cpu_episode.EpisodeConfig, seed: int, every: int = 25, width: int = 480, height: int = 270
+):
     """(frames, record): one frame every `every` control ticks of the episode."""
-    scene = episode.Scene(cfg.stairs)
+    scene = cpu_episode.Scene(cfg.stairs)
     frames, tick = [], [0]
     with mujoco.Renderer(scene.model, height=height, width=width) as renderer:
 
@@ -45,7 +47,7 @@ def render_episode(policy, cfg: episode.EpisodeConfig, seed: int, every: int = 2
                 frames.append(renderer.render().copy())
             tick[0] += 1
 
-        record = episode.run_episode(policy, scene, cfg, seed, on_tick=on_tick)
+        record = cpu_episode.run_episode(policy, scene, cfg, seed, on_tick=on_tick)
     return frames, record
 
 
@@ -66,7 +68,7 @@ def main(argv=None) -> int:
     )
     p.add_argument("--policy", default="sac", help=POLICY_HELP)
     p.add_argument("--height", type=float, default=0.10, help="stair height [m]")
-    p.add_argument("--stairs", type=int, default=1, help=f"number of steps of the flight (1 to {stairs.MAX_FLIGHT})")
+    p.add_argument("--stairs", type=int, default=1, help=f"number of stairs of the flight (1 to {stairs.MAX_FLIGHT})")
     p.add_argument("--tread", type=float, default=0.3, help="tread of the flight [m]")
     add_goal_horizon_flag(p)
     p.add_argument("--seed", type=int, default=0)
@@ -89,7 +91,7 @@ def main(argv=None) -> int:
     except (ValueError, OSError) as e:
         return fail(e)
     frames, record = render_episode(
-        policy, episode.EpisodeConfig(height=args.height, stairs=layout), args.seed, args.every, width, height
+        policy, cpu_episode.EpisodeConfig(height=args.height, stairs=layout), args.seed, args.every, width, height
     )
     from PIL import Image
 

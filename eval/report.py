@@ -147,18 +147,18 @@ def flights_md(data: dict) -> str:
     at = {(c["stairs"], c["tread"], c["height"]): c["success_rate"] for c in grid}
     hs = " / ".join(f"{100 * h:g}" for h in heights)
     lines = [
-        "| steps | " + " | ".join(f"tread {t:g} m: {hs} cm" for t in treads) + " |",
+        "| stairs | " + " | ".join(f"tread {t:g} m: {hs} cm" for t in treads) + " |",
         "| --- |" + " --- |" * len(treads),
     ]
     for n in sorted({c["stairs"] for c in grid}):
         cols = [" / ".join(pct(at[n, t, h]) if (n, t, h) in at else "-" for h in heights) + " %" for t in treads]
         lines.append(f"| {n} | " + " | ".join(cols) + " |")
     w = row["worst"]
-    steps = " / ".join(str(n) for n in row["by_steps"])
+    steps = " / ".join(str(n) for n in row["by_stairs"])
     lines += [
         "",
-        f"Mean **{100 * row['mean_success']:.1f} %** over the {len(grid)} cells; {steps} steps at "
-        + " / ".join(pct(v) for v in row["by_steps"].values())
+        f"Mean **{100 * row['mean_success']:.1f} %** over the {len(grid)} cells; {steps} stairs at "
+        + " / ".join(pct(v) for v in row["by_stairs"].values())
         + " %; "
         f"{sum(c['success_rate'] >= 0.9 for c in grid)} of {len(grid)} cells at >= 90 %; the weakest: "
         f"{w['stairs']} x {100 * w['height']:g} cm at tread {w['tread']:g} m, {pct(w['success_rate'])} %.",
@@ -193,7 +193,7 @@ def long_md(files: list[list[dict]], policy: str) -> str:
     at = {(r["policy"], r["stairs"], r["height"]): r["success_rate"] for r in rows}
     hs = " / ".join(f"{100 * h:g}" for h in heights)
     head = [label(n, policy) + ("" if re.fullmatch(r".+_h[0-9.]+", n) else ", as trained") for n in names]
-    lines = ["| steps | " + " | ".join(f"{h}: {hs} cm" for h in head) + " |", "| --- |" + " --- |" * len(names)]
+    lines = ["| stairs | " + " | ".join(f"{h}: {hs} cm" for h in head) + " |", "| --- |" + " --- |" * len(names)]
     for n in sorted({r["stairs"] for r in rows}):
         cols = [" / ".join(pct(at[p, n, h]) if (p, n, h) in at else "-" for h in heights) + " %" for p in names]
         lines.append(f"| {n} | " + " | ".join(cols) + " |")
@@ -210,7 +210,7 @@ def draw(card: dict) -> list[Path]:
             select.heat_rows(data),
             path,
             pyplot(),
-            ylabel="steps of the flight",
+            ylabel="stairs of the flight",
             panel_title="{}",
             title=f"{card['policy']}, {data['episodes']} episodes per cell (seeds {data['seed']}-"
             f"{data['seed'] + data['episodes'] - 1})",

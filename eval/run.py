@@ -20,7 +20,8 @@ import math
 import sys
 from pathlib import Path
 
-from eval import baseline, episode, parallel
+from jaxstep import cpu_episode
+from eval import baseline, parallel
 from jaxstep import gait
 from jaxstep.cli import ArgumentParser, check_writable, fail, parse_bool, require_positive, require_seed, write_atomic
 from models import stairs
@@ -32,7 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--policy", default="sac", help=POLICY_HELP)
     p.add_argument("--height", type=float, default=0.10, help="step height [m]")
-    p.add_argument("--stairs", type=int, default=1, help=f"number of steps of the flight (1 to {stairs.MAX_FLIGHT})")
+    p.add_argument("--stairs", type=int, default=1, help=f"number of stairs of the flight (1 to {stairs.MAX_FLIGHT})")
     p.add_argument(
         "--tread",
         type=float,
@@ -74,13 +75,13 @@ def add_physics_flags(p: argparse.ArgumentParser, frictions: bool = False) -> No
     )
 
 
-def flight(n_steps: int, tread: float) -> stairs.StairsConfig:
+def flight(n_stairs: int, tread: float) -> stairs.StairsConfig:
     """The flight of --stairs steps of --tread [m]; ValueError naming the flag out of its range."""
-    if not 1 <= n_steps <= stairs.MAX_FLIGHT:
-        raise ValueError(f"--stairs must be 1 to {stairs.MAX_FLIGHT} steps, got {n_steps}")
+    if not 1 <= n_stairs <= stairs.MAX_FLIGHT:
+        raise ValueError(f"--stairs must be 1 to {stairs.MAX_FLIGHT} steps, got {n_stairs}")
     if not stairs.MIN_TREAD <= tread <= stairs.MAX_TREAD:
         raise ValueError(f"--tread must be in [{stairs.MIN_TREAD}, {stairs.MAX_TREAD}] m, got {tread}")
-    return stairs.StairsConfig(n_steps=n_steps, tread=tread)
+    return stairs.StairsConfig(n_stairs=n_stairs, tread=tread)
 
 
 def check_physics(friction: float | None, payload: float) -> None:
@@ -247,11 +248,11 @@ def load_policy(
 
 
 def evaluate(
-    policy, cfg: episode.EpisodeConfig, episodes: int, seed: int, workers: int = 1, progress: bool = False
+    policy, cfg: cpu_episode.EpisodeConfig, episodes: int, seed: int, workers: int = 1, progress: bool = False
 ) -> dict:
     """Episodes seed .. seed + episodes - 1 on `workers` processes: summary and records."""
     records = parallel.run_seeds(policy, cfg, range(seed, seed + episodes), workers, progress and episodes >= 20)
-    return {**episode.summarize(records), "records": records}
+    return {**cpu_episode.summarize(records), "records": records}
 
 
 def main(argv=None) -> int:
@@ -268,7 +269,7 @@ def main(argv=None) -> int:
         check_physics(args.friction, args.payload)
         if not 0.0 <= args.height <= scfg.max_height:
             raise ValueError(f"--height must be in [0, {scfg.max_height}] m, got {args.height}")
-        cfg = episode.EpisodeConfig(height=args.height, stairs=scfg, friction=args.friction, payload=args.payload)
+        cfg = cpu_episode.EpisodeConfig(height=args.height, stairs=scfg, friction=args.friction, payload=args.payload)
         policy = load_policy(args.policy, scfg, crawl_gait(args), args.goal_horizon)
         if args.policy not in SCRIPTED and gait_flags(args):
             raise ValueError(
@@ -285,7 +286,7 @@ def main(argv=None) -> int:
         "tread": args.tread,
         "friction": args.friction,
         "payload": args.payload,
-        "gait": episode.gait_record(policy, cfg),
+        "gait": cpu_episode.gait_record(policy, cfg),
         "goal_horizon": policy.goal_horizon if getattr(policy, "frame", None) == "body" else None,
         **{k: result[k] for k in ("episodes", "success_rate", "falls", "mean_steps")},
     }

@@ -7,14 +7,14 @@ MuJoCo on every (height x steps x tread) cell (a single stair, which has no trea
 seed + episodes - 1 per cell, all on one pool of --workers processes. Prints a row per policy (success over
 all cells, over each flight length and its worst cell) and writes OUT (default RUN/select.json): every cell of
 every policy and the best policy, the one with the highest mean success (ties: the later one). With
---single-floor F the best is chosen among the policies that climb every single stair of the grid at >= F (the
-issue's shipping rule keeps single stairs at >= 95 %), and only if none does among all. --single-heights adds
-single stairs at more heights to that floor (not to the mean), so that one run checks the shipping rule at
+--single-floor F the best is chosen among the policies that climb every single stair of the grid at >= F, and
+only if none does among all (the whole shipping rule is `eval.ship`'s). --single-heights adds
+single stairs at more heights to that floor (not to the mean), so that one run checks single stairs at
 every centimetre, where a grid of three heights can step over a height that one policy falls at:
 
     python -m eval.select --run runs/fl --episodes 100 --single-heights 0.05:0.15:0.01 --single-floor 0.95
 
---plot PNG draws the best policy's grid as a heat map of success over (height x steps), a panel per tread;
+--plot PNG draws the best policy's grid as a heat map of success over (height x stairs), a panel per tread;
 with --replot it is drawn from an existing --out file, without running an episode:
 
     python -m eval.select --out runs/fl/select.json --replot --plot runs/fl/select.png
@@ -36,9 +36,10 @@ from pathlib import Path
 
 import numpy as np
 
-from eval import episode, parallel, sweep
+from jaxstep import cpu_episode
+from eval import parallel, sweep
 from eval.run import add_goal_horizon_flag, add_worker_flags, load_policy
-from eval.sweep import parse_flights, parse_heights
+from eval.sweep import parse_stairs, parse_heights
 from jaxstep.cli import (
     ArgumentParser,
     check_figure,
@@ -79,18 +80,18 @@ def policy_files(run: Path | None, paths: list[str]) -> list[Path]:
     return files
 
 
-def cells(heights, flights, treads) -> list[episode.EpisodeConfig]:
+def cells(heights, flights, treads) -> list[cpu_episode.EpisodeConfig]:
     """The grid's episode configs, heights fastest; a single stair (no tread) once, at the first tread."""
     return [
-        episode.EpisodeConfig(height=float(h), stairs=stairs.StairsConfig(n_steps=n, tread=t))
+        cpu_episode.EpisodeConfig(height=float(h), stairs=stairs.StairsConfig(n_stairs=n, tread=t))
         for n, t, h in itertools.product(flights, treads, heights)
         if n > 1 or t == treads[0]
     ]
 
 
-def extra_singles(heights, grid: list[episode.EpisodeConfig]) -> list[episode.EpisodeConfig]:
+def extra_singles(heights, grid: list[cpu_episode.EpisodeConfig]) -> list[cpu_episode.EpisodeConfig]:
     """Single stairs at `heights` [m] that the grid does not already run (`--single-heights`)."""
-    have = {round(c.height, 6) for c in grid if c.stairs.n_steps == 1}
+    have = {round(c.height, 6) for c in grid if c.stairs.n_stairs == 1}
     return cells([h for h in heights if round(float(h), 6) not in have], [1], [grid[0].stairs.tread])
 
 
@@ -98,27 +99,27 @@ def summarize(name: str, cfgs, results, n_grid: int | None = None) -> dict:
     """A policy's row: mean success over the grid's cells (the first `n_grid` of `cfgs`; all by default),
     per flight length, its worst cell, and every cell (those past the grid, `extra_singles`, marked
     `"extra": true`: they count for `single_stair_low` only)."""
-    rates = [episode.summarize(r)["success_rate"] for r in results]
+    rates = [cpu_episode.summarize(r)["success_rate"] for r in results]
     n_grid = len(cfgs) if n_grid is None else n_grid
     grid_rates = rates[:n_grid]
-    by_steps = {}
+    by_stairs = {}
     for c, rate in zip(cfgs, grid_rates):
-        by_steps.setdefault(c.stairs.n_steps, []).append(rate)
+        by_stairs.setdefault(c.stairs.n_stairs, []).append(rate)
     worst = int(np.argmin(grid_rates))
     return {
         "policy": name,
         "mean_success": float(np.mean(grid_rates)),
-        "by_steps": {str(n): float(np.mean(v)) for n, v in by_steps.items()},
+        "by_stairs": {str(n): float(np.mean(v)) for n, v in by_stairs.items()},
         "worst": {
             "height": cfgs[worst].height,
-            "stairs": cfgs[worst].stairs.n_steps,
+            "stairs": cfgs[worst].stairs.n_stairs,
             "tread": cfgs[worst].stairs.tread,
             "success_rate": rates[worst],
         },
         "cells": [
             {
                 "height": c.height,
-                "stairs": c.stairs.n_steps,
+                "stairs": c.stairs.n_stairs,
                 "tread": c.stairs.tread,
                 "success_rate": r,
                 **({"extra": True} if i >= n_grid else {}),
@@ -174,7 +175,7 @@ def plot(data: dict, path: Path, policy: str | None = None) -> None:
         heat_rows(data, name),
         path,
         plt,
-        ylabel="steps of the flight (1: a single stair)",
+        ylabel="stairs of the flight (1: a single stair)",
         panel_title="{}",
         title=f"{Path(name).name}, {data['episodes']} episodes per cell (seeds {data['seed']}-"
         f"{data['seed'] + data['episodes'] - 1})",
@@ -222,7 +223,7 @@ def main(argv=None) -> int:
             raise ValueError(f"--single-floor: a success rate from 0 to 1, got {args.single_floor}")
         run = Path(args.run) if args.run else None
         files = policy_files(run, args.policies)
-        cfgs = cells(parse_heights(args.heights), parse_flights(args.stairs), parse_treads(args.treads))
+        cfgs = cells(parse_heights(args.heights), parse_stairs(args.stairs), parse_treads(args.treads))
         n_grid = len(cfgs)
         if args.single_heights:
             cfgs += extra_singles(parse_heights(args.single_heights, "--single-heights"), cfgs)
@@ -237,7 +238,7 @@ def main(argv=None) -> int:
     rows = [summarize(str(f), cfgs, results[i * len(cfgs) : (i + 1) * len(cfgs)], n_grid) for i, f in enumerate(files)]
     best = pick(rows, args.single_floor)
     for r in rows:
-        steps = " ".join(f"{n}:{100 * v:3.0f}%" for n, v in r["by_steps"].items())
+        steps = " ".join(f"{n}:{100 * v:3.0f}%" for n, v in r["by_stairs"].items())
         w = r["worst"]
         print(
             f"{Path(r['policy']).name:>24}  mean {100 * r['mean_success']:5.1f} %  {steps}  worst "

@@ -1,4 +1,4 @@
-"""Generalisation sweep: success and falls against stair height, or over a grid of (height x steps) or
+"""Generalisation sweep: success and falls against stair height, or over a grid of (height x stairs) or
 (height x friction).
 
     python -m eval.sweep --heights 0.03:0.20:0.01 --episodes 20 --backend cpu    # the shipped policy and both crawls
@@ -12,7 +12,7 @@
 (seed + i), with the same start perturbation on both backends. The scripted policies named by
 --compare (default: both crawls) are swept beside it. Writes OUT/sweep.csv (a row per policy and cell, with the
 gait it ran on) and OUT/sweep.png: success rate and falls against height with the policy's training height
-range shaded or, for several --stairs (or --frictions), a heat map of success over (height x number of steps)
+range shaded or, for several --stairs (or --frictions), a heat map of success over (height x number of stairs)
 (or x sliding friction) per policy.
 """
 
@@ -27,7 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from eval import baseline, episode, parallel
+from jaxstep import cpu_episode
+from eval import baseline, parallel
 from eval.run import (
     POLICY_HELP,
     SCRIPTED,
@@ -71,8 +72,8 @@ def parse_heights(text: str, flag: str = "--heights") -> np.ndarray:
     return heights
 
 
-def parse_flights(text: str) -> list[int]:
-    """'1,2,4' -> [1, 2, 4] (numbers of steps of the flights swept)."""
+def parse_stairs(text: str) -> list[int]:
+    """'1,2,4' -> [1, 2, 4] (numbers of stairs of the flights swept)."""
     try:
         flights = [int(x) for x in text.split(",")]
     except ValueError:
@@ -96,16 +97,16 @@ def parse_frictions(text: str) -> list[float | None]:
     return frictions
 
 
-def _row(policy, height, cfg: episode.EpisodeConfig, records):
-    s, layout = episode.summarize(records), cfg.stairs
+def _row(policy, height, cfg: cpu_episode.EpisodeConfig, records):
+    s, layout = cpu_episode.summarize(records), cfg.stairs
     return {
         "policy": policy.name,
         "height": float(height),
-        "stairs": layout.n_steps,
+        "stairs": layout.n_stairs,
         "tread": layout.tread,
         "friction": stairs.NOMINAL_FRICTION if cfg.friction is None else cfg.friction,
         "payload": cfg.payload,
-        **episode.gait_record(policy, cfg),
+        **cpu_episode.gait_record(policy, cfg),
         "episodes": s["episodes"],
         "success_rate": s["success_rate"],
         "falls": s["falls"],
@@ -114,7 +115,7 @@ def _row(policy, height, cfg: episode.EpisodeConfig, records):
 
 
 def sweep_cpu(
-    policy, heights, episodes: int, seed: int, base: episode.EpisodeConfig, workers: int = 1, progress: bool = False
+    policy, heights, episodes: int, seed: int, base: cpu_episode.EpisodeConfig, workers: int = 1, progress: bool = False
 ) -> list[dict]:
     """Each height of `heights` on the course and physics of `base`, on the batched CPU twin."""
     cfgs = [dataclasses.replace(base, height=float(h)) for h in heights]
@@ -146,7 +147,7 @@ def _jax_policy(policy):
 
 
 def sweep_mjx(
-    policy, heights, episodes: int, seed: int, base: episode.EpisodeConfig, workers: int = 1, progress: bool = False
+    policy, heights, episodes: int, seed: int, base: cpu_episode.EpisodeConfig, workers: int = 1, progress: bool = False
 ) -> list[dict]:
     """All (height, episode) pairs on the course and physics of `base` as one vmapped MJX batch
     (`workers` and `progress` are for the CPU backend)."""
@@ -158,7 +159,7 @@ def sweep_mjx(
     layout = base.stairs
     fixed = base.physics
     physics = stairs.Physics() if fixed is None else stairs.Physics(friction=(fixed[0],) * 2, payload=(fixed[1],) * 2)
-    own = episode.on_own_gait(policy, base)  # the policy's stable step and observation
+    own = cpu_episode.on_own_gait(policy, base)  # the policy's stable step and observation
     env = StairClimbEnv(
         EnvConfig(
             height_min=0.0, height_max=float(max(heights)), stairs=layout, physics=physics, step=own.step, task=own.task
@@ -171,7 +172,7 @@ def sweep_mjx(
     )
     model = env.episode_model(ph)
     cfgs = [dataclasses.replace(base, height=float(h)) for h in heights]
-    noise = [episode.start_noise(c, seed + i) for c in cfgs for i in range(episodes)]
+    noise = [cpu_episode.start_noise(c, seed + i) for c in cfgs for i in range(episodes)]
     xy = jnp.asarray(np.array([n[0] for n in noise]), jnp.float32)
     yaw = jnp.asarray(np.array([n[1] for n in noise]), jnp.float32)
     hs = jnp.asarray(np.repeat(heights, episodes), jnp.float32)
@@ -241,7 +242,7 @@ def heat_map(
     title: str | None = None,
     panel_title: str = "{}: success [%]",
 ) -> None:
-    """Success [%] over (height x number of steps, or x friction), one panel per row "policy" (a policy, or any
+    """Success [%] over (height x number of stairs, or x friction), one panel per row "policy" (a policy, or any
     other name of a panel: `panel_title` formats it), each cell labelled; `ylabel` replaces the first panel's
     and `title` heads the figure."""
     names = list(dict.fromkeys(r["policy"] for r in rows))
@@ -271,7 +272,7 @@ def heat_map(
     axes[0][0].set_ylabel(
         ylabel
         or (
-            f"steps of the flight (tread {r0['tread']:g} m)"
+            f"stairs of the flight (tread {r0['tread']:g} m)"
             if axis == "stairs"
             else f"sliding friction ({r0['stairs']} step(s), payload {r0['payload']:g} kg)"
         )
@@ -298,7 +299,7 @@ def main(argv=None) -> int:
         "--stairs",
         default="1",
         help=f"comma list of flight lengths (1 to {stairs.MAX_FLIGHT} steps); "
-        "several give a heat map over (height x steps)",
+        "several give a heat map over (height x stairs)",
     )
     p.add_argument(
         "--tread", type=float, default=0.3, help=f"tread of the flights [m] ({stairs.MIN_TREAD} to {stairs.MAX_TREAD})"
@@ -314,13 +315,13 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     try:
         heights = parse_heights(args.heights)
-        layouts = [flight(n, args.tread) for n in parse_flights(args.stairs)]
+        layouts = [flight(n, args.tread) for n in parse_stairs(args.stairs)]
         frictions = parse_frictions(args.frictions)
         check_physics(None, args.payload)
         if len(layouts) > 1 and len(frictions) > 1:
             raise ValueError("--stairs and --frictions: a heat map varies one of them, give the other one value")
         bases = [
-            episode.EpisodeConfig(stairs=layout, friction=f, payload=args.payload)
+            cpu_episode.EpisodeConfig(stairs=layout, friction=f, payload=args.payload)
             for layout in layouts
             for f in frictions
         ]

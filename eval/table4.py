@@ -16,7 +16,8 @@ import argparse
 import json
 import sys
 
-from eval import episode, parallel
+from jaxstep import cpu_episode
+from eval import parallel
 from eval.run import (
     POLICY_HELP,
     add_gait_flags,
@@ -33,13 +34,18 @@ PAPER = {0.07: 0.98, 0.10: 0.93, 0.13: 0.65}  # Table 4: CoppeliaSim, SAC traine
 def table(policies, episodes: int, seed: int, workers: int = 1, progress: bool = False) -> list[dict]:
     """Rows (policy, height, summary) of every policy at every height, all on one pool of workers."""
     jobs = [
-        (pol, episode.EpisodeConfig(height=height), range(seed, seed + episodes))
+        (pol, cpu_episode.EpisodeConfig(height=height), range(seed, seed + episodes))
         for pol in policies
         for height in PAPER
     ]
     results = parallel.run_jobs(jobs, workers, progress, desc="table 4")
     return [
-        {"policy": pol.name, "height": cfg.height, **episode.gait_record(pol, cfg), **episode.summarize(records)}
+        {
+            "policy": pol.name,
+            "height": cfg.height,
+            **cpu_episode.gait_record(pol, cfg),
+            **cpu_episode.summarize(records),
+        }
         for (pol, cfg, _), records in zip(jobs, results)
     ]
 

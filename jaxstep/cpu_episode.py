@@ -9,7 +9,7 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from eval import cpu_step
+from jaxstep import cpu_step
 from jaxstep import gait, task
 from models import stairs
 
@@ -54,7 +54,7 @@ class Scene:
         self.cfg = cfg
         self.model = stairs.build_model(cfg)
         self.data = mujoco.MjData(self.model)
-        self.ids = stairs.SceneIds.from_model(self.model, cfg.n_steps)
+        self.ids = stairs.SceneIds.from_model(self.model, cfg.n_stairs)
 
 
 def draw_start_noise(cfg: EpisodeConfig, rng: np.random.Generator) -> tuple[np.ndarray, float]:
@@ -110,7 +110,7 @@ class CpuTasks:
         self.payload = np.zeros(n)
         self.reader = cpu_step.Reader(scene.ids, n)
         self.height, self.goal, self.steps = np.zeros(n), np.zeros((n, 3)), np.zeros(n, dtype=np.int64)
-        self.tread, self.stairs = np.full(n, cfg.stairs.tread), np.full(n, cfg.stairs.n_steps, dtype=np.int64)
+        self.tread, self.stairs = np.full(n, cfg.stairs.tread), np.full(n, cfg.stairs.n_stairs, dtype=np.int64)
         self.passed, self.best_x, self.com = np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros((n, 3))
         self.feet, self.footholds = np.zeros((n, 4, 3)), np.zeros((n, 4, 3))  # [m] as last measured; `update_footholds`
 
@@ -131,7 +131,7 @@ class CpuTasks:
         if physics is not None:
             self._set_physics(i, *physics)
         tread = layout.tread if tread is None else float(tread)
-        steps = layout.n_steps if steps is None else int(steps)
+        steps = layout.n_stairs if steps is None else int(steps)
         start_pose(self.models[i], self.datas[i], layout, height, np.asarray(xy, dtype=np.float64), yaw, tread, steps)
         self.height[i], self.steps[i], self.passed[i] = float(height), 0, 0
         self.tread[i], self.stairs[i] = tread, steps

@@ -2,10 +2,10 @@
 
 Every training env holds a level k in [0, levels). The level is the riser band, as legged_gym's rows: an
 episode at level k draws its riser height's difficulty from the k-th band, d in [k / levels, (k + 1) / levels),
-and each other axis of its course (steps of the flight, tread, grip) from [0, (k + 1) / levels), up to the same
+and each other axis of its course (stairs of the flight, tread, friction) from [0, (k + 1) / levels), up to the same
 cap, so that a level mixes its hardest flights with easier ones. d = 0 is the easiest course of the training
-ranges (the lowest riser, one step, the tread nearest `EASY_TREAD`, the highest grip) and d -> 1 the hardest
-(the tallest riser, the longest flight, the tread at either end of its range, the lowest grip). After the
+ranges (the lowest riser, one step, the tread nearest `EASY_TREAD`, the highest friction) and d -> 1 the hardest
+(the tallest riser, the longest flight, the tread at either end of its range, the lowest friction). After the
 episode the env moves up a level on a success and down one on a fall (a time-out keeps it); an env that
 succeeds at the top level is sent back to a level drawn uniformly, so that the whole range stays in the
 experience.
@@ -31,14 +31,14 @@ def difficulty(level, u, levels: int):
     return xp.where(xp.arange(u.shape[-1]) == 0, band, capped)
 
 
-def course_at(d, side, heights, flights, treads, frictions=None):
-    """The course of difficulties d (..., 4) (height, steps, tread, grip axes) in the training ranges
-    heights [m], flights (steps, both ends included), treads [m] and frictions (None: grip not drawn).
+def course_at(d, side, heights, stairs, treads, frictions=None):
+    """The course of difficulties d (..., 4) (height, steps, tread, friction axes) in the training ranges
+    heights [m], stairs (per flight, both ends included), treads [m] and frictions (None: friction not drawn).
 
     side (...) uniform in [0, 1): below 0.5 the tread is shorter than `EASY_TREAD`, else longer.
     Returns (height [m], tread [m], steps (int), friction (None without `frictions`)), each (...)."""
     xp = xp_of(d)
-    (h_lo, h_hi), (n_lo, n_hi), (t_lo, t_hi) = heights, flights, treads
+    (h_lo, h_hi), (n_lo, n_hi), (t_lo, t_hi) = heights, stairs, treads
     height = h_lo + d[..., 0] * (h_hi - h_lo)
     steps = xp.minimum(n_lo + xp.floor(d[..., 1] * (n_hi - n_lo + 1)), n_hi).astype(xp.int32)
     t0 = min(max(EASY_TREAD, t_lo), t_hi)

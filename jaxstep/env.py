@@ -12,10 +12,10 @@ physics blow-up (NaN/inf: counted in `metrics['blowup']`, ended as a fall); `Epi
 truncates at `TaskConfig.max_steps`.
 
 Each episode draws its own course: the stair height from [height_min, height_max] and, where
-`tread_range` / `steps_range` are set, the tread and the number of steps of the flight (the scene has
-`stairs.n_steps` boxes; a shorter flight stacks the rest onto its last step). All of it lives in the
+`tread_range` / `stairs_range` are set, the tread and the number of stairs of the flight (the scene has
+`stairs.n_stairs` boxes; a shorter flight stacks the rest onto its last step). All of it lives in the
 mocap bodies of `Data`, so nothing is recompiled. With `focus_share` > 0, that share of the episodes
-draws its height, tread and steps from the sub-ranges `focus_height` x `focus_tread` x `focus_steps`
+draws its height, tread and steps from the sub-ranges `focus_height` x `focus_tread` x `focus_stairs`
 instead (a static curriculum, `stairs.Courses`). Where `physics` sets ranges, each episode also
 draws the sliding friction of feet and terrain and a trunk payload, applied to per-env model fields
 (`episode_model`: the episode's `mjx.Model` is built inside the vmapped step, one compiled program).
@@ -53,13 +53,13 @@ class EnvConfig:
     step: gait.StableStepConfig = gait.StableStepConfig()
     task: task.TaskConfig = task.TaskConfig()
     tread_range: tuple[float, float] | None = None  # [m] tread drawn per episode; None: stairs.tread
-    steps_range: tuple[int, int] | None = None  # steps of the flight drawn per episode; None: stairs.n_steps
+    stairs_range: tuple[int, int] | None = None  # stairs of the flight drawn per episode; None: stairs.n_stairs
     physics: Physics = Physics()  # friction and trunk payload drawn per episode (off by default)
     start_xy_noise: float = 0.02  # [m] uniform perturbation of the start position
     start_yaw_noise: float = 0.03  # [rad] uniform perturbation of the start heading
     focus_share: float = 0.0  # share of the episodes drawn from the focus ranges (`stairs.Courses`)
     focus_height: tuple[float, float] | None = None  # [m] their height range; None: [height_min, height_max]
-    focus_steps: tuple[int, int] | None = None  # their steps range; None: `flights`
+    focus_stairs: tuple[int, int] | None = None  # their stairs range; None: `stairs_range`
     focus_tread: tuple[float, float] | None = None  # [m] their tread range; None: `treads`
     curriculum_levels: int = 0  # levels of the adaptive curriculum (`jaxstep.curriculum`); 0: off
 
@@ -72,20 +72,15 @@ class EnvConfig:
         return self.tread_range or (self.stairs.tread, self.stairs.tread)
 
     @property
-    def flights(self) -> tuple[int, int]:
-        """The range the number of steps is drawn from (both ends included)."""
-        return self.steps_range or (self.stairs.n_steps, self.stairs.n_steps)
-
-    @property
     def courses(self) -> stairs.Courses:
         """The ranges each episode's course is drawn from."""
         return stairs.Courses(
             heights=(self.height_min, self.height_max),
             treads=self.treads,
-            flights=self.flights,
+            stairs=self.stairs_range or (self.stairs.n_stairs, self.stairs.n_stairs),
             focus_share=self.focus_share,
             focus_heights=self.focus_height,
-            focus_flights=self.focus_steps,
+            focus_stairs=self.focus_stairs,
             focus_treads=self.focus_tread,
             levels=self.curriculum_levels,
         )
@@ -105,7 +100,7 @@ class StairClimbEnv(brax_base.Env):
     def __init__(self, cfg: EnvConfig = EnvConfig()):
         self.cfg = cfg
         self.mj_model = stairs.build_model(cfg.stairs)
-        self.ids = stairs.SceneIds.from_model(self.mj_model, cfg.stairs.n_steps)
+        self.ids = stairs.SceneIds.from_model(self.mj_model, cfg.stairs.n_stairs)
         self.mjx_model = mjx.put_model(self.mj_model)
         d = mujoco.MjData(self.mj_model)
         stairs.reset_standing(self.mj_model, d, 0.0, cfg.stairs)
@@ -160,7 +155,7 @@ class StairClimbEnv(brax_base.Env):
         sc = self.cfg.stairs
         return (
             jnp.asarray(sc.tread if tread is None else tread, jnp.float32) + 0 * height,
-            jnp.asarray(sc.n_steps if steps is None else steps, jnp.int32),
+            jnp.asarray(sc.n_stairs if steps is None else steps, jnp.int32),
         )
 
     def _observe(self, data, info):
@@ -183,13 +178,13 @@ class StairClimbEnv(brax_base.Env):
         )
 
     def reset_at(self, rng: jax.Array, level: jax.Array) -> brax_base.State:
-        """A fresh episode at curriculum level `level` () int: its course and grip from that level's band of
+        """A fresh episode at curriculum level `level` () int: its course and friction from that level's band of
         difficulty (`jaxstep.curriculum.course_at`), its payload as `cfg.physics` draws it."""
         courses, frictions = self.cfg.courses, self.cfg.physics.friction
         rng, k_u, k_side, k_f, k_p, k_start = jax.random.split(rng, 6)
         d = curriculum.difficulty(level, jax.random.uniform(k_u, (4,)), courses.levels)
         height, tread, steps, friction = curriculum.course_at(
-            d, jax.random.uniform(k_side, ()), courses.heights, courses.flights, courses.treads, frictions
+            d, jax.random.uniform(k_side, ()), courses.heights, courses.stairs, courses.treads, frictions
         )
         physics = self._draw_physics(k_f, k_p)
         if friction is not None:
@@ -206,7 +201,7 @@ class StairClimbEnv(brax_base.Env):
         """(height [m], tread [m], steps) of one episode: from the focus ranges in a `focus_share` of the
         episodes (`stairs.Courses`), else from the full ones."""
         courses = self.cfg.courses
-        (lo, hi), (t_lo, t_hi), (n_lo, n_hi) = (courses.heights, courses.treads, courses.flights)
+        (lo, hi), (t_lo, t_hi), (n_lo, n_hi) = (courses.heights, courses.treads, courses.stairs)
         if courses.focus_share > 0:  # static: without a focus, the draws of earlier versions
             k_h, k_focus = jax.random.split(k_h)
             focus = jax.random.uniform(k_focus, ()) < courses.focus_share

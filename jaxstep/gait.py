@@ -1,7 +1,7 @@
 """Gait maths of the stable step (paper Algorithm 1): pure array functions for NumPy and JAX.
 
 Shared, unchanged, by the MJX macro-step (`jaxstep.stable_step`) and the CPU MuJoCo twin
-(`eval.cpu_step`): both only read measurements out of their `Data`, call `plan_step` once, then per
+(`jaxstep.cpu_step`): both only read measurements out of their `Data`, call `plan_step` once, then per
 control tick `tick_targets` -> physics substeps -> `tick_update`. Nothing here imports JAX; the
 array namespace follows the inputs (see `kinematics.xp_of`).
 

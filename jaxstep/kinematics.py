@@ -1,7 +1,7 @@
 """Leg kinematics of the jaxstep quadruped: pure array functions for NumPy and JAX alike.
 
 This module is the single source of truth for the gait maths used by both the MJX macro-step
-(`jaxstep.stable_step`) and the CPU MuJoCo twin (`eval.cpu_step`). It never imports JAX: every
+(`jaxstep.stable_step`) and the CPU MuJoCo twin (`jaxstep.cpu_step`). It never imports JAX: every
 function picks its array namespace from its inputs (`jax.numpy` for JAX arrays and tracers,
 NumPy otherwise), so the CPU path runs without JAX installed.
 

@@ -273,7 +273,7 @@ def judge_step(
     (..., 3) [m]; step_fell (...): the stable step's outcome was FELL; finite (...): the new state is all
     finite; passed_before (...) int: `Verdict.passed` of the step before (0 at an episode's start);
     best_x (...): furthest CoM x so far [m] (the start x at an episode's start); steps (...): macro-steps
-    so far, this one included; edges: the flight's `models.stairs.FlightEdges` (..., n_steps).
+    so far, this one included; edges: the flight's `models.stairs.FlightEdges` (..., n_stairs).
     Leading dimensions are batch dimensions."""
     xp = xp_of(com_after, feet)
     blowup = xp.logical_not(xp.asarray(finite))

@@ -32,12 +32,12 @@ def render_still(
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--height", type=float, default=0.10, help="stair height [m]")
-    p.add_argument("--stairs", type=int, default=1, help="number of steps")
+    p.add_argument("--stairs", type=int, default=1, help="number of stairs")
     p.add_argument("--tread", type=float, default=0.3, help="tread of a flight [m]")
     p.add_argument("--out", default="docs/robot_stairs.png", help="PNG to write")
     args = p.parse_args(argv)
     try:
-        cfg = stairs.StairsConfig(n_steps=args.stairs, tread=args.tread)
+        cfg = stairs.StairsConfig(n_stairs=args.stairs, tread=args.tread)
         m = stairs.build_model(cfg)
         d = mujoco.MjData(m)
         stairs.reset_standing(m, d, args.height, cfg)

@@ -40,15 +40,15 @@ PAYLOAD_LIMITS = (0.0, 10.0)  # [kg] trunk payload a randomised episode may draw
 
 @dataclasses.dataclass(frozen=True)
 class StairsConfig:
-    """Static layout of a stairs scene: the compiled model has `n_steps` stair boxes.
+    """Static layout of a stairs scene: the compiled model has `n_stairs` stair boxes.
 
     What changes per environment (in `Data`, no recompilation) is the step height, the tread and the
-    number of steps actually used (a flight of k <= n_steps steps: the k-th box is the top platform, and
+    number of steps actually used (a flight of k <= n_stairs steps: the k-th box is the top platform, and
     the boxes past it are parked `PARK_DEPTH` under the floor, out of reach). The target sits
     `target_past` past the flight's last riser, on the top platform: the paper's single stair (riser at
     0.5 m) puts it at x = 1.5 m."""
 
-    n_steps: int = 1  # number of stair boxes; 1 is the paper's single stair onto a platform
+    n_stairs: int = 1  # number of stair boxes; 1 is the paper's single stair onto a platform
     riser_x: float = 0.5  # [m] x of the first riser; the front feet start at x ~ 0.19 m
     tread: float = 0.3  # [m] default tread of a flight (unused for a single step)
     target_past: float = 1.0  # [m] the target's x past the flight's last riser (paper eq. 4: x = 1.5 m)
@@ -57,7 +57,7 @@ class StairsConfig:
     @property
     def last_riser_x(self) -> float:
         """[m] x of the last riser (the edge of the top platform) of a full flight at the default tread."""
-        return self.riser_x + (self.n_steps - 1) * self.tread
+        return self.riser_x + (self.n_stairs - 1) * self.tread
 
     @property
     def target_x(self) -> float:
@@ -65,8 +65,8 @@ class StairsConfig:
         return self.last_riser_x + self.target_past
 
     def __post_init__(self):
-        if not 1 <= self.n_steps <= MAX_FLIGHT:
-            raise ValueError(f"n_steps must be in [1, {MAX_FLIGHT}], got {self.n_steps}")
+        if not 1 <= self.n_stairs <= MAX_FLIGHT:
+            raise ValueError(f"n_stairs must be in [1, {MAX_FLIGHT}], got {self.n_stairs}")
         if not MIN_TREAD <= self.tread <= MAX_TREAD:
             raise ValueError(f"tread must be in [{MIN_TREAD}, {MAX_TREAD}] m, got {self.tread}")
         if not 0.35 <= self.target_past <= 2 * BOX_HALF_LENGTH - 0.5:
@@ -77,15 +77,15 @@ class StairsConfig:
 
 
 def course_steps(cfg: StairsConfig, steps=None):
-    """Number of steps of a flight: `steps` (...) or, if None, the scene's `n_steps`."""
-    return cfg.n_steps if steps is None else steps
+    """Number of steps of a flight: `steps` (...) or, if None, the scene's `n_stairs`."""
+    return cfg.n_stairs if steps is None else steps
 
 
 def risers_x(tread, cfg: StairsConfig, steps=None):
-    """tread (...) [m], steps (...) or None -> (..., n_steps) x [m] of each box's riser. Box i >= steps
+    """tread (...) [m], steps (...) or None -> (..., n_stairs) x [m] of each box's riser. Box i >= steps
     takes the flight's last riser (it is parked under the floor there: `stair_mocap_pos`)."""
     xp = xp_of(tread)
-    i = xp.arange(cfg.n_steps)
+    i = xp.arange(cfg.n_stairs)
     k = xp.minimum(i, xp.asarray(course_steps(cfg, steps))[..., None] - 1)
     return cfg.riser_x + k * xp.asarray(tread)[..., None]
 
@@ -97,7 +97,7 @@ def last_riser_x(tread, cfg: StairsConfig, steps=None):
 
 
 class FlightEdges(NamedTuple):
-    """Where each stair of a flight is: per box, (..., n_steps) each (NumPy or JAX)."""
+    """Where each stair of a flight is: per box, (..., n_stairs) each (NumPy or JAX)."""
 
     riser_x: object  # [m] x of the box's riser
     top_z: object  # [m] height of its top
@@ -105,9 +105,9 @@ class FlightEdges(NamedTuple):
 
 
 def flight_edges(height, tread, cfg: StairsConfig, steps=None) -> FlightEdges:
-    """height, tread (...) [m], steps (...) or None (the scene's n_steps) -> the flight's `FlightEdges`."""
+    """height, tread (...) [m], steps (...) or None (the scene's n_stairs) -> the flight's `FlightEdges`."""
     xp = xp_of(height, tread)
-    i = xp.arange(cfg.n_steps)
+    i = xp.arange(cfg.n_stairs)
     return FlightEdges(
         riser_x=risers_x(tread, cfg, steps),
         top_z=(i + 1) * xp.asarray(height)[..., None],
@@ -118,9 +118,9 @@ def flight_edges(height, tread, cfg: StairsConfig, steps=None) -> FlightEdges:
 def stair_mocap_pos(height, tread, cfg: StairsConfig, steps=None):
     """Mocap positions of the stair boxes and the target marker.
 
-    height, tread: (...) step height and tread [m]; steps: (...) number of steps of the flight, 1 to
-    `cfg.n_steps` (None: all). NumPy or JAX, traceable.
-    Returns (..., n_steps + 1, 3) positions [m]: the boxes' centres, then the target (on the top surface).
+    height, tread: (...) step height and tread [m]; steps: (...) number of stairs of the flight, 1 to
+    `cfg.n_stairs` (None: all). NumPy or JAX, traceable.
+    Returns (..., n_stairs + 1, 3) positions [m]: the boxes' centres, then the target (on the top surface).
     The boxes past the flight are parked with their tops `PARK_DEPTH` under the floor: boxes stacked
     onto the last step instead would give every foot on the platform doubled contacts.
     """
@@ -145,18 +145,18 @@ def goal_position(height, cfg: StairsConfig, tread=None, steps=None):
 @dataclasses.dataclass(frozen=True)
 class Courses:
     """The ranges each training episode's course is drawn from, uniformly: stair height [m], tread [m]
-    and the number of steps of the flight (integers, both ends included).
+    and the number of stairs of the flight (integers, both ends included).
 
     A share `focus_share` of the episodes instead draws its height, tread and steps from the sub-ranges
-    `focus_heights` x `focus_treads` x `focus_flights` (a static curriculum: the corner of the courses a
+    `focus_heights` x `focus_treads` x `focus_stairs` (a static curriculum: the corner of the courses a
     policy learns slowest, e.g. tall, long flights of deep treads, gets more of the experience)."""
 
     heights: tuple[float, float] = (0.05, 0.15)
     treads: tuple[float, float] = (0.3, 0.3)
-    flights: tuple[int, int] = (1, 1)
+    stairs: tuple[int, int] = (1, 1)
     focus_share: float = 0.0
     focus_heights: tuple[float, float] | None = None  # None: `heights`
-    focus_flights: tuple[int, int] | None = None  # None: `flights`
+    focus_stairs: tuple[int, int] | None = None  # None: `stairs`
     focus_treads: tuple[float, float] | None = None  # None: `treads`
     levels: int = (
         0  # levels of the adaptive curriculum (`jaxstep.curriculum`); 0: every course drawn from the full ranges
@@ -164,12 +164,12 @@ class Courses:
 
     @property
     def focus(self) -> tuple[tuple[float, float], tuple[float, float], tuple[int, int]]:
-        """(heights, treads, flights) the focus share of the episodes draws from."""
-        return self.focus_heights or self.heights, self.focus_treads or self.treads, self.focus_flights or self.flights
+        """(heights, treads, stairs) the focus share of the episodes draws from."""
+        return self.focus_heights or self.heights, self.focus_treads or self.treads, self.focus_stairs or self.stairs
 
     def check(self, layout: StairsConfig) -> None:
         """Raises ValueError unless every course of these ranges fits the scene `layout`."""
-        (lo, hi), (t_lo, t_hi), (n_lo, n_hi) = self.heights, self.treads, self.flights
+        (lo, hi), (t_lo, t_hi), (n_lo, n_hi) = self.heights, self.treads, self.stairs
         (f_lo, f_hi), (ft_lo, ft_hi), (fn_lo, fn_hi) = self.focus
         if not 0.0 <= self.focus_share <= 1.0:
             raise ValueError(f"need 0 <= focus share <= 1, got {self.focus_share}")
@@ -182,22 +182,22 @@ class Courses:
             lo <= f_lo <= f_hi <= hi and t_lo <= ft_lo <= ft_hi <= t_hi and n_lo <= fn_lo <= fn_hi <= n_hi
         ):
             raise ValueError(
-                f"the focus courses (heights [{f_lo}, {f_hi}] m, treads [{ft_lo}, {ft_hi}] m, steps "
+                f"the focus courses (heights [{f_lo}, {f_hi}] m, treads [{ft_lo}, {ft_hi}] m, stairs "
                 f"[{fn_lo}, {fn_hi}]) must lie within the courses (heights [{lo}, {hi}] m, treads "
-                f"[{t_lo}, {t_hi}] m, steps [{n_lo}, {n_hi}])"
+                f"[{t_lo}, {t_hi}] m, stairs [{n_lo}, {n_hi}])"
             )
         if not 0.0 <= lo <= hi <= layout.max_height:
             raise ValueError(f"need 0 <= height_min <= height_max <= {layout.max_height} m, got [{lo}, {hi}]")
         if not MIN_TREAD <= t_lo <= t_hi <= MAX_TREAD:
             raise ValueError(f"need {MIN_TREAD} <= tread_min <= tread_max <= {MAX_TREAD} m, got [{t_lo}, {t_hi}]")
-        if not 1 <= n_lo <= n_hi <= layout.n_steps:
+        if not 1 <= n_lo <= n_hi <= layout.n_stairs:
             raise ValueError(
-                f"need 1 <= steps_min <= steps_max <= {layout.n_steps} (the scene's stair boxes), got [{n_lo}, {n_hi}]"
+                f"need 1 <= stairs_min <= stairs_max <= {layout.n_stairs} (the scene's stair boxes), got [{n_lo}, {n_hi}]"
             )
 
     def farthest_target_x(self, layout: StairsConfig) -> float:
         """[m] x of the goal of the longest course (most steps at the longest tread)."""
-        return float(last_riser_x(np.float64(self.treads[1]), layout, np.int64(self.flights[1])) + layout.target_past)
+        return float(last_riser_x(np.float64(self.treads[1]), layout, np.int64(self.stairs[1])) + layout.target_past)
 
     def draw_at(self, rng: np.random.Generator, level: int, frictions: tuple[float, float] | None = None):
         """(height [m], tread [m], steps, friction (None without `frictions`)) of one episode at curriculum
@@ -205,24 +205,24 @@ class Courses:
         from jaxstep import curriculum
 
         d = curriculum.difficulty(np.int64(level), rng.uniform(size=4), self.levels)
-        h, t, n, f = curriculum.course_at(d, rng.uniform(), self.heights, self.flights, self.treads, frictions)
+        h, t, n, f = curriculum.course_at(d, rng.uniform(), self.heights, self.stairs, self.treads, frictions)
         return float(h), float(t), int(n), None if f is None else float(f)
 
     def draw(self, rng: np.random.Generator) -> tuple[float, float, int]:
         """(height [m], tread [m], steps) of one episode, drawn from `rng` (NumPy; the MJX env draws its own)."""
         focus = self.focus_share > 0 and rng.uniform() < self.focus_share  # no draw without a focus: same stream
-        heights, treads, flights = self.focus if focus else (self.heights, self.treads, self.flights)
+        heights, treads, n_stairs = self.focus if focus else (self.heights, self.treads, self.stairs)
         return (
             float(rng.uniform(*heights)),
             float(rng.uniform(*treads)),
-            int(rng.integers(flights[0], flights[1] + 1)),
+            int(rng.integers(n_stairs[0], n_stairs[1] + 1)),
         )
 
 
 def build_spec(cfg: StairsConfig = StairsConfig()) -> mujoco.MjSpec:
-    """The robot on flat ground with `cfg.n_steps` mocap stair boxes and a target marker."""
+    """The robot on flat ground with `cfg.n_stairs` mocap stair boxes and a target marker."""
     spec = mujoco.MjSpec.from_file(str(ROBOT_XML))
-    spec.modelname = f"stairs_{cfg.n_steps}"
+    spec.modelname = f"stairs_{cfg.n_stairs}"
     spec.add_texture(
         name="grid",
         type=mujoco.mjtTexture.mjTEXTURE_2D,
@@ -257,7 +257,7 @@ def build_spec(cfg: StairsConfig = StairsConfig()) -> mujoco.MjSpec:
         conaffinity=0,
         condim=3,
     )
-    for i in range(cfg.n_steps):
+    for i in range(cfg.n_stairs):
         body = world.add_body(name=f"stair_{i}", mocap=True)
         shade = 0.45 + 0.08 * (i % 2)
         body.add_geom(
@@ -297,13 +297,13 @@ class SceneIds:
     foot_geoms: np.ndarray  # (4,)
     foot_sensor_adr: np.ndarray  # (4,) sensordata index of each touch sensor
     trunk_geom: int
-    stair_geoms: np.ndarray  # (n_steps,)
+    stair_geoms: np.ndarray  # (n_stairs,)
     floor_geom: int
-    mocap_ids: np.ndarray  # (n_steps + 1,) mocap rows of stair_0.., target
+    mocap_ids: np.ndarray  # (n_stairs + 1,) mocap rows of stair_0.., target
     trunk_chain: np.ndarray  # (nbody,) bool: the trunk and the bodies above it (whose subtree holds it)
 
     @classmethod
-    def from_model(cls, m: mujoco.MjModel, n_steps: int | None = None) -> "SceneIds":
+    def from_model(cls, m: mujoco.MjModel, n_stairs: int | None = None) -> "SceneIds":
         obj = mujoco.mjtObj
         legs = ("FR", "FL", "RR", "RL")
 
@@ -313,9 +313,9 @@ class SceneIds:
                 raise KeyError(f"model has no {kind.name} named {name!r}")
             return i
 
-        if n_steps is None:
-            n_steps = sum(1 for b in range(m.nbody) if m.body(b).name.startswith("stair_"))
-        bodies = [ident(obj.mjOBJ_BODY, f"stair_{i}") for i in range(n_steps)] + [ident(obj.mjOBJ_BODY, "target")]
+        if n_stairs is None:
+            n_stairs = sum(1 for b in range(m.nbody) if m.body(b).name.startswith("stair_"))
+        bodies = [ident(obj.mjOBJ_BODY, f"stair_{i}") for i in range(n_stairs)] + [ident(obj.mjOBJ_BODY, "target")]
         sensors = [ident(obj.mjOBJ_SENSOR, f"{leg}_foot_force") for leg in legs]
         return cls(
             trunk_body=ident(obj.mjOBJ_BODY, "trunk"),
@@ -323,7 +323,7 @@ class SceneIds:
             foot_geoms=np.array([ident(obj.mjOBJ_GEOM, f"{leg}_foot") for leg in legs]),
             foot_sensor_adr=np.array([m.sensor_adr[s] for s in sensors]),
             trunk_geom=ident(obj.mjOBJ_GEOM, "trunk_collision"),
-            stair_geoms=np.array([ident(obj.mjOBJ_GEOM, f"stair_{i}") for i in range(n_steps)]),
+            stair_geoms=np.array([ident(obj.mjOBJ_GEOM, f"stair_{i}") for i in range(n_stairs)]),
             floor_geom=ident(obj.mjOBJ_GEOM, "floor"),
             mocap_ids=np.array([m.body_mocapid[b] for b in bodies]),
             trunk_chain=_chain(m, ident(obj.mjOBJ_BODY, "trunk")),
@@ -391,8 +391,8 @@ def check_course(cfg: StairsConfig, height: float, tread: float | None = None, s
         raise ValueError(f"stair height must be in [0, {cfg.max_height}] m, got {height}")
     if tread is not None and not MIN_TREAD <= tread <= MAX_TREAD:
         raise ValueError(f"tread must be in [{MIN_TREAD}, {MAX_TREAD}] m, got {tread}")
-    if steps is not None and not 1 <= steps <= cfg.n_steps:
-        raise ValueError(f"a flight of this scene has 1 to {cfg.n_steps} steps, got {steps}")
+    if steps is not None and not 1 <= steps <= cfg.n_stairs:
+        raise ValueError(f"a flight of this scene has 1 to {cfg.n_stairs} steps, got {steps}")
 
 
 def set_stairs(
@@ -406,7 +406,7 @@ def set_stairs(
     """CPU MuJoCo: put the stair boxes and target of `d` at step height `height` [m], tread `tread` [m]
     and `steps` steps (None: the scene's defaults)."""
     check_course(cfg, height, tread, steps)
-    ids = SceneIds.from_model(m, cfg.n_steps)
+    ids = SceneIds.from_model(m, cfg.n_stairs)
     d.mocap_pos[ids.mocap_ids] = stair_mocap_pos(
         np.float64(height),
         np.float64(cfg.tread if tread is None else tread),

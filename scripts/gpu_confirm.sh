@@ -11,7 +11,7 @@
 # Usage: bash scripts/gpu_confirm.sh [MINUTES]    (env: NUM_ENVS, DEMO_STEPS, R_FALL, EVAL_EPISODES, FOLLOW_UNTIL_S;
 #        PEER=0 runs train.sac alone instead of the peer benchmark, into runs/gpu; PROFILE_ONLY=1 stops after 1;
 #        PROFILE=0 skips 1 and 2 and takes UPDATES (default 12) updates per batched step; TRAIN_EXTRA: more
-#        train.sac flags, e.g. the courses: "--flight-min 1 --flight-max 4 --tread-min 0.25 --tread-max 0.35")
+#        train.sac flags, e.g. the courses: "--stairs-min 1 --stairs-max 4 --tread-min 0.25 --tread-max 0.35")
 set -u
 minutes=${1:-12}
 n=${NUM_ENVS:-4096}

@@ -9,7 +9,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from eval import baseline, episode, sweep
+from jaxstep import cpu_episode
+from eval import baseline, sweep
 from jaxstep import gait, task
 from jaxstep.env import EnvConfig, StairClimbEnv, wrap_for_training
 from models import stairs
@@ -17,7 +18,7 @@ from tests.test_eval_tools import run_sweep_cli
 from tests.test_train import ROOT, expect_one_line_exit_2
 from train.config import TrainConfig
 
-FLIGHTS = EnvConfig(stairs=stairs.StairsConfig(n_steps=4, tread=0.25), tread_range=(0.22, 0.40), steps_range=(1, 4))
+FLIGHTS = EnvConfig(stairs=stairs.StairsConfig(n_stairs=4, tread=0.25), tread_range=(0.22, 0.40), stairs_range=(1, 4))
 GOAL = task.obs_slice("goal")
 
 
@@ -25,7 +26,7 @@ def test_longer_courses_get_proportionally_longer_episodes():
     assert EnvConfig().episode_steps == task.TaskConfig().max_steps == 120  # the paper's single stair
     longest = 0.5 + 3 * 0.40 + 1.0  # 4 steps at the longest tread, the target 1 m past the last riser
     assert FLIGHTS.episode_steps == int(np.ceil(120 * longest / 1.5))
-    assert episode.EpisodeConfig(stairs=stairs.StairsConfig(n_steps=10, tread=0.4)).episode_steps == 408
+    assert cpu_episode.EpisodeConfig(stairs=stairs.StairsConfig(n_stairs=10, tread=0.4)).episode_steps == 408
 
 
 def test_treads_and_flights_differ_across_envs_and_episodes_and_stay_out_of_the_observation():
@@ -68,8 +69,8 @@ def test_treads_and_flights_differ_across_envs_and_episodes_and_stay_out_of_the_
 def test_cpu_training_envs_draw_treads_flights_and_physics_too():
     from train.cpu_envs import CpuEnvPool
 
-    courses = stairs.Courses(heights=(0.05, 0.15), treads=(0.22, 0.40), flights=(1, 4))
-    ep = episode.EpisodeConfig(stairs=stairs.StairsConfig(n_steps=4, tread=0.22))
+    courses = stairs.Courses(heights=(0.05, 0.15), treads=(0.22, 0.40), stairs=(1, 4))
+    ep = cpu_episode.EpisodeConfig(stairs=stairs.StairsConfig(n_stairs=4, tread=0.22))
     pool = CpuEnvPool(6, 2, 0, courses, ep, FLIGHTS.episode_steps, PHYSICS)
     try:
         obs = pool.reset()
@@ -89,11 +90,11 @@ def test_cpu_training_envs_draw_treads_flights_and_physics_too():
 
 
 def test_the_edge_aware_crawl_told_each_episodes_course_steps_as_one_told_that_layout():
-    crawl = baseline.EdgeAwareCrawl(stairs_cfg=stairs.StairsConfig(n_steps=4))
+    crawl = baseline.EdgeAwareCrawl(stairs_cfg=stairs.StairsConfig(n_stairs=4))
     foot_x = np.linspace(0.1, 1.8, 60)
     for tread, steps in ((0.25, 3), (0.35, 2), (0.3, 1), (0.22, 4)):
         course = (np.full(60, tread), np.full(60, steps))
-        alone = baseline.EdgeAwareCrawl(stairs_cfg=stairs.StairsConfig(n_steps=steps, tread=tread))
+        alone = baseline.EdgeAwareCrawl(stairs_cfg=stairs.StairsConfig(n_stairs=steps, tread=tread))
         np.testing.assert_allclose(crawl.foot_step(foot_x, course), alone.foot_step(foot_x), atol=1e-12)
         np.testing.assert_allclose(
             crawl.foot_step(jnp.asarray(foot_x), tuple(map(jnp.asarray, course))), alone.foot_step(foot_x), atol=1e-6
@@ -115,7 +116,7 @@ class CourseEcho:
 
 @pytest.mark.parametrize("backend", ["mjx", "cpu"])
 def test_demonstrations_on_drawn_flights_are_told_each_episodes_course(backend):
-    from train import config, loop, sac
+    from train import config, learner, trainer
 
     cfg = config.parse_args(
         [
@@ -127,9 +128,9 @@ def test_demonstrations_on_drawn_flights_are_told_each_episodes_course(backend):
             "6",
             "--workers",
             "2",
-            "--flight-min",
+            "--stairs-min",
             "1",
-            "--flight-max",
+            "--stairs-max",
             "4",
             "--tread-min",
             "0.22",
@@ -141,18 +142,18 @@ def test_demonstrations_on_drawn_flights_are_told_each_episodes_course(backend):
             "1",
         ]
     )
-    parts = loop.build(cfg, with_env=backend == "mjx")
+    parts = learner.build(cfg, with_env=backend == "mjx")
     if backend == "mjx":
-        rs = loop.init_state(parts, seed=0)
+        rs = learner.init_state(parts, seed=0)
         course = np.stack([np.asarray(rs.env.info["tread"]), np.asarray(rs.env.info["stairs"])], axis=1)
-        filled = loop.make_prefill(parts, CourseEcho(), steps=1)(rs)
+        filled = learner.make_prefill(parts, CourseEcho(), steps=1)(rs)
     else:
-        pool = sac.start_cpu_envs(cfg, loop.env_config(cfg))
+        pool = trainer.start_cpu_envs(cfg, learner.env_config(cfg))
         try:
             obs = pool.reset()
-            rs = loop.init_state(parts, seed=0, env_state=jnp.asarray(obs, jnp.float32))
+            rs = learner.init_state(parts, seed=0, env_state=jnp.asarray(obs, jnp.float32))
             course = pool.course.copy()
-            filled = loop.make_cpu_prefill(parts, pool, CourseEcho(), steps=1)(rs)
+            filled = learner.make_cpu_prefill(parts, pool, CourseEcho(), steps=1)(rs)
         finally:
             pool.close()
     assert len(set(course[:, 1].tolist())) > 1 and len(np.unique(np.round(course[:, 0], 6))) == 6
@@ -161,10 +162,10 @@ def test_demonstrations_on_drawn_flights_are_told_each_episodes_course(backend):
 
 
 def test_train_flags_set_the_drawn_courses():
-    from train import loop
+    from train import learner
 
-    env_cfg = loop.env_config(TrainConfig(flight_min=2, flight_max=4, tread_min=0.25, tread_max=0.35))
-    assert env_cfg.stairs.n_steps == 4 and env_cfg.flights == (2, 4) and env_cfg.treads == (0.25, 0.35)
+    env_cfg = learner.env_config(TrainConfig(stairs_min=2, stairs_max=4, tread_min=0.25, tread_max=0.35))
+    assert env_cfg.stairs.n_stairs == 4 and env_cfg.courses.stairs == (2, 4) and env_cfg.treads == (0.25, 0.35)
 
 
 def _in_corner(heights, steps, treads):
@@ -175,9 +176,9 @@ def test_a_focus_share_draws_more_courses_from_its_corner_in_the_twin_and_mjx():
     """Half the episodes from 12-15 cm x treads 0.32-0.35 m x 3-4 steps: that corner gets
     0.5 + 0.5 x 0.3 x 0.3 x 0.5 = 52.25 % of the courses (4.5 % without a focus), on the twin's NumPy
     draw and the MJX env's alike; no focus share leaves the twin's random stream as it was."""
-    base = dict(heights=(0.05, 0.15), treads=(0.25, 0.35), flights=(1, 4))
+    base = dict(heights=(0.05, 0.15), treads=(0.25, 0.35), stairs=(1, 4))
     focus = stairs.Courses(
-        **base, focus_share=0.5, focus_heights=(0.12, 0.15), focus_treads=(0.32, 0.35), focus_flights=(3, 4)
+        **base, focus_share=0.5, focus_heights=(0.12, 0.15), focus_treads=(0.32, 0.35), focus_stairs=(3, 4)
     )
     rng = np.random.default_rng(1)
     draws = np.array([focus.draw(rng) for _ in range(2000)])
@@ -189,7 +190,7 @@ def test_a_focus_share_draws_more_courses_from_its_corner_in_the_twin_and_mjx():
 
     env = StairClimbEnv(
         dataclasses.replace(
-            FLIGHTS, focus_share=0.5, focus_height=(0.12, 0.15), focus_tread=(0.32, 0.35), focus_steps=(3, 4)
+            FLIGHTS, focus_share=0.5, focus_height=(0.12, 0.15), focus_tread=(0.32, 0.35), focus_stairs=(3, 4)
         )
     )
     keys = jax.random.split(jax.random.PRNGKey(0), 3 * 1024).reshape(3, 1024, -1)
@@ -199,25 +200,25 @@ def test_a_focus_share_draws_more_courses_from_its_corner_in_the_twin_and_mjx():
 
 
 def test_focus_flags_reach_the_training_courses():
-    from train import loop
+    from train import learner
 
-    cfg = TrainConfig(flight_min=1, flight_max=4, focus_share=0.3, focus_height_min=0.1, focus_flight_min=2)
-    courses = loop.env_config(cfg).courses
+    cfg = TrainConfig(stairs_min=1, stairs_max=4, focus_share=0.3, focus_height_min=0.1, focus_stairs_min=2)
+    courses = learner.env_config(cfg).courses
     assert (courses.focus_share, courses.focus) == (0.3, ((0.1, 0.15), (0.3, 0.3), (2, 4)))  # treads: all of them
     cfg = dataclasses.replace(cfg, tread_min=0.25, tread_max=0.35, focus_tread_min=0.32)
-    assert loop.env_config(cfg).courses.focus[1] == (0.32, 0.35)  # the max clipped to --tread-max
-    assert loop.env_config(TrainConfig(flight_max=4)).courses.focus_share == 0.0
+    assert learner.env_config(cfg).courses.focus[1] == (0.32, 0.35)  # the max clipped to --tread-max
+    assert learner.env_config(TrainConfig(stairs_max=4)).courses.focus_share == 0.0
 
 
 @pytest.mark.parametrize(
     "args, words",
     [
         (["--focus-share", "1.5"], "focus-share"),
-        (["--flight-max", "4", "--focus-share", "0.3", "--focus-flight-max", "5"], "focus-flight"),
-        (["--flight-max", "4", "--focus-share", "0.3", "--focus-height-min", "0.02"], "focus-height"),
+        (["--stairs-max", "4", "--focus-share", "0.3", "--focus-stairs-max", "5"], "--focus-stairs"),
+        (["--stairs-max", "4", "--focus-share", "0.3", "--focus-height-min", "0.02"], "focus-height"),
         (
             [
-                "--flight-max",
+                "--stairs-max",
                 "4",
                 "--tread-min",
                 "0.25",
@@ -230,10 +231,10 @@ def test_focus_flags_reach_the_training_courses():
             ],
             "focus-tread",
         ),
-        (["--flight-max", "4", "--focus-share", "0.3", "--focus-tread-min", "0.32"], "focus-tread"),
-        (["--flight-min", "0"], "flight-min"),
-        (["--flight-min", "3", "--flight-max", "2"], "flight-min"),
-        (["--flight-max", "11"], "flight-max"),
+        (["--stairs-max", "4", "--focus-share", "0.3", "--focus-tread-min", "0.32"], "focus-tread"),
+        (["--stairs-min", "0"], "stairs-min"),
+        (["--stairs-min", "3", "--stairs-max", "2"], "stairs-min"),
+        (["--stairs-max", "11"], "stairs-max"),
         (["--tread-min", "0.1"], "tread-min"),
         (["--tread-min", "0.35", "--tread-max", "0.3"], "tread-min"),
         (["--tread-max", "nan"], "tread-max"),
@@ -277,11 +278,11 @@ def test_eval_tools_refuse_bad_flights_physics_and_gaits_with_one_line(tool, arg
 def test_a_flight_runs_the_same_in_the_cpu_twin_and_mjx():
     """3 x 13 cm on the pitched gait that lowers the trunk on the flight (a level trunk falls from such
     flights), on both backends."""
-    layout = stairs.StairsConfig(n_steps=3, tread=0.3)
+    layout = stairs.StairsConfig(n_stairs=3, tread=0.3)
     pol = baseline.EdgeAwareCrawl(stairs_cfg=layout, step_cfg=gait.StableStepConfig(pitch_gain=0.7, stand_drop=0.3))
     heights = np.array([0.13])
-    cpu = sweep.sweep_cpu(pol, heights, episodes=2, seed=1, base=episode.EpisodeConfig(stairs=layout))
-    mjx = sweep.sweep_mjx(pol, heights, episodes=2, seed=1, base=episode.EpisodeConfig(stairs=layout))
+    cpu = sweep.sweep_cpu(pol, heights, episodes=2, seed=1, base=cpu_episode.EpisodeConfig(stairs=layout))
+    mjx = sweep.sweep_mjx(pol, heights, episodes=2, seed=1, base=cpu_episode.EpisodeConfig(stairs=layout))
     assert cpu[0]["success_rate"] == mjx[0]["success_rate"] == 1.0  # all three steps, to a target at x = 2.1 m
     assert mjx[0]["mean_steps"] == pytest.approx(cpu[0]["mean_steps"], abs=2)
 
@@ -290,12 +291,12 @@ def test_a_pitched_trunk_climbs_the_flight_a_level_one_falls_from():
     """2 x 15 cm at a tread of 0.25 m: with the front feet two risers above the rear ones, a level trunk
     asks the rear legs for more than their reach (the edge-aware crawl falls); pitched with the feet's
     slope (`gait.feet_pitch`), the same crawl climbs."""
-    layout = stairs.StairsConfig(n_steps=2, tread=0.25)
-    cfg = episode.EpisodeConfig(height=0.15, stairs=layout)
+    layout = stairs.StairsConfig(n_stairs=2, tread=0.25)
+    cfg = cpu_episode.EpisodeConfig(height=0.15, stairs=layout)
     results = {}
     for name, step in (("level", gait.StableStepConfig()), ("pitched", gait.StableStepConfig(pitch_gain=0.7))):
         crawl = baseline.EdgeAwareCrawl(stairs_cfg=layout, step_cfg=step)  # runs on its own gait
-        results[name] = episode.run_episodes(crawl, episode.Scene(layout), cfg, [0, 1], batch=2)
+        results[name] = cpu_episode.run_episodes(crawl, cpu_episode.Scene(layout), cfg, [0, 1], batch=2)
     assert all(r["fell"] for r in results["level"]), results["level"]
     assert all(r["success"] for r in results["pitched"]), results["pitched"]
 
@@ -305,13 +306,13 @@ def test_a_lower_trunk_climbs_the_tall_flight_the_nominal_one_falls_from():
     on the lower steps (the edge-aware crawl falls); with the trunk at 0.23 m over the feet
     (`StableStepConfig.stand_height`), or lowered only where the front feet stand higher
     (`stand_drop`, `gait.stand_z`), the same crawl climbs."""
-    layout = stairs.StairsConfig(n_steps=3, tread=0.3)
-    cfg = episode.EpisodeConfig(height=0.15, stairs=layout)
+    layout = stairs.StairsConfig(n_stairs=3, tread=0.3)
+    cfg = cpu_episode.EpisodeConfig(height=0.15, stairs=layout)
     results = {}
     for name, kw in (("nominal", {}), ("low", {"stand_height": 0.23}), ("dropping", {"stand_drop": 0.3})):
         step = gait.StableStepConfig(pitch_gain=0.7, **kw)
         crawl = baseline.EdgeAwareCrawl(stairs_cfg=layout, step_cfg=step)
-        results[name] = episode.run_episodes(crawl, episode.Scene(layout), cfg, [0, 2], batch=2)
+        results[name] = cpu_episode.run_episodes(crawl, cpu_episode.Scene(layout), cfg, [0, 2], batch=2)
     assert all(r["fell"] for r in results["nominal"]), results["nominal"]
     assert all(r["success"] for r in results["low"]), results["low"]
     assert all(r["success"] for r in results["dropping"]), results["dropping"]
@@ -398,7 +399,7 @@ def test_cpu_twin_physics_matches_mjx_for_a_heavy_slippery_episode():
     )
     action = jnp.array([0.3, 0.2, 0.0, 0.1])
     out = jax.jit(env.step)(s, action)
-    tasks = episode.CpuTasks(episode.Scene(layout), episode.EpisodeConfig(stairs=layout), 2)
+    tasks = cpu_episode.CpuTasks(cpu_episode.Scene(layout), cpu_episode.EpisodeConfig(stairs=layout), 2)
     o0 = tasks.reset(0, 0.1, physics=(0.5, 4.0))
     tasks.reset(1, 0.1)  # a nominal env beside it keeps its own model
     np.testing.assert_allclose(o0, np.asarray(s.obs), atol=2e-3)
@@ -425,10 +426,10 @@ def test_bad_physics_ranges_exit_2_with_one_line(args, words, tmp_path, capsys):
 
 
 def test_physics_flags_reach_the_env_and_are_off_by_default():
-    from train import loop
+    from train import learner
 
-    assert not loop.env_config(TrainConfig()).physics.randomised
-    cfg = loop.env_config(TrainConfig(friction_min=0.5, friction_max=1.0, payload_max=3.0))
+    assert not learner.env_config(TrainConfig()).physics.randomised
+    cfg = learner.env_config(TrainConfig(friction_min=0.5, friction_max=1.0, payload_max=3.0))
     assert cfg.physics == stairs.Physics(friction=(0.5, 1.0), payload=(0.0, 3.0))
 
 
@@ -436,10 +437,10 @@ def test_a_flight_in_a_scene_with_more_boxes_runs_as_in_a_scene_of_its_own_lengt
     """The boxes a flight leaves unused are out of reach: no doubled contacts on its top platform."""
     runs = []
     for n_boxes in (2, 4):
-        layout = stairs.StairsConfig(n_steps=n_boxes, tread=0.3)
-        tasks = episode.CpuTasks(episode.Scene(layout), episode.EpisodeConfig(stairs=layout), 1)
+        layout = stairs.StairsConfig(n_stairs=n_boxes, tread=0.3)
+        tasks = cpu_episode.CpuTasks(cpu_episode.Scene(layout), cpu_episode.EpisodeConfig(stairs=layout), 1)
         obs = tasks.reset(0, 0.10, tread=0.3, steps=2)
-        crawl = baseline.EdgeAwareCrawl(stairs_cfg=stairs.StairsConfig(n_steps=2, tread=0.3))
+        crawl = baseline.EdgeAwareCrawl(stairs_cfg=stairs.StairsConfig(n_stairs=2, tread=0.3))
         traj = [obs]
         for k in range(30):  # past the first riser: the front feet reach the second step
             obs = tasks.step(crawl.act(obs, k)[None]).obs[0]
@@ -454,7 +455,7 @@ def test_eq6_pays_each_stair_of_a_flight_once_or_only_the_top(bonus):
     """Feet placed on a 3-step flight (tread 0.3, 10 cm): flat ground, on step 1, on step 2, back on
     step 1, on the top platform (steps 10, 20, 30, 40, 50)."""
     cfg = task.TaskConfig(stair_bonus=bonus)
-    layout = stairs.StairsConfig(n_steps=4, tread=0.3)
+    layout = stairs.StairsConfig(n_stairs=4, tread=0.3)
     edges = stairs.flight_edges(0.1, 0.3, layout, 3)
     goal = stairs.goal_position(0.1, layout, 0.3, 3)
 
@@ -481,10 +482,10 @@ def test_eq6_pays_each_stair_of_a_flight_once_or_only_the_top(bonus):
 
 
 def test_the_stair_bonus_flag_reaches_the_training_task():
-    from train import loop
+    from train import learner
 
-    assert loop.env_config(TrainConfig()).task.stair_bonus == "each"
-    assert loop.env_config(TrainConfig(stair_bonus="rate")).task.stair_bonus == "rate"
+    assert learner.env_config(TrainConfig()).task.stair_bonus == "each"
+    assert learner.env_config(TrainConfig(stair_bonus="rate")).task.stair_bonus == "rate"
 
 
 # --- footholds: where each foot last stood --------------------------------------------------------
@@ -528,7 +529,7 @@ def test_the_footholds_remember_where_each_swung_foot_stood_and_start_afresh_in_
         np.testing.assert_allclose(_holds(nxt)[~moved], _holds(prev)[~moved], atol=1e-6)
         assert np.abs(_feet(nxt)[leg, 0] - _feet(prev)[leg, 0]) > 0.03  # the foot did move on
 
-    tasks = episode.CpuTasks(episode.Scene(stairs.StairsConfig()), episode.EpisodeConfig(task=on), 1)
+    tasks = cpu_episode.CpuTasks(cpu_episode.Scene(stairs.StairsConfig()), cpu_episode.EpisodeConfig(task=on), 1)
     obs = tasks.reset(0, 0.1)
     assert obs.shape == (task.OBS_SIZE_FOOTHOLDS,) and np.allclose(_holds(obs), _feet(obs))
     for leg, a in zip(legs, actions):
@@ -537,7 +538,7 @@ def test_the_footholds_remember_where_each_swung_foot_stood_and_start_afresh_in_
         obs = nxt
     again = tasks.reset(0, 0.1)
     np.testing.assert_allclose(_holds(again), _feet(again))
-    plain = episode.CpuTasks(episode.Scene(stairs.StairsConfig()), episode.EpisodeConfig(), 1).reset(0, 0.1)
+    plain = cpu_episode.CpuTasks(cpu_episode.Scene(stairs.StairsConfig()), cpu_episode.EpisodeConfig(), 1).reset(0, 0.1)
     np.testing.assert_allclose(plain, again[: task.OBS_SIZE])
     body = task.policy_input(obs, "body", 0.5)
     np.testing.assert_allclose(body[HOLDS], (_holds(obs) - obs[task.obs_slice("com")]).ravel())

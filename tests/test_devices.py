@@ -17,42 +17,11 @@ import pytest
 from train.config import parse_args
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = [
-    "--preset",
-    "base",
-    "--backend",
-    "mjx",
-    "--num-envs",
-    "4",
-    "--hidden",
-    "16",
-    "--layers",
-    "2",
-    "--batch-size",
-    "8",
-    "--grad-updates-per-step",
-    "1",
-    "--min-replay",
-    "8",
-    "--demo-steps",
-    "0",
-    "--eval-every",
-    "0",
-    "--height-min",
-    "0.1",
-    "--height-max",
-    "0.1",
-    "--flight-min",
-    "1",
-    "--flight-max",
-    "1",
-    "--replay-size",
-    "512",
-    "--steps-per-chunk",
-    "2",
-    "--progress",
-    "false",
-]
+TINY = (
+    "--preset base --backend mjx --num-envs 4 --hidden 16 --layers 2 --batch-size 8 --grad-updates-per-step "
+    "1 --min-replay 8 --demo-steps 0 --eval-every 0 --height-min 0.1 --height-max 0.1 --stairs-min 1 "
+    "--stairs-max 1 --replay-size 512 --steps-per-chunk 2 --progress false"
+).split()
 
 
 def two_devices_env(tmp_path: Path) -> dict:
@@ -76,13 +45,13 @@ GRADIENTS = textwrap.dedent("""
     import jax, jax.numpy as jnp, numpy as np
     from brax.training import distribution, types
     from jaxstep import task
-    from train import loop
+    from train import learner
     from train.config import parse_args
 
     assert jax.local_device_count() == 2
     cfg = parse_args(json.loads(sys.argv[1]))
-    one, two = loop.build(cfg, with_env=False, devices=1), loop.build(cfg, with_env=False, devices=2)
-    ts = loop.init_state(one, cfg.seed, env_state=jnp.zeros((cfg.num_envs, 1))).training
+    one, two = learner.build(cfg, with_env=False, devices=1), learner.build(cfg, with_env=False, devices=2)
+    ts = learner.init_state(one, cfg.seed, env_state=jnp.zeros((cfg.num_envs, 1))).training
     n, obs, act = cfg.batch_size, task.obs_size(cfg.obs_footholds), task.ACTION_SIZE
     k = jax.random.split(jax.random.PRNGKey(7), 6)
     batch = types.Transition(  # the same transitions for both: the full batch on one device, a half on each of two
@@ -91,11 +60,11 @@ GRADIENTS = textwrap.dedent("""
         next_observation=jax.random.normal(k[3], (n, obs)),
         extras={"state_extras": {"truncation": jnp.zeros((n,))}, "policy_extras": {}})
     halves = jax.tree.map(lambda x: x.reshape((2, n // 2) + x.shape[1:]), batch)
-    replicated = loop.replicate(two, ts)
+    replicated = learner.replicate(two, ts)
     key, keys = k[4], jax.random.split(k[5], 2)
 
-    grads_one = jax.jit(lambda t, tr, key: loop.sgd_gradients(one, t, tr, key))
-    grads_two = jax.pmap(lambda t, tr, key: loop.sgd_gradients(two, t, tr, key), axis_name=loop.AXIS)
+    grads_one = jax.jit(lambda t, tr, key: learner.sgd_gradients(one, t, tr, key))
+    grads_two = jax.pmap(lambda t, tr, key: learner.sgd_gradients(two, t, tr, key), axis_name=learner.AXIS)
 
     def on_one(tr, key):
         return grads_one(ts, tr, key)
@@ -114,7 +83,7 @@ GRADIENTS = textwrap.dedent("""
     def device(tree, i):
         return jax.tree.map(lambda x: np.asarray(x)[i], tree)
 
-    out = {"init_same": gap(loop.unreplicate(two, replicated), ts)}
+    out = {"init_same": gap(learner.unreplicate(two, replicated), ts)}
     # SAC's losses draw actions: with a sample that is a function of each transition alone (its mean plus half its
     # std), a device's half batch meets the same numbers as on one device, so pmean must give the full batch's.
     normal = distribution._NormalDistribution  # NormalTanhDistribution's
@@ -124,7 +93,7 @@ GRADIENTS = textwrap.dedent("""
     out["full_vs_pmean"] = gap(device(split, 0), full)
     out["full_vs_half"] = gap(on_one(device(halves, 0), key), full)  # what a missing pmean would give
     up_one = jax.jit(lambda t, tr, key: first_update(one, t, tr, key))(ts, batch, key)
-    up_two = jax.pmap(lambda t, tr, key: first_update(two, t, tr, key), axis_name=loop.AXIS)(replicated, halves, keys)
+    up_two = jax.pmap(lambda t, tr, key: first_update(two, t, tr, key), axis_name=learner.AXIS)(replicated, halves, keys)
     out["update_full_vs_pmean"] = gap(device(up_two, 0), up_one)
     out["update_devices_agree"] = gap(device(up_two, 1), device(up_two, 0))
     # Brax's own sampling (each device its key): pmean is the mean of the two halves' gradients on one device.
@@ -166,7 +135,7 @@ def test_first_update_gradients_on_two_devices_match_one(tmp_path):
 def test_two_devices_train_checkpoint_resume_and_export(tmp_path, monkeypatch):
     monkeypatch.setenv("XLA_FLAGS", os.environ.get("XLA_FLAGS", ""))  # train.sac sets its GPU default once imported
     from train import checkpoint as ckpt
-    from train.sac import check_resumable
+    from train.trainer import check_resumable
 
     run = tmp_path / "run"
     first = run_module(

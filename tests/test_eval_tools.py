@@ -9,7 +9,8 @@ import sys
 import numpy as np
 import pytest
 
-from eval import baseline, episode, sweep, table4
+from eval import baseline, sweep, table4
+from jaxstep import cpu_episode
 from eval.run import load_policy
 from models import stairs
 from tests.test_train import ROOT
@@ -18,21 +19,21 @@ from tests.test_train import ROOT
 def test_sweep_backends_agree_for_the_scripted_baseline_on_set_physics():
     heights = np.array([0.07, 0.15])
     pol = baseline.BaselinePolicy()
-    base = episode.EpisodeConfig(friction=0.7, payload=3.0)  # less grip, a heavier trunk: slower than nominal
+    base = cpu_episode.EpisodeConfig(friction=0.7, payload=3.0)  # less friction, a heavier trunk: slower than nominal
     cpu = sweep.sweep_cpu(pol, heights, episodes=2, seed=3, base=base)
     mjx = sweep.sweep_mjx(pol, heights, episodes=2, seed=3, base=base)
     key = [(r["height"], r["friction"], r["payload"], r["success_rate"], r["falls"]) for r in cpu]
     assert key == [(r["height"], r["friction"], r["payload"], r["success_rate"], r["falls"]) for r in mjx]
     assert cpu[0]["success_rate"] == 1.0 and cpu[1]["success_rate"] == 0.0  # both outcomes are exercised
     assert mjx[0]["mean_steps"] == pytest.approx(cpu[0]["mean_steps"], abs=2)
-    nominal = sweep.sweep_cpu(pol, heights[:1], episodes=2, seed=3, base=episode.EpisodeConfig())
+    nominal = sweep.sweep_cpu(pol, heights[:1], episodes=2, seed=3, base=cpu_episode.EpisodeConfig())
     assert nominal[0]["mean_steps"] < cpu[0]["mean_steps"] - 4  # the set physics are in the episodes
 
 
 def test_a_slippery_stair_makes_the_crawl_fall_where_it_climbs_on_the_nominal_one():
     pol, h = baseline.BaselinePolicy(), np.array([0.07])
-    slippery = sweep.sweep_cpu(pol, h, episodes=2, seed=0, base=episode.EpisodeConfig(friction=0.3))
-    nominal = sweep.sweep_cpu(pol, h, episodes=2, seed=0, base=episode.EpisodeConfig())
+    slippery = sweep.sweep_cpu(pol, h, episodes=2, seed=0, base=cpu_episode.EpisodeConfig(friction=0.3))
+    nominal = sweep.sweep_cpu(pol, h, episodes=2, seed=0, base=cpu_episode.EpisodeConfig())
     assert (slippery[0]["friction"], slippery[0]["falls"]) == (0.3, 2)
     assert (nominal[0]["friction"], nominal[0]["success_rate"]) == (stairs.NOMINAL_FRICTION, 1.0)
 
@@ -52,10 +53,10 @@ def test_edge_aware_crawl_acts_the_same_in_numpy_and_in_jit():
 
 
 def test_edge_aware_crawl_climbs_the_stair_the_fixed_crawl_falls_from():
-    cfg = episode.EpisodeConfig(height=0.15)
-    scene = episode.Scene(cfg.stairs)
-    edge = episode.run_episode(baseline.EdgeAwareCrawl(), scene, cfg, seed=0)
-    fixed = episode.run_episode(baseline.BaselinePolicy(), scene, cfg, seed=0)
+    cfg = cpu_episode.EpisodeConfig(height=0.15)
+    scene = cpu_episode.Scene(cfg.stairs)
+    edge = cpu_episode.run_episode(baseline.EdgeAwareCrawl(), scene, cfg, seed=0)
+    fixed = cpu_episode.run_episode(baseline.BaselinePolicy(), scene, cfg, seed=0)
     assert edge["success"] and not edge["fell"]
     assert fixed["fell"] and not fixed["success"]
 
@@ -265,7 +266,7 @@ def test_select_compares_policy_files_over_a_grid_and_names_the_best(tmp_path):
     assert (tmp_path / "select.png").stat().st_size > 0
     rows = data["policies"]
     assert [r["policy"] for r in rows] == files
-    assert all(set(r["by_steps"]) == {"1", "2"} for r in rows)
+    assert all(set(r["by_stairs"]) == {"1", "2"} for r in rows)
     assert [(c["stairs"], c["tread"], c["height"]) for c in rows[0]["cells"]] == [  # a single stair has no tread
         (1, 0.3, 0.05),
         (1, 0.3, 0.10),

@@ -23,7 +23,7 @@ def test_robot_is_go1_sized():
 
 
 def test_feet_stairs_and_floor_have_the_nominal_friction():
-    m = stairs.build_model(stairs.StairsConfig(n_steps=2))
+    m = stairs.build_model(stairs.StairsConfig(n_stairs=2))
     ids = stairs.SceneIds.from_model(m, 2)
     geoms = np.concatenate([ids.foot_geoms, ids.stair_geoms, [ids.floor_geom]])
     np.testing.assert_array_equal(m.geom_friction[geoms, 0], stairs.NOMINAL_FRICTION)
@@ -81,7 +81,7 @@ def test_batched_mjx_envs_each_have_their_own_stair_height():
 
 @pytest.mark.parametrize("n, tread", [(1, 0.3), (4, 0.25), (10, 0.4)])
 def test_a_flight_of_n_steps_has_n_risers_at_its_tread_and_the_target_past_the_last(n, tread):
-    cfg = stairs.StairsConfig(n_steps=n, tread=tread, target_past=0.8)
+    cfg = stairs.StairsConfig(n_stairs=n, tread=tread, target_past=0.8)
     pos = stairs.stair_mocap_pos(np.float64(0.1), np.float64(tread), cfg)
     tops = pos[:-1, 2] + stairs.BOX_HALF_HEIGHT
     risers = pos[:-1, 0] - stairs.BOX_HALF_LENGTH
@@ -105,7 +105,7 @@ def test_the_paper_single_stair_keeps_its_target_at_1_5_m():
 
 
 def test_a_shorter_flight_in_a_longer_scene_parks_the_spare_boxes_under_the_floor():
-    cfg = stairs.StairsConfig(n_steps=4, tread=0.25)
+    cfg = stairs.StairsConfig(n_stairs=4, tread=0.25)
     pos = stairs.stair_mocap_pos(np.array([0.1, 0.05]), np.array([0.25, 0.3]), cfg, np.array([2, 4]))
     np.testing.assert_allclose(pos[0, :-1, 0] - stairs.BOX_HALF_LENGTH, [0.5, 0.75, 0.75, 0.75])
     np.testing.assert_allclose(pos[0, :-1, 2] + stairs.BOX_HALF_HEIGHT, [0.1, 0.2, -1.0, -1.0])
@@ -118,8 +118,8 @@ def test_a_shorter_flight_in_a_longer_scene_parks_the_spare_boxes_under_the_floo
 @pytest.mark.parametrize(
     "kw, words",
     [
-        ({"n_steps": 0}, "n_steps"),
-        ({"n_steps": 11}, "n_steps"),
+        ({"n_stairs": 0}, "n_stairs"),
+        ({"n_stairs": 11}, "n_stairs"),
         ({"tread": 0.1}, "tread"),
         ({"target_past": 0.2}, "target_past"),
     ],

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from eval import episode
+from jaxstep import cpu_episode
 from eval.peer import format_report, time_to_rate
 from eval.run import evaluate
 
@@ -33,7 +33,7 @@ def test_sb3_trains_saves_and_acts_through_eval_run(tmp_path):
     policy = SB3Policy(tmp_path / "sb3_sac.zip")
     a = policy.act(np.zeros(22), 0)
     assert a.shape == (4,) and np.all(np.abs(a) <= 1)
-    res = evaluate(policy, episode.EpisodeConfig(height=0.07), episodes=1, seed=0)
+    res = evaluate(policy, cpu_episode.EpisodeConfig(height=0.07), episodes=1, seed=0)
     assert res["episodes"] == 1 and len(res["records"]) == 1
 
 

@@ -53,7 +53,7 @@ def test_a_given_flag_overrides_its_field_and_only_that_one():
 
 def test_the_paper_preset_is_the_papers_setup():
     cfg = parse_args(["--preset", "paper", "--backend", "cpu"])
-    assert (cfg.height_min, cfg.height_max, cfg.flight_min, cfg.flight_max) == (0.10, 0.10, 1, 1)
+    assert (cfg.height_min, cfg.height_max, cfg.stairs_min, cfg.stairs_max) == (0.10, 0.10, 1, 1)
     assert (cfg.obs_frame, cfg.hidden, cfg.layers) == ("world", 512, 4)
     assert (cfg.init_alpha, cfg.critic_layer_norm, cfg.demo_steps, cfg.r_fall) == (1.0, False, 0, -0.3)
     assert cfg.curriculum_levels == 0 and cfg.pitch_gain == 0.0
@@ -211,11 +211,11 @@ def test_the_curriculum_levels_cover_the_ranges_from_easy_to_hard():
 
 
 def test_a_cpu_worker_draws_each_envs_course_at_its_level():
-    from eval import episode
+    from jaxstep import cpu_episode
     from train.cpu_envs import WorkerSpec, _Envs
 
-    courses = stairs.Courses(heights=(0.03, 0.18), treads=(0.2, 0.45), flights=(1, 4), levels=4)
-    ep = episode.EpisodeConfig(stairs=stairs.StairsConfig(n_steps=4))
+    courses = stairs.Courses(heights=(0.03, 0.18), treads=(0.2, 0.45), stairs=(1, 4), levels=4)
+    ep = cpu_episode.EpisodeConfig(stairs=stairs.StairsConfig(n_stairs=4))
     envs = _Envs(
         WorkerSpec(
             n=2,
@@ -228,8 +228,8 @@ def test_a_cpu_worker_draws_each_envs_course_at_its_level():
     )
     envs.reset_all(np.array([0, 3]))
     assert envs.tasks.height[0] < 0.03 + 0.15 / 4 + 1e-9 <= envs.tasks.height[1]
-    assert envs.tasks.stairs[0] == 1 and envs.tasks.stairs[1] == 4
-    assert envs.tasks.friction[0] > envs.tasks.friction[1]
+    assert envs.tasks.stairs[0] == 1 and 1 <= envs.tasks.stairs[1] <= 4  # level 0: one stair; the top: up to 4
+    assert envs.tasks.friction[0] >= 1.2 - 0.7 / 4 - 1e-9  # level 0: the highest friction band
 
 
 # --- the in-training evaluator ---------------------------------------------------------------------------
@@ -256,12 +256,12 @@ def test_the_evaluator_keeps_the_better_of_two_policy_files_without_blocking(tmp
 
 
 def test_a_cpu_worker_moves_each_env_up_on_a_success_and_down_on_a_fall(monkeypatch):
-    from eval import episode
+    from jaxstep import cpu_episode
     from jaxstep import task
     from train.cpu_envs import WorkerSpec, _Envs
 
-    courses = stairs.Courses(heights=(0.03, 0.18), treads=(0.2, 0.45), flights=(1, 4), levels=4)
-    ep = episode.EpisodeConfig(stairs=stairs.StairsConfig(n_steps=4))
+    courses = stairs.Courses(heights=(0.03, 0.18), treads=(0.2, 0.45), stairs=(1, 4), levels=4)
+    ep = cpu_episode.EpisodeConfig(stairs=stairs.StairsConfig(n_stairs=4))
     envs = _Envs(WorkerSpec(n=3, seed=0, courses=courses, episode=ep, episode_steps=40))
     envs.reset_all(np.array([1, 2, 3]))
     n = 3
@@ -275,7 +275,7 @@ def test_a_cpu_worker_moves_each_env_up_on_a_success_and_down_on_a_fall(monkeypa
         passed=np.zeros(n, int),
         best_x=np.zeros(n),
     )
-    outcome = episode.StepOutcome(
+    outcome = cpu_episode.StepOutcome(
         obs=envs.obs.copy(), verdict=verdict, result=SimpleNamespace(physics_steps=np.zeros(n))
     )
     monkeypatch.setattr(envs.tasks, "step", lambda actions: outcome)

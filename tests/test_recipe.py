@@ -49,7 +49,7 @@ def test_bad_recipe_flags_exit_2_with_one_line(args, words, tmp_path, capsys):
 
 @pytest.fixture(scope="module")
 def demo_parts():
-    from train import loop
+    from train import learner
 
     cfg = TrainConfig(
         num_envs=2,
@@ -63,7 +63,7 @@ def demo_parts():
         init_alpha=0.01,
         critic_layer_norm=True,
     )
-    return cfg, loop.build(cfg, with_env=False)
+    return cfg, learner.build(cfg, with_env=False)
 
 
 def _transitions(n, reward):
@@ -81,32 +81,32 @@ def _transitions(n, reward):
 
 
 def test_initial_alpha_and_critic_layer_norm_are_in_the_first_training_state(demo_parts):
-    from train import loop
+    from train import learner
 
     cfg, parts = demo_parts
-    rs = loop.init_state(parts, seed=0, env_state=jnp.zeros((cfg.num_envs, 22)))
+    rs = learner.init_state(parts, seed=0, env_state=jnp.zeros((cfg.num_envs, 22)))
     assert float(jnp.exp(rs.training.alpha_params)) == pytest.approx(0.01, rel=1e-6)
     names = {k for layer in rs.training.q_params["params"].values() for k in layer}
     assert any("LayerNorm" in n for n in names), names
-    plain = loop.build(
+    plain = learner.build(
         TrainConfig(num_envs=2, hidden=16, layers=2, init_alpha=1.0, critic_layer_norm=False), with_env=False
     )
-    ts = loop.init_state(plain, seed=0, env_state=jnp.zeros((2, 22))).training
+    ts = learner.init_state(plain, seed=0, env_state=jnp.zeros((2, 22))).training
     assert float(jnp.exp(ts.alpha_params)) == 1.0  # Brax's default stays reachable
     assert not any("LayerNorm" in k for layer in ts.q_params["params"].values() for k in layer)
 
 
 def test_every_batch_holds_the_demo_share_and_the_demo_buffer_survives_a_wrap(demo_parts):
-    from train import loop
+    from train import learner
 
     cfg, parts = demo_parts
-    rs = loop.init_state(parts, seed=0, env_state=jnp.zeros((cfg.num_envs, 22)))
-    rs = loop.store_demonstrations(parts, rs, _transitions(cfg.demo_steps * cfg.num_envs, 1.0))
+    rs = learner.init_state(parts, seed=0, env_state=jnp.zeros((cfg.num_envs, 22)))
+    rs = learner.store_demonstrations(parts, rs, _transitions(cfg.demo_steps * cfg.num_envs, 1.0))
     demo_before = np.asarray(rs.demo.data).copy()
     for _ in range(3):  # 3 x 20 online transitions: the 32-transition FIFO wraps
         rs = rs._replace(buffer=parts.replay.insert(rs.buffer, _transitions(20, 0.0)))
     np.testing.assert_array_equal(np.asarray(rs.demo.data), demo_before)
-    _, _, batch = jax.jit(lambda b, d: loop.draw_batches(parts, b, d))(rs.buffer, rs.demo)
+    _, _, batch = jax.jit(lambda b, d: learner.draw_batches(parts, b, d))(rs.buffer, rs.demo)
     rewards = np.asarray(batch.reward)
     assert rewards.shape == (cfg.grad_updates_per_step, cfg.batch_size)
     assert cfg.demo_batch == 2
@@ -134,11 +134,11 @@ def test_summary_has_the_learning_curve_fields_and_demos_resume(tmp_path):
     assert summary["demo_transitions"] == 8
 
     from train import checkpoint as ckpt
-    from train import loop
+    from train import learner
 
     cfg = parse_args([*args, "--num-timesteps", "8", "--resume"])
-    parts = loop.build(cfg, with_env=False)
-    template = loop.init_state(parts, 0, env_state=jnp.zeros((cfg.num_envs, 22)))
+    parts = learner.build(cfg, with_env=False)
+    template = learner.init_state(parts, 0, env_state=jnp.zeros((cfg.num_envs, 22)))
     saved, _, _ = ckpt.restore(ckpt.manager(run, 3), template)
     assert int(parts.demo_replay.size(saved.demo)) == 8
     second = run_cli([*args, "--num-timesteps", "16", "--resume"])

@@ -57,7 +57,7 @@ def test_sigkill_after_a_checkpoint_loses_at_most_one_interval(tmp_path):
 
 
 def test_nan_in_one_env_never_reaches_buffer_losses_or_params():
-    from train import loop
+    from train import learner
     from train.config import TrainConfig
 
     cfg = TrainConfig(
@@ -70,11 +70,11 @@ def test_nan_in_one_env_never_reaches_buffer_losses_or_params():
         steps_per_chunk=2,
         replay_size=64,
     )
-    parts = loop.build(cfg)
-    rs = loop.init_state(parts, seed=0)
+    parts = learner.build(cfg)
+    rs = learner.init_state(parts, seed=0)
     ps = rs.env.pipeline_state
     rs = rs._replace(env=rs.env.replace(pipeline_state=ps.replace(qpos=ps.qpos.at[1, 2].set(jnp.nan))))
-    rs, logs = loop.make_chunk(parts)(rs)
+    rs, logs = learner.make_chunk(parts)(rs)
     assert float(np.asarray(logs["env"]["blowup"]).max()) > 0  # counted
     assert bool(np.asarray(logs["learned"]).any())
     for name, tree in (
@@ -150,13 +150,14 @@ def test_eval_run_writes_valid_json_for_short_episodes(tmp_path):
 
 
 def test_cpu_evaluation_is_deterministic():
-    from eval import baseline, episode
+    from jaxstep import cpu_episode
+    from eval import baseline
 
-    cfg = episode.EpisodeConfig(height=0.1)
-    scene = episode.Scene(cfg.stairs)
+    cfg = cpu_episode.EpisodeConfig(height=0.1)
+    scene = cpu_episode.Scene(cfg.stairs)
     pol = baseline.BaselinePolicy()
-    first = [episode.run_episode(pol, scene, cfg, seed=s) for s in (11, 12)]
-    again = [episode.run_episode(pol, episode.Scene(cfg.stairs), cfg, seed=s) for s in (11, 12)]
+    first = [cpu_episode.run_episode(pol, scene, cfg, seed=s) for s in (11, 12)]
+    again = [cpu_episode.run_episode(pol, cpu_episode.Scene(cfg.stairs), cfg, seed=s) for s in (11, 12)]
     assert first == again
     assert first[0]["final_x"] != first[1]["final_x"]  # different seeds, different episodes
 
@@ -490,11 +491,12 @@ def test_a_diverging_learner_stops_the_run_with_one_line_and_keeps_the_last_fini
 
 
 def test_a_hung_cpu_worker_is_killed_and_replaced_after_the_timeout():
-    from eval import baseline, episode
+    from jaxstep import cpu_episode
+    from eval import baseline
     from models import stairs
     from train.cpu_envs import CpuEnvPool
 
-    pool = CpuEnvPool(4, 2, 0, stairs.Courses(heights=(0.05, 0.15)), episode.EpisodeConfig(), 120, timeout=1.0)
+    pool = CpuEnvPool(4, 2, 0, stairs.Courses(heights=(0.05, 0.15)), cpu_episode.EpisodeConfig(), 120, timeout=1.0)
     try:
         crawl = baseline.BaselinePolicy()
         first = pool.step(crawl.actions(pool.reset(), pool.ep_steps))

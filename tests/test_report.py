@@ -72,7 +72,7 @@ def site(tmp_path):
                     {
                         "policy": "p.npz",
                         "mean_success": 0.8,
-                        "by_steps": {"2": 0.9, "3": 0.7},
+                        "by_stairs": {"2": 0.9, "3": 0.7},
                         "worst": {"height": 0.05, "stairs": 3, "tread": 0.25, "success_rate": 0.5},
                         "cells": cells,
                     }

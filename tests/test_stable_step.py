@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from mujoco import mjx
 
-from eval import cpu_step
+from jaxstep import cpu_step
 from jaxstep import gait
 from jaxstep.stable_step import stable_step
 from models import stairs
@@ -248,11 +248,12 @@ def test_no_nan_after_20_random_steps(scene, step_batch):
 
 
 def test_baseline_walks_and_climbs_on_cpu():
-    from eval import baseline, episode
+    from jaxstep import cpu_episode
+    from eval import baseline
 
     for height in (0.0, 0.10):
-        cfg = episode.EpisodeConfig(height=height)
-        rec = episode.run_episode(baseline.BaselinePolicy(), episode.Scene(cfg.stairs), cfg, seed=0)
+        cfg = cpu_episode.EpisodeConfig(height=height)
+        rec = cpu_episode.run_episode(baseline.BaselinePolicy(), cpu_episode.Scene(cfg.stairs), cfg, seed=0)
         assert rec["success"] and not rec["fell"], rec
         assert rec["final_x"] >= 1.5
 

@@ -10,38 +10,16 @@ import jax
 import numpy as np
 import pytest
 
-from eval import episode
+from jaxstep import cpu_episode
 from eval.policy import Policy, PolicyFileError
 from jaxstep import gait, task
 from train.config import TrainConfig, parse_args
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = [
-    "--preset",
-    "base",
-    "--num-envs",
-    "4",
-    "--hidden",
-    "16",
-    "--layers",
-    "2",
-    "--min-replay",
-    "8",
-    "--batch-size",
-    "8",
-    "--grad-updates-per-step",
-    "2",
-    "--steps-per-chunk",
-    "2",
-    "--checkpoint-every",
-    "8",
-    "--replay-size",
-    "512",
-    "--demo-steps",
-    "0",
-    "--progress",
-    "false",
-]
+TINY = (
+    "--preset base --num-envs 4 --hidden 16 --layers 2 --min-replay 8 --batch-size 8 --grad-updates-per-step "
+    "2 --steps-per-chunk 2 --checkpoint-every 8 --replay-size 512 --demo-steps 0 --progress false"
+).split()
 
 
 def run_cli(args, timeout=600):
@@ -131,10 +109,10 @@ def test_tiny_training_run_writes_everything_and_resumes(tmp_path):
 
 @pytest.fixture(scope="module")
 def tiny_parts():
-    from train import loop
+    from train import learner
 
     cfg = TrainConfig(num_envs=2, hidden=32, layers=2)
-    parts = loop.build(cfg)
+    parts = learner.build(cfg)
     nets = parts.networks
     key = jax.random.PRNGKey(3)
     policy_params = nets.policy_network.init(key)
@@ -171,7 +149,7 @@ def test_a_body_frame_policy_acts_in_numpy_and_in_the_mjx_sweep_as_in_training(g
     from brax.training.acme import running_statistics, specs
 
     from eval.sweep import _jax_policy
-    from train import loop
+    from train import learner
     from train.export import export_policy
 
     cfg = TrainConfig(
@@ -183,19 +161,21 @@ def test_a_body_frame_policy_acts_in_numpy_and_in_the_mjx_sweep_as_in_training(g
         goal_rise=goal_rise,
         obs_footholds=footholds,
     )
-    parts = loop.build(cfg, with_env=False)
+    parts = learner.build(cfg, with_env=False)
     params = parts.networks.policy_network.init(jax.random.PRNGKey(3))
     width = task.OBS_SIZE_FOOTHOLDS if footholds else task.OBS_SIZE
     assert params["params"]["hidden_0"]["kernel"].shape[0] == width
     obs = np.random.default_rng(0).normal(size=(64, width)).astype(np.float32)
-    norm = loop.update_normalizer(cfg, running_statistics.init_state(specs.Array((width,), np.dtype("float32"))), obs)
+    norm = learner.update_normalizer(
+        cfg, running_statistics.init_state(specs.Array((width,), np.dtype("float32"))), obs
+    )
     cap = None if goal_rise >= 0.4 else goal_rise  # at or beyond the horizon: no cap
     np.testing.assert_allclose(np.asarray(norm.mean), task.policy_input(obs, "body", 0.4, cap).mean(axis=0), atol=1e-5)
     path = export_policy(tmp_path / "body.npz", norm, params, cfg, seed=0)
     policy = Policy.load(path)
     assert (policy.frame, policy.goal_horizon, policy.goal_rise, policy.footholds) == ("body", 0.4, cap, footholds)
     assert policy.header["obs_layout"] == [list(x) for x in task.obs_layout(footholds)]
-    assert episode.on_own_gait(policy, episode.EpisodeConfig()).task.footholds == footholds  # what it runs on
+    assert cpu_episode.on_own_gait(policy, cpu_episode.EpisodeConfig()).task.footholds == footholds  # what it runs on
     act_jax, _ = parts.make_policy((norm, params), deterministic=True)(obs, jax.random.PRNGKey(0))
     np.testing.assert_allclose(policy.act(obs), np.asarray(act_jax), atol=1e-5)
     np.testing.assert_allclose(
@@ -211,15 +191,15 @@ def test_a_policy_file_records_its_gait_and_its_episodes_run_on_it(tiny_parts, t
     import argparse
     import dataclasses
 
-    from eval import episode
+    from jaxstep import cpu_episode
     from eval.run import crawl_gait, load_beside_crawls, load_policy
-    from train import loop
+    from train import learner
     from train.export import export_policy
 
     cfg, parts, norm, params = tiny_parts
     cfg = dataclasses.replace(cfg, pitch_gain=0.7, max_pitch=0.4, stand_height=0.24, stand_drop=0.3)
     trained = gait.StableStepConfig(pitch_gain=0.7, max_pitch=0.4, stand_height=0.24, stand_drop=0.3)
-    assert loop.env_config(cfg).step == trained  # what training steps
+    assert learner.env_config(cfg).step == trained  # what training steps
     pitched = Policy.load(export_policy(tmp_path / "p.npz", norm, params, cfg, seed=0, step_cfg=cfg.step))
     assert pitched.step_cfg == trained
     shipped = load_policy("sac")
@@ -246,8 +226,8 @@ def test_a_policy_file_records_its_gait_and_its_episodes_run_on_it(tiny_parts, t
     _, crawls = load_beside_crawls("sac", flags)
     assert crawls == shipped.step_cfg  # eval.table4 and eval.sweep: the crawls beside the shipped policy
     # an episode runs on the policy's gait, whatever the config it is given says
-    ecfg = episode.EpisodeConfig(height=0.0)
-    assert episode.on_own_gait(pitched, ecfg).step == pitched.step_cfg
+    ecfg = cpu_episode.EpisodeConfig(height=0.0)
+    assert cpu_episode.on_own_gait(pitched, ecfg).step == pitched.step_cfg
 
 
 def test_bad_policy_files_are_refused_with_a_reason(tiny_parts, tmp_path):
@@ -281,33 +261,33 @@ def test_bad_policy_files_are_refused_with_a_reason(tiny_parts, tmp_path):
 
 def test_demo_prefill_puts_the_scripted_crawl_into_the_replay_buffer(tiny_parts):
     from eval.baseline import EdgeAwareCrawl
-    from train import loop
+    from train import learner
 
     cfg, parts, _, _ = tiny_parts
-    rs = loop.init_state(parts, seed=0)
+    rs = learner.init_state(parts, seed=0)
     first_obs = np.asarray(rs.env.obs)
-    filled = loop.make_prefill(parts, EdgeAwareCrawl(), steps=2)(rs)
+    filled = learner.make_prefill(parts, EdgeAwareCrawl(), steps=2)(rs)
     assert int(parts.replay.size(filled.buffer)) == 2 * cfg.num_envs
     stored = parts.replay._unflatten_fn(filled.buffer.data[: cfg.num_envs])  # the first batched step
     np.testing.assert_allclose(np.asarray(stored.observation), first_obs, atol=1e-6)
     np.testing.assert_allclose(np.asarray(stored.action), EdgeAwareCrawl().actions(first_obs, 0), atol=1e-5)
     assert int(filled.training.normalizer_params.count) == 2 * cfg.num_envs
     assert np.all(np.asarray(filled.env.info["ep_steps"]) == 0)  # training starts on fresh episodes
-    assert loop.env_steps(filled) == 0  # demonstrations are not counted as training env steps
+    assert learner.env_steps(filled) == 0  # demonstrations are not counted as training env steps
 
 
 def _tiny_policy_file(tmp_path, env_steps=5000, **cfg_fields):
     """A policy file of random TINY-sized nets (hidden 16 x 2, the world frame) and a fitted normaliser."""
     from brax.training.acme import running_statistics, specs
 
-    from train import loop
+    from train import learner
     from train.export import export_policy
 
     cfg = TrainConfig(num_envs=4, hidden=16, layers=2, **cfg_fields)
-    parts = loop.build(cfg, with_env=False)
+    parts = learner.build(cfg, with_env=False)
     params = parts.networks.policy_network.init(jax.random.PRNGKey(7))
     obs = np.random.default_rng(1).normal(size=(128, task.OBS_SIZE)).astype(np.float32) * 0.3 + 0.1
-    norm = loop.update_normalizer(
+    norm = learner.update_normalizer(
         cfg, running_statistics.init_state(specs.Array((task.OBS_SIZE,), np.dtype("float32"))), obs
     )
     return export_policy(tmp_path / "init.npz", norm, params, cfg, seed=0, extra={"env_steps": env_steps})
@@ -330,21 +310,21 @@ def _random_transitions(obs, rng):
 def test_a_policy_file_starts_a_run_whose_actor_and_alpha_are_held_for_actor_hold_updates(tmp_path):
     import dataclasses
 
-    from train import loop
+    from train import learner
     from train.export import load_actor
 
     path = _tiny_policy_file(tmp_path)
     cfg = TrainConfig(
         num_envs=4, hidden=16, layers=2, batch_size=8, grad_updates_per_step=2, init_policy=str(path), actor_hold=3
     )
-    parts = loop.build(cfg, with_env=False)
-    ts = load_actor(loop.init_state(parts, seed=0, env_state=np.zeros((4, task.OBS_SIZE), np.float32)).training, cfg)
+    parts = learner.build(cfg, with_env=False)
+    ts = load_actor(learner.init_state(parts, seed=0, env_state=np.zeros((4, task.OBS_SIZE), np.float32)).training, cfg)
     file = Policy.load(path)
     for i, name in enumerate(("hidden_0", "hidden_1", "hidden_2")):
         np.testing.assert_array_equal(np.asarray(ts.policy_params["params"][name]["kernel"]), file.weights[i])
     np.testing.assert_allclose(np.asarray(ts.normalizer_params.mean), file.obs_mean, rtol=1e-6)
     np.testing.assert_allclose(np.asarray(ts.normalizer_params.std), file.obs_std, rtol=1e-6)
-    assert loop.as_int(ts.normalizer_params.count) == 5000  # the file's training steps
+    assert learner.as_int(ts.normalizer_params.count) == 5000  # the file's training steps
     obs = jax.numpy.asarray(np.random.default_rng(2).normal(size=(64, task.OBS_SIZE)), jax.numpy.float32)
     act_jax, _ = parts.make_policy((ts.normalizer_params, ts.policy_params), deterministic=True)(
         obs, jax.random.PRNGKey(0)
@@ -368,7 +348,7 @@ def test_a_policy_file_starts_a_run_whose_actor_and_alpha_are_held_for_actor_hol
     assert not np.allclose(kernels[3], file.weights[0])  # the fourth update trains it
     assert alphas[:3] == [float(ts.alpha_params)] * 3 and alphas[3] != alphas[2]  # alpha: held alike
     assert not all(np.allclose(a, b) for a, b in zip(jax.tree.leaves(carry[0].q_params), jax.tree.leaves(ts.q_params)))
-    free = loop.build(dataclasses.replace(cfg, actor_hold=0), with_env=False)
+    free = learner.build(dataclasses.replace(cfg, actor_hold=0), with_env=False)
     moved = jax.jit(free.sgd_step)((ts, jax.random.PRNGKey(1)), batch)[0][0]
     assert not np.allclose(np.asarray(moved.policy_params["params"]["hidden_0"]["kernel"]), file.weights[0])
 
@@ -376,7 +356,7 @@ def test_a_policy_file_starts_a_run_whose_actor_and_alpha_are_held_for_actor_hol
 def test_the_actor_learns_at_its_own_rate():
     """--actor-learning-rate sets the actor's Adam rate apart from the critic's: Adam's first step moves each
     weight by at most the rate."""
-    from train import loop
+    from train import learner
 
     obs = jax.numpy.asarray(np.random.default_rng(2).normal(size=(16, task.OBS_SIZE)), jax.numpy.float32)
     rng = np.random.default_rng(3)
@@ -392,8 +372,8 @@ def test_the_actor_learns_at_its_own_rate():
             learning_rate=1e-3,
             actor_learning_rate=actor_lr,
         )
-        parts = loop.build(cfg, with_env=False)
-        ts = loop.init_state(parts, seed=0, env_state=np.zeros((4, task.OBS_SIZE), np.float32)).training
+        parts = learner.build(cfg, with_env=False)
+        ts = learner.init_state(parts, seed=0, env_state=np.zeros((4, task.OBS_SIZE), np.float32)).training
         after = jax.jit(parts.sgd_step)((ts, jax.random.PRNGKey(1)), batch)[0][0]
         moved[actor_lr] = [
             np.abs(np.asarray(a) - np.asarray(b)).max()
@@ -420,7 +400,7 @@ def test_the_bc_term_keeps_a_fine_tuned_actor_near_the_loaded_one(tmp_path):
 
     from brax.training import types
 
-    from train import loop
+    from train import learner
     from train.export import load_actor
 
     path = _tiny_policy_file(tmp_path)
@@ -437,11 +417,11 @@ def test_the_bc_term_keeps_a_fine_tuned_actor_near_the_loaded_one(tmp_path):
     gaps = {}
     for weight in (0.0, 100.0):
         cfg = dataclasses.replace(base, bc_weight=weight)
-        parts = loop.build(cfg, with_env=False)
+        parts = learner.build(cfg, with_env=False)
         ts = load_actor(
-            loop.init_state(parts, seed=0, env_state=np.zeros((4, task.OBS_SIZE), np.float32)).training, cfg
+            learner.init_state(parts, seed=0, env_state=np.zeros((4, task.OBS_SIZE), np.float32)).training, cfg
         )
-        anchor = loop.anchor_actor(dataclasses.replace(cfg, bc_weight=1.0), parts.networks)
+        anchor = learner.anchor_actor(dataclasses.replace(cfg, bc_weight=1.0), parts.networks)
         step = jax.jit(parts.sgd_step)
         carry = (ts, jax.random.PRNGKey(1))
         for i in range(30):
@@ -457,7 +437,7 @@ def test_the_bc_term_keeps_a_fine_tuned_actor_near_the_loaded_one(tmp_path):
         gaps[weight] = float(np.mean(np.sum(np.square(np.asarray(own - ref)), -1)))
     assert gaps[0.0] > 0 and gaps[100.0] < 0.5 * gaps[0.0]
     decaying = dataclasses.replace(base, bc_weight=2.0, bc_decay=100, actor_hold=50)
-    at = [float(loop.bc_weight(decaying, types.UInt64(hi=0, lo=n))) for n in (0, 50, 100, 150, 400)]
+    at = [float(learner.bc_weight(decaying, types.UInt64(hi=0, lo=n))) for n in (0, 50, 100, 150, 400)]
     assert at == pytest.approx([2.0, 2.0, 1.0, 0.0, 0.0])
 
 
@@ -466,15 +446,15 @@ def test_a_fixed_alpha_holds_the_temperature_where_the_automatic_one_moves():
     0 leaves Brax's automatic tuning, which moves it; a negative value is refused."""
     import dataclasses
 
-    from train import loop
+    from train import learner
 
     obs = jax.numpy.asarray(np.random.default_rng(5).normal(size=(16, task.OBS_SIZE)), jax.numpy.float32)
     batch = _random_transitions(obs, np.random.default_rng(6))
     base = TrainConfig(num_envs=4, hidden=16, layers=2, batch_size=8, grad_updates_per_step=1, init_alpha=0.05)
     alphas = {}
     for fixed in (0.0, 0.002):
-        parts = loop.build(dataclasses.replace(base, fixed_alpha=fixed), with_env=False)
-        ts = loop.init_state(parts, seed=0, env_state=np.zeros((4, task.OBS_SIZE), np.float32)).training
+        parts = learner.build(dataclasses.replace(base, fixed_alpha=fixed), with_env=False)
+        ts = learner.init_state(parts, seed=0, env_state=np.zeros((4, task.OBS_SIZE), np.float32)).training
         ts = ts.replace(alpha_params=jax.numpy.log(jax.numpy.float32(0.05)))  # a resumed state's own alpha
         step, carry = jax.jit(parts.sgd_step), (ts, jax.random.PRNGKey(1))
         seen = []
@@ -493,15 +473,15 @@ def test_the_target_entropy_sets_which_way_the_automatic_alpha_goes():
     update, below it alpha falls; Brax's -0.5 keeps Brax's own alpha loss; a non-finite value is refused."""
     import dataclasses
 
-    from train import loop
+    from train import learner
 
     obs = jax.numpy.asarray(np.random.default_rng(5).normal(size=(16, task.OBS_SIZE)), jax.numpy.float32)
     batch = _random_transitions(obs, np.random.default_rng(6))
     base = TrainConfig(num_envs=4, hidden=16, layers=2, batch_size=8, grad_updates_per_step=1, init_alpha=0.05)
     alphas = {}
     for target in (20.0, -20.0):  # far above and far below any entropy a squashed 4-d Gaussian estimates
-        parts = loop.build(dataclasses.replace(base, target_entropy=target), with_env=False)
-        ts = loop.init_state(parts, seed=0, env_state=np.zeros((4, task.OBS_SIZE), np.float32)).training
+        parts = learner.build(dataclasses.replace(base, target_entropy=target), with_env=False)
+        ts = learner.init_state(parts, seed=0, env_state=np.zeros((4, task.OBS_SIZE), np.float32)).training
         step, carry = jax.jit(parts.sgd_step), (ts, jax.random.PRNGKey(1))
         seen = [0.05]
         for _ in range(4):
@@ -511,8 +491,8 @@ def test_the_target_entropy_sets_which_way_the_automatic_alpha_goes():
     assert all(b > a for a, b in zip(alphas[20.0], alphas[20.0][1:])), alphas
     assert all(b < a for a, b in zip(alphas[-20.0], alphas[-20.0][1:])), alphas
     brax_loss = object()
-    assert loop.retargeted_alpha_loss(brax_loss, loop.BRAX_TARGET_ENTROPY) is brax_loss
-    assert TrainConfig().target_entropy == loop.BRAX_TARGET_ENTROPY
+    assert learner.retargeted_alpha_loss(brax_loss, learner.BRAX_TARGET_ENTROPY) is brax_loss
+    assert TrainConfig().target_entropy == learner.BRAX_TARGET_ENTROPY
     with pytest.raises(ValueError, match="target-entropy"):
         TrainConfig(target_entropy=float("nan")).validate()
 

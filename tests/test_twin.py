@@ -9,7 +9,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from eval import baseline, episode
+from jaxstep import cpu_episode
+from eval import baseline
 from eval.policy import Policy
 from jaxstep import task
 from models import stairs
@@ -19,19 +20,21 @@ RESULTS = ROOT / "docs" / "results"
 
 
 def test_a_batch_gives_each_episode_the_record_it_gets_alone():
-    cfg = episode.EpisodeConfig(height=0.12)
-    scene = episode.Scene(cfg.stairs)
+    cfg = cpu_episode.EpisodeConfig(height=0.12)
+    scene = cpu_episode.Scene(cfg.stairs)
     pol = baseline.EdgeAwareCrawl()
-    alone = [episode.run_episode(pol, scene, cfg, seed) for seed in (3, 4, 5)]
-    assert episode.run_episodes(pol, scene, cfg, [3, 4, 5], batch=2) == alone
-    assert episode.run_episodes(pol, scene, cfg, [5, 3, 4], batch=3) == [alone[2], alone[0], alone[1]]
+    alone = [cpu_episode.run_episode(pol, scene, cfg, seed) for seed in (3, 4, 5)]
+    assert cpu_episode.run_episodes(pol, scene, cfg, [3, 4, 5], batch=2) == alone
+    assert cpu_episode.run_episodes(pol, scene, cfg, [5, 3, 4], batch=3) == [alone[2], alone[0], alone[1]]
 
 
 @pytest.mark.parametrize("height", ["0.10", "0.13"])
 def test_the_twin_keeps_the_recorded_baseline_outcomes(height):
     recorded = json.loads((RESULTS / f"baseline_{height}.json").read_text())["records"][:8]
-    cfg = episode.EpisodeConfig(height=float(height))
-    got = episode.run_episodes(baseline.BaselinePolicy(), episode.Scene(cfg.stairs), cfg, [r["seed"] for r in recorded])
+    cfg = cpu_episode.EpisodeConfig(height=float(height))
+    got = cpu_episode.run_episodes(
+        baseline.BaselinePolicy(), cpu_episode.Scene(cfg.stairs), cfg, [r["seed"] for r in recorded]
+    )
     for old, new in zip(recorded, got):
         assert (new["success"], new["fell"], new["steps"], new["physics_steps"], new["outcomes"]) == (
             old["success"],
@@ -94,7 +97,7 @@ def test_bad_workers_exit_2_with_one_line(tool):
 def _pool(n=4, workers=2, seed=0):
     from train.cpu_envs import CpuEnvPool
 
-    return CpuEnvPool(n, workers, seed, stairs.Courses(heights=(0.05, 0.15)), episode.EpisodeConfig(), 120)
+    return CpuEnvPool(n, workers, seed, stairs.Courses(heights=(0.05, 0.15)), cpu_episode.EpisodeConfig(), 120)
 
 
 def test_cpu_envs_draw_new_heights_and_a_dead_worker_ends_its_episodes_as_falls():
@@ -112,7 +115,7 @@ def test_cpu_envs_draw_new_heights_and_a_dead_worker_ends_its_episodes_as_falls(
         assert pool.restarts == 1
         sl = pool.slices[0]
         assert np.all(out.done[sl] == 1) and np.all(out.finished["fell"][sl] == 1)
-        assert np.all(out.reward[sl] == episode.EpisodeConfig().task.r_fall)
+        assert np.all(out.reward[sl] == cpu_episode.EpisodeConfig().task.r_fall)
         assert np.all(out.ep_steps[sl] == 0)  # the new worker's envs start fresh episodes
         assert np.all(out.done[pool.slices[1]] == 0)  # the other worker's envs carry on
         again = pool.step(crawl.actions(out.obs, pool.ep_steps))
@@ -124,7 +127,9 @@ def test_cpu_envs_draw_new_heights_and_a_dead_worker_ends_its_episodes_as_falls(
 def test_a_blowup_in_a_cpu_env_ends_that_episode_as_a_fall_and_is_counted():
     from train.cpu_envs import WorkerSpec, _Envs
 
-    envs = _Envs(WorkerSpec(n=2, seed=0, courses=stairs.Courses(), episode=episode.EpisodeConfig(), episode_steps=120))
+    envs = _Envs(
+        WorkerSpec(n=2, seed=0, courses=stairs.Courses(), episode=cpu_episode.EpisodeConfig(), episode_steps=120)
+    )
     obs, _ = envs.reset_all()
     envs.tasks.datas[1].qpos[2] = np.nan
     out = envs.step(baseline.BaselinePolicy().actions(obs, 0))
@@ -156,18 +161,18 @@ def test_training_on_the_twin_writes_a_checkpoint_policy_and_curves_and_resumes(
 def test_overlapped_learning_stores_every_step_and_learns_from_the_buffer_before_the_step():
     """--overlap runs a batched step's updates while the workers step: the same transitions reach the
     buffer, and the learner starts one batched step later (it sees the buffer before that step)."""
-    from train import config, loop, sac
+    from train import config, learner, trainer
 
     runs = {}
     for overlap in ("true", "false"):
         cfg = config.parse_args(
             [*TINY, "--backend", "cpu", "--workers", "1", "--steps-per-chunk", "4", "--overlap", overlap]
         )
-        parts = loop.build(cfg, with_env=False)
-        pool = sac.start_cpu_envs(cfg, loop.env_config(cfg))
+        parts = learner.build(cfg, with_env=False)
+        pool = trainer.start_cpu_envs(cfg, learner.env_config(cfg))
         try:
-            rs = loop.init_state(parts, seed=0, env_state=jnp.asarray(pool.reset(), jnp.float32))
-            rs, logs = loop.make_cpu_chunk(parts, pool)(rs)
+            rs = learner.init_state(parts, seed=0, env_state=jnp.asarray(pool.reset(), jnp.float32))
+            rs, logs = learner.make_cpu_chunk(parts, pool)(rs)
         finally:
             pool.close()
         runs[overlap] = rs, logs
@@ -178,5 +183,5 @@ def test_overlapped_learning_stores_every_step_and_learns_from_the_buffer_before
     np.testing.assert_allclose(np.asarray(on.buffer.data)[:4], np.asarray(off.buffer.data)[:4], atol=1e-6)
     assert np.asarray(off_logs["learned"]).tolist() == [False, True, True, True]  # 8 transitions after step 2
     assert np.asarray(on_logs["learned"]).tolist() == [False, False, True, True]  # 8 before step 3
-    assert loop.as_int(off.training.gradient_steps) == 3 * 2 and loop.as_int(on.training.gradient_steps) == 2 * 2
-    assert loop.env_steps(on) == loop.env_steps(off) == size
+    assert learner.as_int(off.training.gradient_steps) == 3 * 2 and learner.as_int(on.training.gradient_steps) == 2 * 2
+    assert learner.env_steps(on) == learner.env_steps(off) == size

@@ -15,7 +15,7 @@ import jax
 import numpy as np
 import orbax.checkpoint as ocp
 
-from train.loop import RunState
+from train.learner import RunState
 
 
 LAST_FINITE = "last-finite"  # the run directory's copy of its latest checkpoint whose state was all finite

@@ -90,11 +90,11 @@ class TrainConfig:
     # --- course ---
     height_min: float = dataclasses.field(default=0.05, metadata={"help": "lowest stair height [m]"})
     height_max: float = dataclasses.field(default=0.15, metadata={"help": "highest stair height [m]"})
-    flight_min: int = dataclasses.field(
-        default=1, metadata={"help": "fewest steps of a flight, drawn per episode (1: a single stair)"}
+    stairs_min: int = dataclasses.field(
+        default=1, metadata={"help": "fewest stairs of a flight, drawn per episode (1: a single stair)"}
     )
-    flight_max: int = dataclasses.field(
-        default=1, metadata={"help": f"most steps of a flight, drawn per episode (<= {MAX_FLIGHT})"}
+    stairs_max: int = dataclasses.field(
+        default=1, metadata={"help": f"most stairs of a flight, drawn per episode (<= {MAX_FLIGHT})"}
     )
     tread_min: float = dataclasses.field(
         default=0.3, metadata={"help": "shortest tread of a flight, drawn per episode [m]"}
@@ -120,8 +120,8 @@ class TrainConfig:
     focus_height_max: float = dataclasses.field(
         default=0.15, metadata={"help": "highest stair height of the focus courses [m]"}
     )
-    focus_flight_min: int = dataclasses.field(default=3, metadata={"help": "fewest steps of a focus flight"})
-    focus_flight_max: int = dataclasses.field(default=4, metadata={"help": "most steps of a focus flight"})
+    focus_stairs_min: int = dataclasses.field(default=3, metadata={"help": "fewest stairs of a focus flight"})
+    focus_stairs_max: int = dataclasses.field(default=4, metadata={"help": "most stairs of a focus flight"})
     focus_tread_min: float = dataclasses.field(
         default=MIN_TREAD, metadata={"help": "shortest tread of a focus flight [m], clipped to the tread range"}
     )
@@ -414,9 +414,9 @@ class TrainConfig:
         for name in ("start_xy_noise", "start_yaw_noise"):
             if not 0.0 <= getattr(self, name) <= 0.2 or not math.isfinite(getattr(self, name)):
                 raise ValueError(f"--{name.replace('_', '-')} must be in [0, 0.2], got {getattr(self, name)}")
-        if not 1 <= self.flight_min <= self.flight_max <= MAX_FLIGHT:
+        if not 1 <= self.stairs_min <= self.stairs_max <= MAX_FLIGHT:
             raise ValueError(
-                f"need 1 <= --flight-min <= --flight-max <= {MAX_FLIGHT}, got [{self.flight_min}, {self.flight_max}]"
+                f"need 1 <= --stairs-min <= --stairs-max <= {MAX_FLIGHT}, got [{self.stairs_min}, {self.stairs_max}]"
             )
         if not 0.0 <= self.focus_share <= 1.0:
             raise ValueError(f"--focus-share must be in [0, 1], got {self.focus_share}")
@@ -429,11 +429,11 @@ class TrainConfig:
             )
         if (
             self.focus_share > 0
-            and not self.flight_min <= self.focus_flight_min <= self.focus_flight_max <= self.flight_max
+            and not self.stairs_min <= self.focus_stairs_min <= self.focus_stairs_max <= self.stairs_max
         ):
             raise ValueError(
-                f"need --flight-min <= --focus-flight-min <= --focus-flight-max <= --flight-max, got "
-                f"[{self.focus_flight_min}, {self.focus_flight_max}] in [{self.flight_min}, {self.flight_max}]"
+                f"need --stairs-min <= --focus-stairs-min <= --focus-stairs-max <= --stairs-max, got "
+                f"[{self.focus_stairs_min}, {self.focus_stairs_max}] in [{self.stairs_min}, {self.stairs_max}]"
             )
         if not (
             math.isfinite(self.tread_min)
@@ -482,7 +482,7 @@ class TrainConfig:
 
     def validate_devices(self) -> None:
         """Raises ValueError naming the first invalid flag of --devices and the processes (`train.devices`; the
-        local device count is checked where JAX starts, in `train.sac.train`)."""
+        local device count is checked where JAX starts, in `train.trainer.train`)."""
         from train.devices import check_distributed
 
         if self.devices < 0:
@@ -519,11 +519,11 @@ class TrainConfig:
     def eval_grid(self) -> tuple[list[float], list[int], list[float]]:
         """(heights [m], flight lengths, treads [m]) of the evaluation grid; ValueError naming a bad flag."""
         from eval.select import parse_treads
-        from eval.sweep import parse_flights, parse_heights
+        from eval.sweep import parse_stairs, parse_heights
 
         try:
             heights = [float(h) for h in parse_heights(self.eval_heights, "--eval-heights")]
-            flights, treads = parse_flights(self.eval_stairs), parse_treads(self.eval_treads)
+            flights, treads = parse_stairs(self.eval_stairs), parse_treads(self.eval_treads)
         except ValueError as e:
             raise ValueError(
                 f"the evaluation grid: {str(e).replace('--stairs', '--eval-stairs').replace('--treads', '--eval-treads')}"
@@ -601,16 +601,16 @@ GROUPS = {
     "course": (
         "height_min",
         "height_max",
-        "flight_min",
-        "flight_max",
+        "stairs_min",
+        "stairs_max",
         "tread_min",
         "tread_max",
         "curriculum_levels",
         "focus_share",
         "focus_height_min",
         "focus_height_max",
-        "focus_flight_min",
-        "focus_flight_max",
+        "focus_stairs_min",
+        "focus_stairs_max",
         "focus_tread_min",
         "focus_tread_max",
         "start_xy_noise",
@@ -647,6 +647,13 @@ DEMO_POLICIES = ("baseline", "edge-aware")  # scripted crawls that can demonstra
 
 
 # where and how a run goes, not what it trains: --like leaves them
+# Fields that policy files written before a rename record under their old names: old name -> today's
+RENAMED = {
+    "flight_min": "stairs_min",
+    "flight_max": "stairs_max",
+    "focus_flight_min": "focus_stairs_min",
+    "focus_flight_max": "focus_stairs_max",
+}
 LIKE_SKIPS = ("out", "resume", "force", "progress", "devices", "coordinator", "num_processes", "process_id")
 
 
@@ -702,13 +709,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def like_fields(path: str) -> dict:
-    """The TrainConfig fields a policy file's header records (`train_config`), less `LIKE_SKIPS`; raises
+    """The TrainConfig fields a policy file's header records (`train_config`, old names `RENAMED`), less `LIKE_SKIPS`; raises
     ValueError naming the file unless every recorded field is one of today's."""
     from eval.policy import Policy
 
     recorded = Policy.load(path).header.get("train_config")
     if not isinstance(recorded, dict):
         raise ValueError(f"--like {path}: the file records no train_config")
+    recorded = {RENAMED.get(k, k): v for k, v in recorded.items()}
     unknown = sorted(set(recorded) - {f.name for f in dataclasses.fields(TrainConfig)})
     if unknown:
         raise ValueError(f"--like {path}: its train_config has fields train.sac no longer takes: {', '.join(unknown)}")

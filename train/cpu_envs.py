@@ -1,6 +1,6 @@
 """Training environments on the CPU twin: `--num-envs` stair tasks stepped in worker processes.
 
-Each worker process holds its share of the envs as one `eval.episode.CpuTasks` batch (C MuJoCo and the
+Each worker process holds its share of the envs as one `jaxstep.cpu_episode.CpuTasks` batch (C MuJoCo and the
 batched NumPy gait maths; no JAX) and, per batched env step, takes the actions, runs one stable step of
 every env, and auto-resets finished envs with a fresh course (height, tread, steps), physics (friction,
 payload; where randomised) and start pose. What it returns
@@ -27,7 +27,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from jaxstep import curriculum, task
+from jaxstep import cpu_episode, curriculum, task
 from models import stairs
 
 FINISHED_FIELDS = ("done", "success", "fell", "blowup", "return", "length", "height", "tread", "stairs", "level")
@@ -54,7 +54,7 @@ class WorkerSpec:
     n: int
     seed: int
     courses: object  # models.stairs.Courses: the ranges each episode's course is drawn from
-    episode: object  # eval.episode.EpisodeConfig (height unused: drawn per episode)
+    episode: object  # jaxstep.cpu_episode.EpisodeConfig (height unused: drawn per episode)
     episode_steps: int  # the episode limit (the MJX env's `EnvConfig.episode_steps`)
     physics: stairs.Physics = stairs.Physics()  # friction and payload ranges (off: None each)
 
@@ -63,11 +63,9 @@ class _Envs:
     """The envs of one worker (runs inside the worker process)."""
 
     def __init__(self, spec: WorkerSpec):
-        from eval import episode
-
-        self.spec, self.episode = spec, episode
+        self.spec = spec
         self.rng = np.random.default_rng(spec.seed)
-        self.tasks = episode.CpuTasks(episode.Scene(spec.episode.stairs), spec.episode, spec.n)
+        self.tasks = cpu_episode.CpuTasks(cpu_episode.Scene(spec.episode.stairs), spec.episode, spec.n)
         self.nominal_friction = float(self.tasks.friction[0])
         self.ret = np.zeros(spec.n)
         self.obs = np.zeros((spec.n, task.obs_size(spec.episode.task.footholds)))
@@ -79,9 +77,9 @@ class _Envs:
             height, tread, steps, friction = courses.draw_at(self.rng, self.level[i], ph.friction)
         else:
             height, tread, steps = courses.draw(self.rng)
-        xy, yaw = self.episode.draw_start_noise(self.spec.episode, self.rng)
+        xy, yaw = cpu_episode.draw_start_noise(self.spec.episode, self.rng)
         physics = ph.draw(self.rng, self.nominal_friction) if ph.randomised else None
-        if friction is not None:  # the curriculum's grip; the payload stays as drawn
+        if friction is not None:  # the curriculum's friction; the payload stays as drawn
             physics = (friction, physics[1])
         self.obs[i] = self.tasks.reset(i, height, xy, yaw, tread, steps, physics)
         self.ret[i] = 0.0

@@ -1,6 +1,6 @@
 """Which devices and processes a run trains on (`--devices`, `--coordinator`, `--num-processes`, `--process-id`).
 
-The data parallelism itself is `train.loop`'s (Brax's: pmap over the local devices, gradients and the
+The data parallelism itself is `train.learner`'s (Brax's: pmap over the local devices, gradients and the
 observation normaliser averaged over every device of every process). Only process 0 writes files.
 """
 

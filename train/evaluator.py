@@ -25,7 +25,7 @@ class Score(NamedTuple):
     policy: Path  # the file that was evaluated
     mean_success: float  # over the grid's cells
     worst: dict  # the worst cell: height, stairs, tread, success_rate
-    by_steps: dict  # flight length -> mean success
+    by_stairs: dict  # flight length -> mean success
 
     def record(self) -> dict:
         return {
@@ -33,7 +33,7 @@ class Score(NamedTuple):
             "policy": str(self.policy),
             "mean_success": self.mean_success,
             "worst": self.worst,
-            "by_steps": self.by_steps,
+            "by_stairs": self.by_stairs,
         }
 
 
@@ -122,7 +122,7 @@ class GridEvaluator:
             )
             return []
         row = json.loads(out.read_text())["policies"][0]
-        score = Score(env_step, copy, float(row["mean_success"]), row["worst"], row["by_steps"])
+        score = Score(env_step, copy, float(row["mean_success"]), row["worst"], row["by_stairs"])
         self.scores.append(score)
         if self.best is None or score.mean_success >= self.best.mean_success:
             from train.export import rewrite_header

@@ -1,4 +1,4 @@
-"""The SAC training loop, assembled from Brax's own SAC pieces.
+"""The SAC learner, assembled from Brax's own SAC pieces: networks, replay, the jitted training step and its state.
 
 `brax.training.agents.sac.train.train` keeps its critic, optimiser states and alpha inside and hands
 back only the policy, so a real resume is impossible through it. This loop uses the same Brax parts
@@ -95,9 +95,9 @@ def env_config(cfg: TrainConfig) -> EnvConfig:
     return EnvConfig(
         height_min=cfg.height_min,
         height_max=cfg.height_max,
-        stairs=StairsConfig(n_steps=cfg.flight_max, tread=cfg.tread_min),
+        stairs=StairsConfig(n_stairs=cfg.stairs_max, tread=cfg.tread_min),
         tread_range=(cfg.tread_min, cfg.tread_max),
-        steps_range=(cfg.flight_min, cfg.flight_max),
+        stairs_range=(cfg.stairs_min, cfg.stairs_max),
         physics=cfg.physics,
         start_xy_noise=cfg.start_xy_noise,
         start_yaw_noise=cfg.start_yaw_noise,
@@ -117,7 +117,7 @@ def focus_config(cfg: TrainConfig) -> dict:
     return {
         "focus_share": cfg.focus_share,
         "focus_height": (cfg.focus_height_min, cfg.focus_height_max),
-        "focus_steps": (cfg.focus_flight_min, cfg.focus_flight_max),
+        "focus_stairs": (cfg.focus_stairs_min, cfg.focus_stairs_max),
         "focus_tread": cfg.focus_treads,
     }
 

@@ -63,9 +63,9 @@ def _config(flags: str, num_envs: int, steps_per_chunk: int):
 
 def _chunk(parts):
     """The training chunk as state -> state (it donates its input)."""
-    from train import loop
+    from train import learner
 
-    chunk = loop.make_chunk(parts)
+    chunk = learner.make_chunk(parts)
     return lambda rs: chunk(rs)[0]
 
 
@@ -74,9 +74,9 @@ def _with_demo_buffer(parts, rs):
     the learner's cost does not depend on what the transitions are."""
     import jax
 
-    from train import loop
+    from train import learner
 
-    rs = loop.init_state(parts, 0, env_state=rs.env)._replace(buffer=rs.buffer)  # this recipe's networks
+    rs = learner.init_state(parts, 0, env_state=rs.env)._replace(buffer=rs.buffer)  # this recipe's networks
     if parts.demo_replay is None:
         return rs
     _, batch = parts.replay.sample(rs.buffer)
@@ -93,15 +93,15 @@ def profile(
 
     import jax
 
-    from train import loop
+    from train import learner
 
     rows, acting, learning, states = [], {}, {}, {}
     first = next(iter(recipes.values()))
 
     def measure_acting(n):  # acting alone: a chunk that never learns (min_replay above what it collects)
         cfg = dataclasses.replace(_config(first, n, steps_per_chunk), demo_ratio=0.0, demo_steps=0)
-        parts = loop.build(dataclasses.replace(cfg, min_replay=cfg.replay_size))
-        sec, comp, states[n] = _timed(_chunk(parts), loop.init_state(parts, 0), reps)
+        parts = learner.build(dataclasses.replace(cfg, min_replay=cfg.replay_size))
+        sec, comp, states[n] = _timed(_chunk(parts), learner.init_state(parts, 0), reps)
         acting[n] = {"s_per_batched_step": sec / steps_per_chunk, "compile_s": comp}
         print(json.dumps({"acting": n, **acting[n]}), flush=True)
         save({"acting": acting, "learning": learning, "rows": rows})
@@ -110,10 +110,10 @@ def profile(
     measure_acting(n_fill)  # the smallest first: the learners then train on what it collected
     for name, flags in recipes.items():  # the learner alone, on the transitions the acting run collected
         cfg = _config(flags, n_fill, steps_per_chunk)
-        parts = loop.build(cfg)
+        parts = learner.build(cfg)
 
         def learn(rs, parts=parts):
-            ts, buffer, demo, _ = loop.update(parts, rs.training, rs.buffer, rs.demo, rs.key)
+            ts, buffer, demo, _ = learner.update(parts, rs.training, rs.buffer, rs.demo, rs.key)
             return rs._replace(training=ts, buffer=buffer, demo=demo, key=jax.random.split(rs.key)[0])
 
         rs = _with_demo_buffer(parts, states[n_fill])
@@ -143,7 +143,7 @@ def profile(
             }
             if full and n == max(env_counts):  # one measured training chunk as a check of the sum
                 cfg = dataclasses.replace(_config(flags, n, steps_per_chunk), min_replay=0)
-                parts = loop.build(cfg)
+                parts = learner.build(cfg)
                 sec, comp, states[n] = _timed(_chunk(parts), _with_demo_buffer(parts, states[n]), reps)
                 row.update(
                     measured_step_s=sec / steps_per_chunk,

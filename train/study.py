@@ -65,13 +65,13 @@ def run_one(out: Path, base: str, flags: str, seed: int, minutes: float) -> dict
 
 def evaluate(policy: Path, episodes: int, workers: int) -> dict:
     """Deterministic CPU MuJoCo success rate of `policy` at each evaluation height."""
-    from eval import episode
+    from jaxstep import cpu_episode
     from eval.run import evaluate as run_eval
     from eval.run import load_policy
 
     pol = load_policy(str(policy))
     return {
-        f"{h:.2f}": run_eval(pol, episode.EpisodeConfig(height=h), episodes, EVAL_SEED, workers)["success_rate"]
+        f"{h:.2f}": run_eval(pol, cpu_episode.EpisodeConfig(height=h), episodes, EVAL_SEED, workers)["success_rate"]
         for h in EVAL_HEIGHTS
     }
 

@@ -1,4 +1,4 @@
-"""Train SAC over the MJX stable step: `python -m train.sac --num-envs 64` (see `--help`).
+"""A training run of `train.sac`: `train(cfg)` runs a `TrainConfig` as `Trainer`'s named steps.
 
 Writes into --out: `checkpoints/` (orbax, every --checkpoint-every env steps and at the end: networks,
 optimiser states, alpha, step counters, the environments' states, the PRNG key and, when it fits,
@@ -31,8 +31,8 @@ os.environ.setdefault("XLA_FLAGS", "--xla_gpu_triton_gemm_any=true")  # as MuJoC
 
 import numpy as np  # noqa: E402
 
-from jaxstep.cli import fail, write_atomic  # noqa: E402
-from train.config import TrainConfig, parse_args  # noqa: E402
+from jaxstep.cli import write_atomic  # noqa: E402
+from train.config import TrainConfig  # noqa: E402
 from train.curves import learning_marks  # noqa: E402
 from train.plots import plot_curves  # noqa: E402
 
@@ -224,7 +224,7 @@ def train(cfg: TrainConfig) -> dict:
 
     from train import checkpoint as ckpt
     from train import devices
-    from train import loop
+    from train import learner
 
     devices.initialize(cfg)  # several processes: before any other use of JAX
     cfg = dataclasses.replace(
@@ -242,9 +242,9 @@ def train(cfg: TrainConfig) -> dict:
             remove_outputs(out, keep=cfg.init_policy)
         out.mkdir(parents=True, exist_ok=True)
         backend = resolve_backend(cfg.backend, jax.default_backend())
-        parts = loop.build(cfg, with_env=backend == "mjx", devices=cfg.devices, processes=cfg.num_processes)
+        parts = learner.build(cfg, with_env=backend == "mjx", devices=cfg.devices, processes=cfg.num_processes)
         mngr = ckpt.manager(out, cfg.keep_checkpoints)
-        pool = start_cpu_envs(cfg, loop.env_config(cfg)) if backend == "cpu" else None
+        pool = start_cpu_envs(cfg, learner.env_config(cfg)) if backend == "cpu" else None
         return _train(cfg, backend, parts, mngr, pool, out, t0, stop)
     finally:
         if pool is not None:
@@ -261,11 +261,12 @@ def resolve_backend(backend: str, jax_backend: str) -> str:
 
 def start_cpu_envs(cfg: TrainConfig, env_cfg):
     """The CPU-twin envs of `--backend cpu`: the training task of `env_cfg` in worker processes."""
-    from eval import episode, parallel
+    from jaxstep import cpu_episode
+    from eval import parallel
     from train.cpu_envs import CpuEnvPool
 
     workers = cfg.workers or min(cfg.num_envs, parallel.default_workers())
-    ep = episode.EpisodeConfig(
+    ep = cpu_episode.EpisodeConfig(
         stairs=env_cfg.stairs,
         step=env_cfg.step,
         task=env_cfg.task,
@@ -279,7 +280,7 @@ def start_cpu_envs(cfg: TrainConfig, env_cfg):
 class Run:
     """What a run carries between chunks besides the jitted state `rs`."""
 
-    rs: object  # train.loop.RunState
+    rs: object  # train.learner.RunState
     episodes: list  # every finished episode (`_episodes_from_logs`)
     wall0: float = 0.0  # training wall time of the runs before this one (resume) [s]
     demo_transitions: int = 0  # scripted transitions put into the replay buffer before training
@@ -294,12 +295,12 @@ def start_run(cfg: TrainConfig, backend: str, parts, mngr, pool) -> Run:
     import jax.numpy as jnp
 
     from train import checkpoint as ckpt
-    from train import loop
+    from train import learner
     from train.export import git_commit, load_actor
 
-    rs = loop.init_state(parts, cfg.seed, None if pool is None else jnp.asarray(pool.reset(), jnp.float32))
+    rs = learner.init_state(parts, cfg.seed, None if pool is None else jnp.asarray(pool.reset(), jnp.float32))
     if cfg.init_policy and not cfg.resume:
-        rs = rs._replace(training=loop.replicate(parts, load_actor(loop.unreplicate(parts, rs.training), cfg)))
+        rs = rs._replace(training=learner.replicate(parts, load_actor(learner.unreplicate(parts, rs.training), cfg)))
     run = Run(rs=rs, episodes=[], commit=git_commit())
     if cfg.resume:
         saved = ckpt.latest_meta(mngr)
@@ -325,11 +326,11 @@ def start_run(cfg: TrainConfig, backend: str, parts, mngr, pool) -> Run:
             level = meta.get("env_levels")
             run.rs = rs._replace(env=jnp.asarray(pool.reset(None if level is None else np.asarray(level)), jnp.float32))
     elif cfg.demo_steps:
-        demo = loop.demo_policy(cfg)
+        demo = learner.demo_policy(cfg)
         prefill = (
-            loop.make_prefill(parts, demo, cfg.demo_steps)
+            learner.make_prefill(parts, demo, cfg.demo_steps)
             if pool is None
-            else loop.make_cpu_prefill(parts, pool, demo, cfg.demo_steps)
+            else learner.make_cpu_prefill(parts, pool, demo, cfg.demo_steps)
         )
         run.rs = prefill(rs)
         run.demo_transitions = cfg.demo_steps * cfg.num_envs
@@ -382,7 +383,7 @@ class Trainer:
 
     def __init__(self, cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path, t0: float, stop: StopSignal):
         from train import checkpoint as ckpt
-        from train import loop
+        from train import learner
         from train.evaluator import GridEvaluator, Score
 
         self.cfg, self.backend, self.parts, self.mngr, self.pool, self.out = cfg, backend, parts, mngr, pool, out
@@ -391,8 +392,8 @@ class Trainer:
         (out / "config.json").write_text(
             json.dumps({**dataclasses.asdict(cfg), "resolved_backend": backend, "commit": run.commit}, indent=1)
         )
-        self.chunk = loop.make_chunk(parts) if pool is None else loop.make_cpu_chunk(parts, pool)
-        self.step = loop.env_steps(run.rs)
+        self.chunk = learner.make_chunk(parts) if pool is None else learner.make_cpu_chunk(parts, pool)
+        self.step = learner.env_steps(run.rs)
         self.logger = Logger(cfg, out, self.step)
         self.with_buffer = cfg.save_buffer and ckpt.buffer_megabytes(run.rs) <= cfg.max_buffer_mb
         self.evaluator = None
@@ -402,7 +403,7 @@ class Trainer:
                 Path(run.best["policy"]),
                 run.best["mean_success"],
                 run.best["worst"],
-                run.best["by_steps"],
+                run.best["by_stairs"],
             )
             self.evaluator = GridEvaluator(cfg, out, best)
         self.last_eval, self.env_levels = self.step, None
@@ -418,10 +419,10 @@ class Trainer:
 
     def export(self, path: Path, complete: bool) -> Path:
         """The current actor as a policy file at `path`, with its lineage."""
-        from train import loop
+        from train import learner
         from train.export import export_policy
 
-        ts = loop.unreplicate(self.parts, self.run.rs.training)  # several devices: device 0's copy
+        ts = learner.unreplicate(self.parts, self.run.rs.training)  # several devices: device 0's copy
         return export_policy(
             path,
             ts.normalizer_params,
@@ -462,11 +463,11 @@ class Trainer:
     def train_chunk(self):
         """One jitted chunk; returns (its logs, its env steps, its wall time [s]). Raises Diverged, writing no
         checkpoint or policy of that state, where a loss or a learner parameter is not finite."""
-        from train import loop
+        from train import learner
 
         t = time.time()
         self.run.rs, logs = self.chunk(self.run.rs)
-        new_step = loop.env_steps(self.run.rs)  # syncs
+        new_step = learner.env_steps(self.run.rs)  # syncs
         dt = time.time() - t
         bad = non_finite(logs["sgd"], self.finite_check(self.run.rs.training))
         if bad is not None:
@@ -553,7 +554,7 @@ class Trainer:
 
     def finish(self, stopped_early: bool, loop_end: float) -> dict:
         """The last evaluation (unless a signal stopped the run), checkpoint and exports; the run's summary."""
-        from train import loop
+        from train import learner
 
         ev, run, step = self.evaluator, self.run, self.step
         if ev is not None:
@@ -572,7 +573,7 @@ class Trainer:
             "preset": self.cfg.preset,
             "commit": run.commit,
             "worker_restarts": pool.restarts if pool is not None else 0,
-            "gradient_steps": loop.as_int(run.rs.training.gradient_steps),
+            "gradient_steps": learner.as_int(run.rs.training.gradient_steps),
             "demo_transitions": run.demo_transitions,
             "stopped_early": stopped_early,
             "stopped_by": self.stop.received,
@@ -593,19 +594,3 @@ def _train(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path, t0: flo
     """A run of `Trainer`'s steps; returns its summary."""
     trainer = Trainer(cfg, backend, parts, mngr, pool, out, t0, stop)
     return trainer.finish(*trainer.loop())
-
-
-def main(argv=None) -> int:
-    cfg = parse_args(argv)
-    try:
-        train(cfg)
-    except (ValueError, FileNotFoundError) as e:
-        return fail(e)
-    except Diverged as e:
-        print(f"error: {e}", file=sys.stderr, flush=True)
-        return 1
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
