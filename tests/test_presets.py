@@ -137,6 +137,15 @@ def test_like_retrains_with_the_files_config_field_by_field(tmp_path):
     assert parse_args(["--like", str(path), "--seed", "7"]).seed == 7  # a given flag still overrides
 
 
+def test_like_reads_the_shipped_files_old_field_names_under_todays():
+    from train.config import like_fields
+
+    recorded = json.loads(str(np.load(SHIPPED)["header"]))["train_config"]
+    assert (recorded["flight_min"], recorded["flight_max"]) == (1, 4)  # written before the rename
+    cfg = parse_args(["--like", str(SHIPPED), "--backend", "cpu"])
+    assert (cfg.stairs_min, cfg.stairs_max) == (1, 4) and "flight_max" not in like_fields(str(SHIPPED))
+
+
 def test_like_refuses_a_file_whose_config_has_fields_of_another_version(tmp_path, capsys):
     cfg = TrainConfig(hidden=16, layers=2, obs_frame="body")
     path = tiny_policy_file(tmp_path / "p.npz", cfg)
