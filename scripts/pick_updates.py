@@ -1,7 +1,11 @@
 """Gradient updates per batched env step that keep the learner's share of a training step at or under
-a target, from a `train.profile` result: python scripts/pick_updates.py PROFILE.json RECIPE NUM_ENVS SHARE
+a target, from a `train.profile` result.
 
-Prints the count (clamped to [8, 256]); prints the fallback 16 if the profile is missing or broken."""
+    python scripts/pick_updates.py PROFILE.json RECIPE NUM_ENVS SHARE   prints the updates for RECIPE
+    python scripts/pick_updates.py PROFILE.json best NUM_ENVS SHARE     prints "BATCH UPDATES": of the
+        profiled recipes, the one whose picked updates sample the most transitions per batched step
+
+Updates are clamped to [8, 256]; a missing or broken profile prints the fallback 16 (with batch 512)."""
 
 import json
 import math
@@ -16,10 +20,17 @@ def pick(profile: dict, recipe: str, num_envs: int, share: float) -> int:
     return max(8, min(256, math.floor(acting * share / (1.0 - share) / per_update)))
 
 
+def best(profile: dict, num_envs: int, share: float) -> tuple[int, int]:
+    """(batch size, updates) of the recipe that samples the most transitions per batched step."""
+    picks = [(learn["batch_size"], pick(profile, name, num_envs, share)) for name, learn in profile["learning"].items()]
+    return max(picks, key=lambda bu: bu[0] * bu[1])
+
+
 if __name__ == "__main__":
     path, recipe, n, share = sys.argv[1], sys.argv[2], int(sys.argv[3]), float(sys.argv[4])
     try:
-        print(pick(json.load(open(path)), recipe, n, share))
+        prof = json.load(open(path))
+        print(" ".join(map(str, best(prof, n, share))) if recipe == "best" else pick(prof, recipe, n, share))
     except (OSError, KeyError, ValueError, ZeroDivisionError) as e:
         print(f"pick_updates: {e!r}; falling back to 16", file=sys.stderr)
-        print(16)
+        print("512 16" if recipe == "best" else 16)

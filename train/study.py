@@ -1,18 +1,18 @@
 """A reproducible recipe study: the same seeds and budget for each variant of `train.sac`.
 
-    python -m train.study --out runs/study --minutes 15 --seeds 0 \
-        --base "--backend cpu --num-envs 32 --hidden 256 --layers 2 --batch-size 256 --grad-updates-per-step 8" \
-        --variant "brax=--init-alpha 1 --critic-layer-norm false --demo-steps 0" \
-        --variant "recipe="
+    python -m train.study --out runs/study --minutes 25 --seeds 0 --base "--backend cpu --eval-every 40000" \
+        --variant "recipe=" --variant "updates16=--grad-updates-per-step 16"
 
 Each (variant, seed) trains `--minutes` of wall time (set-up and compilation included) one after
-another, with `--base` then the variant's flags, into OUT/VARIANT/seed-S. Then each final policy runs
-deterministically in CPU MuJoCo (`eval.run`: --eval-episodes per height at 7, 10 and 13 cm, seeds
-from 1000). Writes OUT/study.csv, OUT/study.md (a Markdown table: env steps, episodes, env steps and
-wall time to the first success and to 50 % / 90 % rolling training success (window 50), training
-success over the last 200 episodes, evaluation success) and OUT/study.png (rolling training success
-against wall time). A run already finished (its summary.json exists) is not run again, so a study
-that was stopped picks up where it was.
+another, with `--base` then the variant's flags (on top of the default preset unless they name
+another), into OUT/VARIANT/seed-S. Then each final policy runs deterministically in CPU MuJoCo
+(`eval.run`: --eval-episodes per height at 7, 10 and 13 cm, seeds from 1000). Writes OUT/study.csv,
+OUT/study.md (a Markdown table: env steps, episodes, env steps and wall time to the first success and
+to 50 % / 90 % rolling training success (window 50), training success over the last 200 episodes, the
+in-training evaluator's mean success on the preset's grid at its last evaluation and at its best, when
+--eval-every is on, and the final evaluation) and OUT/study.png (rolling training success against wall
+time). A run already finished (its summary.json exists) is not run again, so a study that was stopped
+picks up where it was.
 """
 
 from __future__ import annotations
@@ -90,6 +90,10 @@ def row_of(variant: str, seed: int, summary: dict, evals: dict, episodes: list[d
         "wall_s": round(summary["wall_s"], 1),
         "train_success_last_200": round(float(np.mean([e["success"] for e in last])), 3) if last else None,
     }
+    grid = (summary.get("evaluations") or [None])[-1]  # the in-training evaluator's last grid score
+    row["grid_env_steps"] = _cell(grid, "env_step")
+    row["grid_success"] = _cell(grid, "mean_success")
+    row["grid_best"] = _cell(summary.get("best"), "mean_success")
     for mark in ("first_success", "success_50", "success_90"):
         row[f"{mark}_env_steps"] = _cell(summary.get(mark), "env_steps")
         row[f"{mark}_wall_s"] = _cell(summary.get(mark), "wall_s")
@@ -105,21 +109,25 @@ def markdown(rows: list[dict]) -> str:
             return f"{100 * v:.0f} %"
         return f"{v:,.0f}" if isinstance(v, (int, float)) else str(v)
 
+    def grid(r):
+        steps = r["grid_env_steps"]
+        return "-" if steps is None else f"{fmt(r['grid_success'], True)} at {steps:,}"
+
     def when(r, mark):
         steps, wall = r[f"{mark}_env_steps"], r[f"{mark}_wall_s"]
         return "never" if steps is None else f"{steps:,} / {wall / 60:.1f} min"
 
     head = (
         "| variant | seed | env steps | episodes | first success | 50 % rolling | 90 % rolling | "
-        "train success, last 200 | eval 7 / 10 / 13 cm |"
+        "train success, last 200 | grid, last evaluation | grid, best | eval 7 / 10 / 13 cm |"
     )
-    lines = [head, "|---|---:|---:|---:|---|---|---|---:|---|"]
+    lines = [head, "|---|---:|---:|---:|---|---|---|---:|---|---:|---|"]
     for r in rows:
         evals = " / ".join(fmt(r[f"eval_{h:.2f}"], True) for h in EVAL_HEIGHTS)
         lines.append(
             f"| {r['variant']} | {r['seed']} | {fmt(r['env_steps'])} | {fmt(r['episodes'])} | "
             f"{when(r, 'first_success')} | {when(r, 'success_50')} | {when(r, 'success_90')} | "
-            f"{fmt(r['train_success_last_200'], True)} | {evals} |"
+            f"{fmt(r['train_success_last_200'], True)} | {grid(r)} | {fmt(r['grid_best'], True)} | {evals} |"
         )
     return "\n".join(lines)
 
