@@ -1,5 +1,6 @@
 """The training recipe's options: initial alpha, critic LayerNorm, the demo buffer and its batch share,
-learning-curve landmarks, and a stopped run keeping its work."""
+learning-curve landmarks, the recipe study's table, the GPU recipe's pick of updates, and a stopped run
+keeping its work."""
 
 import json
 import os
@@ -7,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -180,3 +182,46 @@ def test_sigterm_mid_run_leaves_a_checkpoint_policy_and_curves_that_resume(tmp_p
     again = run_cli([*args, "--num-timesteps", str(summary["env_steps"] + 8), "--resume"])
     assert again.returncode == 0, again.stderr[-2000:]
     assert json.loads(again.stdout.strip().splitlines()[-1])["env_steps"] == summary["env_steps"] + 8
+
+
+def test_the_study_table_reports_the_last_and_best_grid_scores_and_dashes_without_an_evaluator():
+    from train import study
+
+    summary = {
+        "env_steps": 120_000,
+        "episodes": 900,
+        "wall_s": 1320.0,
+        "evaluations": [{"env_step": 40_000, "mean_success": 0.25}, {"env_step": 80_000, "mean_success": 0.2}],
+        "best": {"env_step": 40_000, "mean_success": 0.25},
+        "first_success": {"env_steps": 9_000, "wall_s": 100.0, "episodes": 40},
+    }
+    evals = {f"{h:.2f}": 0.5 for h in study.EVAL_HEIGHTS}
+    row = study.row_of("recipe", 0, summary, evals, [{"success": 1.0}] * 3)
+    assert (row["grid_env_steps"], row["grid_success"], row["grid_best"]) == (80_000, 0.2, 0.25)
+    bare = study.row_of("none", 1, {**summary, "evaluations": [], "best": None}, evals, [])
+    assert (bare["grid_env_steps"], bare["grid_success"], bare["grid_best"]) == (None, None, None)
+    table = study.markdown([row, bare]).splitlines()
+    assert "| 20 % at 80,000 | 25 % |" in table[2]
+    assert "| - | - |" in table[3]
+    assert all(line.count("|") == table[0].count("|") for line in table)
+
+
+def test_pick_updates_keeps_the_learner_within_its_share_and_picks_the_batch_that_samples_most():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "pick_updates", Path(__file__).resolve().parents[1] / "scripts" / "pick_updates.py"
+    )
+    pick_updates = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(pick_updates)
+    profile = {
+        "acting": {"4096": {"s_per_batched_step": 0.9}},
+        "learning": {  # seconds per batched step of `updates` updates
+            "b512": {"s_per_batched_step": 0.032, "updates": 32, "batch_size": 512},  # 1 ms an update
+            "b8192": {"s_per_batched_step": 0.08, "updates": 8, "batch_size": 8192},  # 10 ms an update
+        },
+    }
+    # a quarter: the learner may take 0.3 s beside 0.9 s of acting
+    assert pick_updates.pick(profile, "b512", 4096, 0.25) == 256  # 300 clamped to 256
+    assert pick_updates.pick(profile, "b8192", 4096, 0.25) == 30
+    assert pick_updates.best(profile, 4096, 0.25) == (8192, 30)  # 245,760 samples beat 131,072
