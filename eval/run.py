@@ -188,6 +188,13 @@ def add_worker_flags(p: argparse.ArgumentParser) -> None:
     )
 
 
+def check_run_flags(args: argparse.Namespace) -> None:
+    """Raises ValueError unless --episodes and --workers are positive and --seed is a valid seed."""
+    require_positive("--episodes", args.episodes)
+    require_positive("--workers", args.workers)
+    require_seed("--seed", args.seed)
+
+
 SCRIPTED = {"baseline": baseline.BaselinePolicy, "edge-aware": baseline.EdgeAwareCrawl}
 SHIPPED = Path(__file__).resolve().parents[1] / "models" / "sac_policy.npz"  # the trained policy that ships
 POLICY_HELP = (
@@ -258,9 +265,7 @@ def evaluate(
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        require_positive("--episodes", args.episodes)
-        require_positive("--workers", args.workers)
-        require_seed("--seed", args.seed)
+        check_run_flags(args)
         if args.json_out:
             check_writable(args.json_out, "--json")
         if not math.isfinite(args.height):

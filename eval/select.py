@@ -38,7 +38,7 @@ import numpy as np
 
 from jaxstep import cpu_episode
 from eval import parallel, sweep
-from eval.run import add_goal_horizon_flag, add_worker_flags, load_policy
+from eval.run import add_goal_horizon_flag, add_worker_flags, check_run_flags, load_policy
 from eval.sweep import parse_stairs, parse_heights
 from jaxstep.cli import (
     ArgumentParser,
@@ -46,8 +46,6 @@ from jaxstep.cli import (
     check_writable,
     fail,
     pyplot,
-    require_positive,
-    require_seed,
     write_atomic,
 )
 from models import stairs
@@ -216,9 +214,7 @@ def main(argv=None) -> int:
     if args.replot:
         return replot(args)
     try:
-        require_positive("--episodes", args.episodes)
-        require_positive("--workers", args.workers)
-        require_seed("--seed", args.seed)
+        check_run_flags(args)
         if not 0.0 <= args.single_floor <= 1.0:
             raise ValueError(f"--single-floor: a success rate from 0 to 1, got {args.single_floor}")
         run = Path(args.run) if args.run else None

@@ -31,9 +31,9 @@ from pathlib import Path
 import numpy as np
 
 from eval import parallel
-from eval.run import add_worker_flags, load_policy
+from eval.run import add_worker_flags, check_run_flags, load_policy
 from jaxstep import cpu_episode
-from jaxstep.cli import ArgumentParser, check_writable, fail, require_positive, require_seed, write_atomic
+from jaxstep.cli import ArgumentParser, check_writable, fail, write_atomic
 from models import stairs
 
 
@@ -130,9 +130,7 @@ def main(argv=None) -> int:
     add_worker_flags(p)
     args = p.parse_args(argv)
     try:
-        require_positive("--episodes", args.episodes)
-        require_positive("--workers", args.workers)
-        require_seed("--seed", args.seed)
+        check_run_flags(args)
         wanted = [r.strip() for r in args.rows.split(",") if r.strip()]
         bad = sorted(set(wanted) - set(names))
         if bad or not wanted:

@@ -36,6 +36,7 @@ from eval.run import (
     add_goal_horizon_flag,
     add_physics_flags,
     add_worker_flags,
+    check_run_flags,
     check_physics,
     flight,
     load_beside_crawls,
@@ -47,8 +48,6 @@ from jaxstep.cli import (
     check_writable,
     fail,
     pyplot,
-    require_positive,
-    require_seed,
     save_figure,
     write_atomic,
 )
@@ -325,9 +324,7 @@ def main(argv=None) -> int:
             for layout in layouts
             for f in frictions
         ]
-        require_positive("--episodes", args.episodes)
-        require_positive("--workers", args.workers)
-        require_seed("--seed", args.seed)
+        check_run_flags(args)
         out = check_writable(args.out, "--out", directory=True)
         for name in ("sweep.csv", "sweep.png"):
             check_writable(out / name, "--out")

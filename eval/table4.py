@@ -23,10 +23,11 @@ from eval.run import (
     add_gait_flags,
     add_goal_horizon_flag,
     add_worker_flags,
+    check_run_flags,
     load_beside_crawls,
     scripted_policies,
 )
-from jaxstep.cli import ArgumentParser, check_writable, fail, require_positive, require_seed, write_atomic
+from jaxstep.cli import ArgumentParser, check_writable, fail, write_atomic
 
 PAPER = {0.07: 0.98, 0.10: 0.93, 0.13: 0.65}  # Table 4: CoppeliaSim, SAC trained on a fixed 10 cm stair
 
@@ -79,9 +80,7 @@ def main(argv=None) -> int:
     add_worker_flags(p)
     args = p.parse_args(argv)
     try:
-        require_positive("--episodes", args.episodes)
-        require_positive("--workers", args.workers)
-        require_seed("--seed", args.seed)
+        check_run_flags(args)
         if args.json_out:
             check_writable(args.json_out, "--json")
         policy, crawl_step = load_beside_crawls(args.policy, args)

@@ -32,11 +32,11 @@ def difficulty(level, u, levels: int):
 
 
 def course_at(d, side, heights, stairs, treads, frictions=None):
-    """The course of difficulties d (..., 4) (height, steps, tread, friction axes) in the training ranges
+    """The course of difficulties d (..., 4) (height, stairs, tread, friction axes) in the training ranges
     heights [m], stairs (per flight, both ends included), treads [m] and frictions (None: friction not drawn).
 
     side (...) uniform in [0, 1): below 0.5 the tread is shorter than `EASY_TREAD`, else longer.
-    Returns (height [m], tread [m], steps (int), friction (None without `frictions`)), each (...)."""
+    Returns (height [m], tread [m], stairs (int), friction (None without `frictions`)), each (...)."""
     xp = xp_of(d)
     (h_lo, h_hi), (n_lo, n_hi), (t_lo, t_hi) = heights, stairs, treads
     height = h_lo + d[..., 0] * (h_hi - h_lo)

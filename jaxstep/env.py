@@ -178,8 +178,9 @@ class StairClimbEnv(brax_base.Env):
         )
 
     def reset_at(self, rng: jax.Array, level: jax.Array) -> brax_base.State:
-        """A fresh episode at curriculum level `level` () int: its course and friction from that level's band of
-        difficulty (`jaxstep.curriculum.course_at`), its payload as `cfg.physics` draws it."""
+        """A fresh episode at curriculum level `level` () int: its riser from that level's band and its stairs,
+        tread and friction up to that level's cap (`jaxstep.curriculum.difficulty`, then `course_at`), its
+        payload as `cfg.physics` draws it."""
         courses, frictions = self.cfg.courses, self.cfg.physics.friction
         rng, k_u, k_side, k_f, k_p, k_start = jax.random.split(rng, 6)
         d = curriculum.difficulty(level, jax.random.uniform(k_u, (4,)), courses.levels)
