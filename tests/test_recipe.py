@@ -225,3 +225,20 @@ def test_pick_updates_keeps_the_learner_within_its_share_and_picks_the_batch_tha
     assert pick_updates.pick(profile, "b512", 4096, 0.25) == 256  # 300 clamped to 256
     assert pick_updates.pick(profile, "b8192", 4096, 0.25) == 30
     assert pick_updates.best(profile, 4096, 0.25) == (8192, 30)  # 245,760 samples beat 131,072
+
+
+def test_a_wider_critic_widens_the_critic_only_and_a_negative_width_is_refused():
+    from train import learner
+
+    cfg = TrainConfig(num_envs=2, hidden=16, layers=2, critic_hidden=48)
+    ts = learner.init_state(learner.build(cfg, with_env=False), seed=0, env_state=jnp.zeros((2, 22))).training
+
+    def widths(params):
+        return sorted(
+            {int(leaf.shape[-1]) for path, leaf in jax.tree_util.tree_leaves_with_path(params) if "kernel" in str(path)}
+        )
+
+    assert widths(ts.q_params) == [1, 48]  # each Q head: 48-wide hidden layers, one value
+    assert 48 not in widths(ts.policy_params) and 16 in widths(ts.policy_params)
+    with pytest.raises(ValueError, match="--critic-hidden"):
+        TrainConfig(critic_hidden=-1).validate()

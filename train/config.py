@@ -209,6 +209,9 @@ class TrainConfig:
     # --- sac ---
     hidden: int = dataclasses.field(default=512, metadata={"help": "width of each hidden layer (paper: 512)"})
     layers: int = dataclasses.field(default=4, metadata={"help": "hidden layers of actor and critic (paper: 4)"})
+    critic_hidden: int = dataclasses.field(
+        default=0, metadata={"help": "width of each of the critic's hidden layers (0: --hidden)"}
+    )
     learning_rate: float = dataclasses.field(
         default=3e-4,
         metadata={"help": "Adam learning rate of the critic, and of the actor unless --actor-learning-rate is set"},
@@ -338,6 +341,8 @@ class TrainConfig:
                 raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {getattr(self, name)}")
         if self.seed < 0:
             raise ValueError(f"--seed must be >= 0, got {self.seed}")
+        if self.critic_hidden < 0:
+            raise ValueError(f"--critic-hidden must be >= 0 (0: --hidden), got {self.critic_hidden}")
         for name in (
             "height_min",
             "height_max",
@@ -623,6 +628,7 @@ GROUPS = {
     "sac": (
         "hidden",
         "layers",
+        "critic_hidden",
         "learning_rate",
         "actor_learning_rate",
         "discounting",

@@ -138,20 +138,27 @@ def update_normalizer(cfg: TrainConfig, normalizer_params, obs, axis: str | None
 
 
 def make_networks(cfg: TrainConfig, obs_size: int, action_size: int) -> sac_networks.SACNetworks:
-    """Actor and critic: `cfg.layers` hidden layers of `cfg.hidden`, ReLU (paper section 3.5); LayerNorm
-    in the critic with `cfg.critic_layer_norm`. Both read the observation in `cfg.obs_frame`, normalised."""
+    """Actor and critic: `cfg.layers` hidden layers of `cfg.hidden` (the critic's of `cfg.critic_hidden`
+    when set), ReLU (paper section 3.5); LayerNorm in the critic with `cfg.critic_layer_norm`. Both read the
+    observation in `cfg.obs_frame`, normalised."""
 
     def preprocess(obs, normalizer_params):
         return running_statistics.normalize(policy_input(cfg, obs), normalizer_params)
 
-    return sac_networks.make_sac_networks(
-        observation_size=obs_size,
-        action_size=action_size,
-        preprocess_observations_fn=preprocess,
-        hidden_layer_sizes=(cfg.hidden,) * cfg.layers,
-        activation=linen.relu,
-        q_network_layer_norm=cfg.critic_layer_norm,
-    )
+    def networks(width: int) -> sac_networks.SACNetworks:
+        return sac_networks.make_sac_networks(
+            observation_size=obs_size,
+            action_size=action_size,
+            preprocess_observations_fn=preprocess,
+            hidden_layer_sizes=(width,) * cfg.layers,
+            activation=linen.relu,
+            q_network_layer_norm=cfg.critic_layer_norm,
+        )
+
+    nets = networks(cfg.hidden)
+    if cfg.critic_hidden in (0, cfg.hidden):
+        return nets
+    return dataclasses.replace(nets, q_network=networks(cfg.critic_hidden).q_network)
 
 
 def demo_policy(cfg: TrainConfig):

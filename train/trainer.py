@@ -198,6 +198,7 @@ SHAPE_FIELDS = (
     "num_envs",
     "hidden",
     "layers",
+    "critic_hidden",
     "replay_size",
     "batch_size",
     "grad_updates_per_step",
