@@ -3,7 +3,9 @@
 # job that (1) profiles the default preset's learner against its MJX acting at NUM_ENVS envs (train.profile)
 # for three batch sizes, (2) picks the batch and updates per batched step that keep the learner at or under a
 # quarter of a training step (scripts/pick_updates.py best), and (3) trains the default preset with them for
-# MINUTES. Follow it with `bash scripts/device_train.sh follow NAME SECONDS`.
+# MINUTES. The pick caps the updates per env step; docs/RESULTS.md ("On a GPU the learner must be fed") has
+# what a recipe with far fewer of them than the CPU's learnt.
+# Follow it with `bash scripts/device_train.sh follow NAME SECONDS`.
 # Usage: bash scripts/gpu_preset.sh NAME MINUTES FOLLOW_S ["more train.sac flags"]   (env: NUM_ENVS, default 4096)
 set -u
 name=$1 minutes=$2 follow_s=$3 flags=${4:-}
