@@ -220,6 +220,10 @@ class TrainConfig:
         default=0.0, metadata={"help": "Adam learning rate of the actor (0: --learning-rate)"}
     )
     discounting: float = dataclasses.field(default=0.97, metadata={"help": "discount factor"})
+    n_step: int = dataclasses.field(
+        default=1,
+        metadata={"help": "env steps summed into each critic target, an n-step return (1: Brax's one-step target)"},
+    )
     batch_size: int = dataclasses.field(default=512, metadata={"help": "transitions per gradient update"})
     grad_updates_per_step: int = dataclasses.field(
         default=32, metadata={"help": "gradient updates per batched env step (num_envs transitions)"}
@@ -331,6 +335,7 @@ class TrainConfig:
             "layers",
             "batch_size",
             "grad_updates_per_step",
+            "n_step",
             "replay_size",
             "steps_per_chunk",
             "checkpoint_every",
@@ -463,6 +468,13 @@ class TrainConfig:
             )
         if self.min_replay < 0 or self.min_replay > self.replay_size:
             raise ValueError(f"--min-replay must be in [0, --replay-size], got {self.min_replay}")
+        if self.n_step > 1 and self.min_replay < self.n_step * self.num_envs:
+            raise ValueError(
+                f"--min-replay must hold one chain of --n-step batched steps ({self.n_step} x {self.num_envs}), "
+                f"got {self.min_replay}"
+            )
+        if self.n_step > 1 and self.demo_ratio > 0 and self.demo_steps < self.n_step:
+            raise ValueError(f"--demo-steps must be >= --n-step with --demo-ratio, got {self.demo_steps}")
         check_writable(self.out, "--out", directory=True)
         if self.resume and not (Path(self.out) / "checkpoints").is_dir():
             raise ValueError(f"--resume: no checkpoints in {self.out}")
@@ -632,6 +644,7 @@ GROUPS = {
         "learning_rate",
         "actor_learning_rate",
         "discounting",
+        "n_step",
         "batch_size",
         "grad_updates_per_step",
         "reward_scaling",

@@ -38,6 +38,7 @@ from jaxstep.env import EnvConfig, StairClimbEnv, wrap_for_training
 from jaxstep import task
 from jaxstep.task import TaskConfig
 from models.stairs import StairsConfig
+from train import nstep
 from train.config import TrainConfig
 
 compat.install()
@@ -70,6 +71,7 @@ class SacParts:
     policy_opt: Any
     q_opt: Any
     losses: Any = None  # (alpha, critic, actor) losses as the gradient updates take them (`sgd_gradients`)
+    unflatten: Any = None  # the buffers' flat rows -> transitions (`nstep.unflatten_fn`), for n-step draws
     devices: int = 1  # local devices the state is spread over (pmap)
     processes: int = 1  # JAX processes (hosts) running the same training
 
@@ -299,6 +301,7 @@ def build(
         policy_opt=policy_opt,
         q_opt=q_opt,
         losses=losses,
+        unflatten=nstep.unflatten_fn(dummy),
         devices=devices,
         processes=processes,
     )
@@ -532,18 +535,29 @@ def make_prefill(parts: SacParts, demo, steps: int):
     return jax.jit(prefill)
 
 
+def draw(parts: SacParts, replay, buffer, batch: int):
+    """(buffer, transitions): `batch` transitions from `replay`'s state `buffer`; with `cfg.n_step` > 1, n-step
+    transitions (`nstep`) over this device's envs."""
+    n = parts.cfg.n_step
+    if n == 1:
+        return replay.sample(buffer)
+    buffer, chains = nstep.sample(buffer, parts.unflatten, batch, n, parts.local_envs)
+    return buffer, nstep.fold(chains, parts.cfg.discounting)
+
+
 def draw_batches(parts: SacParts, buffer, demo):
     """(buffer, demo, batches): `grad_updates_per_step` batches of `batch_size` transitions, leading
     axis the update; with a demo buffer, each batch holds `cfg.demo_batch` demonstrations."""
     cfg = parts.cfg
+    updates = cfg.grad_updates_per_step
 
     def per_update(batch):
-        return jax.tree.map(lambda x: jnp.reshape(x, (cfg.grad_updates_per_step, -1) + x.shape[1:]), batch)
+        return jax.tree.map(lambda x: jnp.reshape(x, (updates, -1) + x.shape[1:]), batch)
 
-    buffer, batch = parts.replay.sample(buffer)
+    buffer, batch = draw(parts, parts.replay, buffer, (cfg.batch_size - cfg.demo_batch) * updates // parts.shards)
     batch = per_update(batch)
     if parts.demo_replay is not None:
-        demo, demo_batch = parts.demo_replay.sample(demo)
+        demo, demo_batch = draw(parts, parts.demo_replay, demo, cfg.demo_batch * updates // parts.shards)
         batch = jax.tree.map(lambda a, b: jnp.concatenate([a, b], axis=1), batch, per_update(demo_batch))
     return buffer, demo, batch
 
