@@ -1,5 +1,5 @@
 """The training recipe's options: initial alpha, critic LayerNorm, the demo buffer and its batch share,
-learning-curve landmarks, the recipe study's table, the GPU recipe's pick of updates, and a stopped run
+learning-curve landmarks, the recipe study's table and its kept evaluations, the GPU recipe's pick of updates, and a stopped run
 keeping its work."""
 
 import json
@@ -206,6 +206,27 @@ def test_the_study_table_reports_the_last_and_best_grid_scores_and_dashes_withou
     assert all(line.count("|") == table[0].count("|") for line in table)
 
 
+def test_the_study_evaluates_a_finished_run_once_until_its_policy_changes(tmp_path, monkeypatch):
+    import eval.run
+    from train import study
+
+    calls = []
+    monkeypatch.setattr(eval.run, "load_policy", lambda path: path)
+    monkeypatch.setattr(
+        eval.run, "evaluate", lambda pol, cfg, n, seed, workers: calls.append(n) or {"success_rate": 0.5}
+    )
+    policy = tmp_path / "policy.npz"
+    policy.write_bytes(b"one")
+    first = study.evaluate(policy, 4, 1)
+    assert study.evaluate(policy, 4, 1) == first == {f"{h:.2f}": 0.5 for h in study.EVAL_HEIGHTS}
+    assert len(calls) == len(study.EVAL_HEIGHTS)  # the second call read study_eval.json
+    study.evaluate(policy, 6, 1)  # other episodes: evaluated again
+    assert len(calls) == 2 * len(study.EVAL_HEIGHTS)
+    os.utime(policy, ns=(policy.stat().st_atime_ns, policy.stat().st_mtime_ns + 10**9))  # a new policy
+    study.evaluate(policy, 6, 1)
+    assert len(calls) == 3 * len(study.EVAL_HEIGHTS)
+
+
 def test_pick_updates_keeps_the_learner_within_its_share_and_picks_the_batch_that_samples_most():
     import importlib.util
 
@@ -242,3 +263,14 @@ def test_a_wider_critic_widens_the_critic_only_and_a_negative_width_is_refused()
     assert 48 not in widths(ts.policy_params) and 16 in widths(ts.policy_params)
     with pytest.raises(ValueError, match="--critic-hidden"):
         TrainConfig(critic_hidden=-1).validate()
+
+
+def test_a_resume_reads_a_critic_width_of_0_as_the_actors_width():
+    from train.trainer import SHAPE_FIELDS, check_resumable
+
+    cfg = TrainConfig(hidden=256, critic_hidden=256)
+    saved = {name: getattr(cfg, name) for name in SHAPE_FIELDS}
+    check_resumable(cfg, {**saved, "critic_hidden": 0})  # the same critic, written as "--hidden's"
+    check_resumable(TrainConfig(hidden=256, critic_hidden=0), saved)
+    with pytest.raises(ValueError, match="^--resume: --critic-hidden is 512 but the checkpoint has 0$"):
+        check_resumable(TrainConfig(hidden=256, critic_hidden=512), {**saved, "critic_hidden": 0})

@@ -12,7 +12,7 @@ to 50 % / 90 % rolling training success (window 50), training success over the l
 in-training evaluator's mean success on the preset's grid at its last evaluation and at its best, when
 --eval-every is on, and the final evaluation) and OUT/study.png (rolling training success against wall
 time). A run already finished (its summary.json exists) is not run again, so a study that was stopped
-picks up where it was.
+picks up where it was, and neither is its evaluation.
 """
 
 from __future__ import annotations
@@ -64,16 +64,26 @@ def run_one(out: Path, base: str, flags: str, seed: int, minutes: float) -> dict
 
 
 def evaluate(policy: Path, episodes: int, workers: int) -> dict:
-    """Deterministic CPU MuJoCo success rate of `policy` at each evaluation height."""
+    """Deterministic CPU MuJoCo success rate of `policy` at each evaluation height. Kept beside the policy
+    (study_eval.json) and read from there while the policy file and `episodes` are unchanged, so that a
+    restarted study does not evaluate its finished runs again."""
     from jaxstep import cpu_episode
     from eval.run import evaluate as run_eval
     from eval.run import load_policy
 
+    kept = policy.parent / "study_eval.json"
+    key = {"policy_mtime_ns": policy.stat().st_mtime_ns, "episodes": episodes, "seed": EVAL_SEED}
+    if kept.exists():
+        saved = json.loads(kept.read_text())
+        if saved.get("key") == key:
+            return saved["success"]
     pol = load_policy(str(policy))
-    return {
+    success = {
         f"{h:.2f}": run_eval(pol, cpu_episode.EpisodeConfig(height=h), episodes, EVAL_SEED, workers)["success_rate"]
         for h in EVAL_HEIGHTS
     }
+    kept.write_text(json.dumps({"key": key, "success": success}))
+    return success
 
 
 def _cell(mark: dict | None, key: str):

@@ -211,8 +211,13 @@ SHAPE_FIELDS = (
 def check_resumable(cfg: TrainConfig, saved: dict) -> None:
     """Raises ValueError if `cfg` would build a state of another layout than the checkpoint's config."""
     names = SHAPE_FIELDS + (("demo_steps",) if cfg.demo_ratio > 0 else ())
+    ours = {name: getattr(cfg, name) for name in names}
+    theirs = dict(saved)
+    for fields in (ours, theirs):  # the critic's width, 0 standing for --hidden
+        if fields.get("critic_hidden") == 0:
+            fields["critic_hidden"] = fields.get("hidden")
     for name in names:
-        if name in saved and saved[name] != getattr(cfg, name):
+        if name in theirs and theirs[name] != ours[name]:
             raise ValueError(
                 f"--resume: --{name.replace('_', '-')} is {getattr(cfg, name)} but the checkpoint has {saved[name]}"
             )
