@@ -168,6 +168,53 @@ def test_two_devices_train_checkpoint_resume_and_export(tmp_path, monkeypatch):
     assert ev.returncode == 0, ev.stderr[-3000:]
 
 
+NSTEP = textwrap.dedent("""
+    import json, sys
+    import jax, jax.numpy as jnp, numpy as np
+    from brax.training import types
+    from train import learner
+    from train.config import parse_args
+
+    cfg = parse_args(json.loads(sys.argv[1]))
+    parts = learner.build(cfg, with_env=False, devices=2)
+    pmap = lambda f: jax.pmap(f, axis_name=learner.AXIS)
+    buffer = pmap(parts.replay.init)(jax.random.split(jax.random.PRNGKey(0), 2))
+    e = parts.local_envs
+    for t in range(6):  # device d's env j at step t observes (t, d, j, 0, ...)
+        obs = np.zeros((2, e, 22), np.float32)
+        obs[:, :, 0], obs[:, :, 1], obs[:, :, 2] = t, np.arange(2)[:, None], np.arange(e)[None, :]
+        nxt = obs.copy()
+        nxt[:, :, 0] += 1
+        tr = types.Transition(observation=obs, action=np.zeros((2, e, 4), np.float32), reward=obs[:, :, 0],
+            discount=np.ones((2, e), np.float32), next_observation=nxt,
+            extras={"state_extras": {"truncation": np.zeros((2, e), np.float32)}, "policy_extras": {}})
+        buffer = pmap(parts.replay.insert)(buffer, tr)
+    _, _, batch = pmap(lambda b: learner.draw_batches(parts, b, None))(buffer)
+    obs, nxt = np.asarray(batch.observation), np.asarray(batch.next_observation)  # [device, update, batch, 22]
+    print(json.dumps({
+        "device_own": bool((obs[..., 1] == np.arange(2)[:, None, None]).all()),
+        "same_env": bool((nxt[..., 1:3] == obs[..., 1:3]).all()),
+        "n_later": bool((nxt[..., 0] == obs[..., 0] + cfg.n_step).all()),
+        "reward": bool(np.allclose(np.asarray(batch.reward), obs[..., 0] * (1 + cfg.discounting) + cfg.discounting)),
+    }))
+""")
+
+
+def test_n_step_chains_stay_within_each_devices_envs(tmp_path):
+    flags = [*TINY, "--n-step", "2", "--out", str(tmp_path / "unused")]
+    res = subprocess.run(
+        [sys.executable, "-c", NSTEP, json.dumps(flags)],
+        cwd=ROOT,
+        env=two_devices_env(tmp_path),
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    checks = json.loads(res.stdout.strip().splitlines()[-1])
+    assert checks == {"device_own": True, "same_env": True, "n_later": True, "reward": True}, checks
+
+
 def test_more_devices_than_there_are_exit_2(tmp_path):
     res = run_module(
         "train.sac",
