@@ -14,13 +14,14 @@ import dataclasses
 
 DEFAULT = "stairs"
 
-# What the learnt recipes share: 2 x 256 nets reading a body-frame observation with the goal's distance in
-# view (3 m) and no height ahead (goal rise 0), a trunk that pitches with the stairs and lowers on a flight,
-# SAC at alpha0 0.01 with a LayerNorm critic, edge-aware crawl demonstrations, eq. 2's fall at -3 and eq. 6
-# at the climb's rate.
+# What the learnt recipes share: a 2 x 256 actor and a 2 x 512 critic reading a body-frame observation with
+# the goal's distance in view (3 m) and no height ahead (goal rise 0), a trunk that pitches with the stairs
+# and lowers on a flight, SAC at alpha0 0.01 with a LayerNorm critic, edge-aware crawl demonstrations,
+# eq. 2's fall at -3 and eq. 6 at the climb's rate.
 RECIPE = {
     "hidden": 256,
     "layers": 2,
+    "critic_hidden": 512,
     "obs_frame": "body",
     "goal_horizon": 3.0,
     "goal_rise": 0.0,
