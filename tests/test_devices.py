@@ -40,6 +40,20 @@ def run_module(module, args, tmp_path, timeout=600):
     )
 
 
+def run_script(script: str, flags: list[str], tmp_path: Path) -> dict:
+    """The JSON that `script` (Python source, given `flags` as its argv[1]) prints last, run on two devices."""
+    res = subprocess.run(
+        [sys.executable, "-c", script, json.dumps(flags)],
+        cwd=ROOT,
+        env=two_devices_env(tmp_path),
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
 GRADIENTS = textwrap.dedent("""
     import json, sys
     import jax, jax.numpy as jnp, numpy as np
@@ -108,17 +122,7 @@ GRADIENTS = textwrap.dedent("""
 
 
 def test_first_update_gradients_on_two_devices_match_one(tmp_path):
-    flags = [*TINY, "--out", str(tmp_path / "unused")]
-    res = subprocess.run(
-        [sys.executable, "-c", GRADIENTS, json.dumps(flags)],
-        cwd=ROOT,
-        env=two_devices_env(tmp_path),
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert res.returncode == 0, res.stderr[-3000:]
-    gaps = json.loads(res.stdout.strip().splitlines()[-1])
+    gaps = run_script(GRADIENTS, [*TINY, "--out", str(tmp_path / "unused")], tmp_path)
     assert gaps["init_same"] == 0.0
     assert gaps["full_vs_half"] > 1e-2, gaps  # the check below can tell a half batch's gradient from the full one's
     for name in (
@@ -201,17 +205,7 @@ NSTEP = textwrap.dedent("""
 
 
 def test_n_step_chains_stay_within_each_devices_envs(tmp_path):
-    flags = [*TINY, "--n-step", "2", "--out", str(tmp_path / "unused")]
-    res = subprocess.run(
-        [sys.executable, "-c", NSTEP, json.dumps(flags)],
-        cwd=ROOT,
-        env=two_devices_env(tmp_path),
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert res.returncode == 0, res.stderr[-3000:]
-    checks = json.loads(res.stdout.strip().splitlines()[-1])
+    checks = run_script(NSTEP, [*TINY, "--n-step", "2", "--out", str(tmp_path / "unused")], tmp_path)
     assert checks == {"device_own": True, "same_env": True, "n_later": True, "reward": True}, checks
 
 
