@@ -584,9 +584,19 @@ class TrainConfig:
         )
 
     @property
+    def critic_width(self) -> int:
+        """Width of each of the critic's hidden layers (`critic_width`)."""
+        return critic_width(self.hidden, self.critic_hidden)
+
+    @property
     def demo_batch(self) -> int:
         """Demo transitions in every gradient batch (`demo_ratio` of `batch_size`, rounded)."""
         return int(round(self.demo_ratio * self.batch_size))
+
+
+def critic_width(hidden: int, critic_hidden: int) -> int:
+    """The critic's hidden width: `critic_hidden`, where 0 stands for the actor's `hidden`."""
+    return critic_hidden or hidden
 
 
 # the flags' groups, in the order `--help` shows them

@@ -158,9 +158,9 @@ def make_networks(cfg: TrainConfig, obs_size: int, action_size: int) -> sac_netw
         )
 
     nets = networks(cfg.hidden)
-    if cfg.critic_hidden in (0, cfg.hidden):
+    if cfg.critic_width == cfg.hidden:
         return nets
-    return dataclasses.replace(nets, q_network=networks(cfg.critic_hidden).q_network)
+    return dataclasses.replace(nets, q_network=networks(cfg.critic_width).q_network)
 
 
 def demo_policy(cfg: TrainConfig):
@@ -200,14 +200,14 @@ def build(
     replay = replay_buffers.UniformSamplingQueue(
         max_replay_size=cfg.replay_size // shards,
         dummy_data_sample=dummy,
-        sample_batch_size=(cfg.batch_size - cfg.demo_batch) * cfg.grad_updates_per_step // shards,
+        sample_batch_size=draw_sizes(cfg, shards)[0],
     )
     demo_replay = None
     if cfg.demo_ratio > 0:
         demo_replay = replay_buffers.UniformSamplingQueue(
             max_replay_size=cfg.demo_steps * cfg.num_envs // shards,
             dummy_data_sample=dummy,
-            sample_batch_size=cfg.demo_batch * cfg.grad_updates_per_step // shards,
+            sample_batch_size=draw_sizes(cfg, shards)[1],
         )
     alpha_loss, critic_loss, actor_loss = sac_losses.make_losses(
         sac_network=nets, reward_scaling=cfg.reward_scaling, discounting=cfg.discounting, action_size=task.ACTION_SIZE
@@ -545,6 +545,13 @@ def draw(parts: SacParts, replay, buffer, batch: int):
     return buffer, nstep.fold(chains, parts.cfg.discounting)
 
 
+def draw_sizes(cfg: TrainConfig, shards: int) -> tuple[int, int]:
+    """(online, demo): transitions one device draws from each buffer per batched step, for all
+    `grad_updates_per_step` updates (each batch holds `cfg.demo_batch` demonstrations)."""
+    updates = cfg.grad_updates_per_step
+    return (cfg.batch_size - cfg.demo_batch) * updates // shards, cfg.demo_batch * updates // shards
+
+
 def draw_batches(parts: SacParts, buffer, demo):
     """(buffer, demo, batches): `grad_updates_per_step` batches of `batch_size` transitions, leading
     axis the update; with a demo buffer, each batch holds `cfg.demo_batch` demonstrations."""
@@ -554,10 +561,11 @@ def draw_batches(parts: SacParts, buffer, demo):
     def per_update(batch):
         return jax.tree.map(lambda x: jnp.reshape(x, (updates, -1) + x.shape[1:]), batch)
 
-    buffer, batch = draw(parts, parts.replay, buffer, (cfg.batch_size - cfg.demo_batch) * updates // parts.shards)
+    online, demos = draw_sizes(cfg, parts.shards)
+    buffer, batch = draw(parts, parts.replay, buffer, online)
     batch = per_update(batch)
     if parts.demo_replay is not None:
-        demo, demo_batch = draw(parts, parts.demo_replay, demo, cfg.demo_batch * updates // parts.shards)
+        demo, demo_batch = draw(parts, parts.demo_replay, demo, demos)
         batch = jax.tree.map(lambda a, b: jnp.concatenate([a, b], axis=1), batch, per_update(demo_batch))
     return buffer, demo, batch
 

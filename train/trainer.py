@@ -32,7 +32,7 @@ os.environ.setdefault("XLA_FLAGS", "--xla_gpu_triton_gemm_any=true")  # as MuJoC
 import numpy as np  # noqa: E402
 
 from jaxstep.cli import write_atomic  # noqa: E402
-from train.config import TrainConfig  # noqa: E402
+from train.config import TrainConfig, critic_width  # noqa: E402
 from train.curves import learning_marks  # noqa: E402
 from train.plots import plot_curves  # noqa: E402
 
@@ -213,9 +213,9 @@ def check_resumable(cfg: TrainConfig, saved: dict) -> None:
     names = SHAPE_FIELDS + (("demo_steps",) if cfg.demo_ratio > 0 else ())
     ours = {name: getattr(cfg, name) for name in names}
     theirs = dict(saved)
-    for fields in (ours, theirs):  # the critic's width, 0 standing for --hidden
-        if fields.get("critic_hidden") == 0:
-            fields["critic_hidden"] = fields.get("hidden")
+    for fields in (ours, theirs):
+        if "critic_hidden" in fields:
+            fields["critic_hidden"] = critic_width(fields.get("hidden", 0), fields["critic_hidden"])
     for name in names:
         if name in theirs and theirs[name] != ours[name]:
             raise ValueError(
