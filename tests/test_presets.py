@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import shutil
 import time
 from pathlib import Path
 from types import SimpleNamespace
@@ -264,6 +265,23 @@ def test_the_evaluator_keeps_the_better_of_two_policy_files_without_blocking(tmp
     assert picked["env_step"] == 100 and picked["mean_success"] == 1.0 and picked["grid"]["heights"] == "0.07"
 
 
+def test_a_resume_reads_the_finished_evaluations_up_to_its_step_and_skips_one_cut_short(tmp_path):
+    from train.evaluator import scores_on_disk
+
+    evals = tmp_path / "evals"
+    evals.mkdir()
+    row = {"worst": {"success_rate": 0.0}, "by_stairs": {"1": 0.5}}
+    for step, mean in ((100, 0.5), (200, 0.75), (300, 0.75), (400, 1.0)):
+        (evals / f"policy_{step:010d}.npz").write_bytes(b"")
+        (evals / f"select_{step:010d}.json").write_text(json.dumps({"policies": [{**row, "mean_success": mean}]}))
+    (evals / f"select_{300:010d}.json").write_text('{"policies": [')  # killed while writing
+    scores, best = scores_on_disk(tmp_path, up_to=399)
+    assert [s.env_step for s in scores] == [100, 200] and best.env_step == 200
+    (evals / f"select_{300:010d}.json").write_text(json.dumps({"policies": [{**row, "mean_success": 0.75}]}))
+    assert scores_on_disk(tmp_path, up_to=399)[1].env_step == 300  # a tie: the later file
+    assert scores_on_disk(tmp_path / "none", up_to=399) == ([], None)
+
+
 def test_a_cpu_worker_moves_each_env_up_on_a_success_and_down_on_a_fall(monkeypatch):
     from jaxstep import cpu_episode
     from jaxstep import task
@@ -383,3 +401,15 @@ def test_a_run_scores_its_actor_during_training_and_keeps_the_best_files_checkpo
     picked = json.loads(str(np.load(run / "best_policy.npz")["header"]))["picked_by"]
     assert picked["env_step"] == summary["best"]["env_step"] and picked["grid"]["stairs"] == "1"
     assert ckpt.complete_steps(run / ckpt.BEST) == [picked["env_step"]]
+
+    # a resume, in a copy of the run's directory, carries on from every finished evaluation: also the last one,
+    # scored after the last checkpoint was written, so missing from its metadata
+    assert 16 not in [e["env_step"] for e in ckpt.latest_meta(ckpt.manager(run, 3))["evaluations"]]
+    moved = tmp_path / "moved"
+    shutil.copytree(run, moved)
+    args[args.index("--num-timesteps") + 1], args[-1] = "24", str(moved)
+    res = run_cli([*args, "--resume"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    resumed = json.loads((moved / "summary.json").read_text())
+    assert [e["env_step"] for e in resumed["evaluations"]] == [*steps, 24]
+    assert Path(resumed["best"]["policy"]).parent == moved / "evals"

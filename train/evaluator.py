@@ -70,6 +70,36 @@ def select_command(cfg, policy: Path, out: Path) -> list[str]:
     ]
 
 
+def read_score(select_json: Path, env_step: int, policy: Path) -> Score:
+    """The score that `eval.select` wrote for `policy` (one policy per file)."""
+    row = json.loads(select_json.read_text())["policies"][0]
+    return Score(env_step, policy, float(row["mean_success"]), row["worst"], row["by_stairs"])
+
+
+def is_better(score: Score, best: Score | None) -> bool:
+    """Whether `score` takes `best`'s place: a higher mean success, or the same (the later file wins)."""
+    return best is None or score.mean_success >= best.mean_success
+
+
+def scores_on_disk(out: Path, up_to: int) -> tuple[list[Score], Score | None]:
+    """(scores, best) of the evaluations a run in `out` finished, in env-step order, up to env step `up_to`:
+    what a resume carries on from, including those scored after the checkpoint it restores was written."""
+    scores: list[Score] = []
+    best = None
+    for path in sorted((out / "evals").glob("select_*.json")):
+        step = int(path.stem.split("_")[1])
+        policy = path.with_name(f"policy_{step:010d}.npz")
+        if step > up_to or not policy.is_file():
+            continue
+        try:
+            score = read_score(path, step, policy)
+        except (OSError, ValueError, KeyError, IndexError):
+            continue  # a file cut short by a kill: that evaluation is lost
+        scores.append(score)
+        best = score if is_better(score, best) else best
+    return scores, best
+
+
 class GridEvaluator:
     """Scores policy files of a run in one background process at a time (`submit`, `poll`, `close`)."""
 
@@ -121,10 +151,9 @@ class GridEvaluator:
                 flush=True,
             )
             return []
-        row = json.loads(out.read_text())["policies"][0]
-        score = Score(env_step, copy, float(row["mean_success"]), row["worst"], row["by_stairs"])
+        score = read_score(out, env_step, copy)
         self.scores.append(score)
-        if self.best is None or score.mean_success >= self.best.mean_success:
+        if is_better(score, self.best):
             from train.export import rewrite_header
 
             self.best = score

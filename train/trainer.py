@@ -296,12 +296,15 @@ class Run:
     commit: str | None = None  # the code's commit (`train.export.git_commit`)
 
 
-def start_run(cfg: TrainConfig, backend: str, parts, mngr, pool) -> Run:
-    """A fresh run (fresh or --init-policy networks, then the demonstrations), or the latest checkpoint's."""
+def start_run(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path) -> Run:
+    """A fresh run (fresh or --init-policy networks, then the demonstrations), or the latest checkpoint's.
+    A resume takes its evaluations from `out/evals` where there are any: the checkpoint's metadata lacks those
+    that finished after it was written."""
     import jax.numpy as jnp
 
     from train import checkpoint as ckpt
     from train import learner
+    from train.evaluator import scores_on_disk
     from train.export import git_commit, load_actor
 
     rs = learner.init_state(parts, cfg.seed, None if pool is None else jnp.asarray(pool.reset(), jnp.float32))
@@ -324,6 +327,9 @@ def start_run(cfg: TrainConfig, backend: str, parts, mngr, pool) -> Run:
             best=meta.get("best"),
             commit=run.commit,
         )
+        scores, best = scores_on_disk(out, learner.env_steps(rs))
+        if scores:
+            run.evaluations, run.best = [s.record() for s in scores], best.record()
         if cfg.demo_steps:
             print("--demo-steps: ignored on --resume (the restored run keeps its own buffer)", file=sys.stderr)
         if cfg.init_policy:
@@ -394,7 +400,7 @@ class Trainer:
 
         self.cfg, self.backend, self.parts, self.mngr, self.pool, self.out = cfg, backend, parts, mngr, pool, out
         self.t0, self.stop = t0, stop
-        self.run = run = start_run(cfg, backend, parts, mngr, pool)
+        self.run = run = start_run(cfg, backend, parts, mngr, pool, out)
         (out / "config.json").write_text(
             json.dumps({**dataclasses.asdict(cfg), "resolved_backend": backend, "commit": run.commit}, indent=1)
         )
