@@ -3,7 +3,9 @@
 Every training env holds a level k in [0, levels). The level is the riser band, as legged_gym's rows: an
 episode at level k draws its riser height's difficulty from the k-th band, d in [k / levels, (k + 1) / levels),
 and each other axis of its course (stairs of the flight, tread, friction) from [0, (k + 1) / levels), up to the same
-cap, so that a level mixes its hardest flights with easier ones. d = 0 is the easiest course of the training
+cap, so that a level mixes its hardest flights with easier ones. With a height share below 1 (`banded_axis`), the rest
+of the episodes put one of the other axes in the level's band instead and cap the riser, so that the top levels
+also hold long flights, extreme treads and low grip over low and middle risers. d = 0 is the easiest course of the training
 ranges (the lowest riser, one step, the tread nearest `EASY_TREAD`, the highest friction) and d -> 1 the hardest
 (the tallest riser, the longest flight, the tread at either end of its range, the lowest friction). After the
 episode the env moves up a level on a success and down one on a fall (a time-out keeps it); an env that
@@ -21,14 +23,27 @@ from jaxstep.kinematics import xp_of
 EASY_TREAD = 0.3  # [m] the tread of difficulty 0 (clipped into the tread range): the paper's and Table 4's
 
 
-def difficulty(level, u, levels: int):
-    """level (...) int, u (..., A) uniform in [0, 1) -> (..., A) difficulty: axis 0 (the riser) in the level's
-    band [level / levels, (level + 1) / levels), the other axes in [0, (level + 1) / levels)."""
+def difficulty(level, u, levels: int, banded=0):
+    """level (...) int, u (..., A) uniform in [0, 1), banded (...) int -> (..., A) difficulty: axis `banded`
+    (0, the riser, unless `banded_axis` chose another) in the level's band [level / levels, (level + 1) / levels),
+    the other axes in [0, (level + 1) / levels)."""
     xp = xp_of(u)
     k = xp.asarray(level)[..., None]
     band = (k + u) / levels
     capped = u * (k + 1) / levels
-    return xp.where(xp.arange(u.shape[-1]) == 0, band, capped)
+    return xp.where(xp.arange(u.shape[-1]) == xp.asarray(banded)[..., None], band, capped)
+
+
+def banded_axis(a, height_share: float, others: tuple[int, ...]):
+    """a (...) uniform in [0, 1) -> (...) int: the axis an episode's level bands, the riser's (0) in a share
+    `height_share` of the episodes, else one of `others` (the drawn axes among stairs 1, tread 2 and friction 3),
+    each as often."""
+    xp = xp_of(a)
+    if height_share >= 1.0 or not others:
+        return xp.zeros(xp.shape(a), xp.int32)
+    pick = xp.floor((a - height_share) / (1.0 - height_share) * len(others)).astype(xp.int32)
+    other = xp.asarray(others, xp.int32)[xp.clip(pick, 0, len(others) - 1)]
+    return xp.where(a < height_share, 0, other).astype(xp.int32)
 
 
 def course_at(d, side, heights, stairs, treads, frictions=None):

@@ -62,6 +62,7 @@ class EnvConfig:
     focus_stairs: tuple[int, int] | None = None  # their stairs range; None: `stairs_range`
     focus_tread: tuple[float, float] | None = None  # [m] their tread range; None: `treads`
     curriculum_levels: int = 0  # levels of the adaptive curriculum (`jaxstep.curriculum`); 0: off
+    curriculum_height_share: float = 1.0  # share of its episodes whose level bands the riser (`Courses`)
 
     def __post_init__(self):
         self.courses.check(self.stairs)
@@ -83,6 +84,7 @@ class EnvConfig:
             focus_stairs=self.focus_stairs,
             focus_treads=self.focus_tread,
             levels=self.curriculum_levels,
+            height_share=self.curriculum_height_share,
         )
 
     @property
@@ -179,13 +181,16 @@ class StairClimbEnv(brax_base.Env):
 
     def reset_at(self, rng: jax.Array, level: jax.Array) -> brax_base.State:
         """A fresh episode at curriculum level `level` () int: its riser from that level's band and its stairs,
-        tread and friction up to that level's cap (`jaxstep.curriculum.difficulty`, then `course_at`), its
-        payload as `cfg.physics` draws it."""
+        tread and friction up to that level's cap, or one of those in the band and the riser capped
+        (`stairs.Courses.course_of`), its payload as `cfg.physics` draws it."""
         courses, frictions = self.cfg.courses, self.cfg.physics.friction
         rng, k_u, k_side, k_f, k_p, k_start = jax.random.split(rng, 6)
-        d = curriculum.difficulty(level, jax.random.uniform(k_u, (4,)), courses.levels)
-        height, tread, steps, friction = curriculum.course_at(
-            d, jax.random.uniform(k_side, ()), courses.heights, courses.stairs, courses.treads, frictions
+        a = jnp.zeros(())
+        if courses.height_share < 1.0:  # static: at the default, the draws of earlier versions
+            k_u, k_axis = jax.random.split(k_u)
+            a = jax.random.uniform(k_axis, ())
+        height, tread, steps, friction = courses.course_of(
+            level, jax.random.uniform(k_u, (4,)), jax.random.uniform(k_side, ()), a, frictions
         )
         physics = self._draw_physics(k_f, k_p)
         if friction is not None:

@@ -161,6 +161,12 @@ class Courses:
     levels: int = (
         0  # levels of the adaptive curriculum (`jaxstep.curriculum`); 0: every course drawn from the full ranges
     )
+    height_share: float = 1.0  # share of the curriculum's episodes whose level bands the riser (`banded_axis`)
+
+    def banded_others(self, frictions: tuple[float, float] | None) -> tuple[int, ...]:
+        """The curriculum's axes besides the riser that have a range to band: stairs 1, tread 2, friction 3."""
+        ranged = (self.stairs[1] > self.stairs[0], self.treads[1] > self.treads[0], frictions is not None)
+        return tuple(axis for axis, on in zip((1, 2, 3), ranged) if on)
 
     @property
     def focus(self) -> tuple[tuple[float, float], tuple[float, float], tuple[int, int]]:
@@ -173,6 +179,8 @@ class Courses:
         (f_lo, f_hi), (ft_lo, ft_hi), (fn_lo, fn_hi) = self.focus
         if not 0.0 <= self.focus_share <= 1.0:
             raise ValueError(f"need 0 <= focus share <= 1, got {self.focus_share}")
+        if not 0.0 <= self.height_share <= 1.0:
+            raise ValueError(f"need 0 <= curriculum height share <= 1, got {self.height_share}")
         if self.levels < 0 or (self.levels and self.focus_share):
             raise ValueError(
                 f"curriculum levels must be >= 0 and go without a focus share, got {self.levels} levels "
@@ -202,11 +210,19 @@ class Courses:
     def draw_at(self, rng: np.random.Generator, level: int, frictions: tuple[float, float] | None = None):
         """(height [m], tread [m], steps, friction (None without `frictions`)) of one episode at curriculum
         `level` (`jaxstep.curriculum`), drawn from `rng` (NumPy; the MJX env draws its own)."""
+        a = rng.uniform() if self.height_share < 1.0 else 0.0  # no draw at the default: earlier versions' stream
+        h, t, n, f = self.course_of(np.int64(level), rng.uniform(size=4), rng.uniform(), a, frictions)
+        return float(h), float(t), int(n), None if f is None else float(f)
+
+    def course_of(self, level, u, side, a, frictions: tuple[float, float] | None = None):
+        """(height [m], tread [m], steps, friction (None without `frictions`)) at curriculum `level` (...) int,
+        from uniform draws in [0, 1): u (..., 4) (the axes' difficulties), side (...) (the tread's side) and
+        a (...) (the axis the level bands, `curriculum.banded_axis`). NumPy or JAX, as the draws are."""
         from jaxstep import curriculum
 
-        d = curriculum.difficulty(np.int64(level), rng.uniform(size=4), self.levels)
-        h, t, n, f = curriculum.course_at(d, rng.uniform(), self.heights, self.stairs, self.treads, frictions)
-        return float(h), float(t), int(n), None if f is None else float(f)
+        banded = curriculum.banded_axis(a, self.height_share, self.banded_others(frictions))
+        d = curriculum.difficulty(level, u, self.levels, banded)
+        return curriculum.course_at(d, side, self.heights, self.stairs, self.treads, frictions)
 
     def draw(self, rng: np.random.Generator) -> tuple[float, float, int]:
         """(height [m], tread [m], steps) of one episode, drawn from `rng` (NumPy; the MJX env draws its own)."""

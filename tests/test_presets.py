@@ -66,6 +66,8 @@ def test_the_paper_preset_is_the_papers_setup():
         (["--preset", "best"], "--preset"),
         (["--curriculum-levels", "-1"], "--curriculum-levels"),
         (["--curriculum-levels", "5", "--focus-share", "0.3"], "--curriculum-levels"),
+        (["--curriculum-height-share", "1.5"], "--curriculum-height-share"),
+        (["--curriculum-height-share", "nan"], "--curriculum-height-share"),
         (["--eval-every", "-5"], "--eval-every"),
         (["--eval-episodes", "0"], "--eval-episodes"),
         (["--eval-stairs", "1,11"], "--eval-stairs"),
@@ -218,6 +220,39 @@ def test_the_curriculum_levels_cover_the_ranges_from_easy_to_hard():
     assert every[1].min() == pytest.approx(0.2, abs=2e-3) and every[1].max() == pytest.approx(0.45, abs=2e-3)
     means = [seen[k][0].mean() for k in range(10)]
     assert means == sorted(means)  # a higher level is a taller riser
+
+
+def test_a_height_share_bands_the_other_axes_in_the_rest_of_the_episodes_with_the_riser_capped():
+    a = np.linspace(0.0, 1.0, 1000, endpoint=False)
+    axes = curriculum.banded_axis(a, 0.4, (1, 2, 3))
+    shares = [np.mean(axes == k) for k in range(4)]
+    assert shares == pytest.approx([0.4, 0.2, 0.2, 0.2], abs=0.002)
+    assert set(curriculum.banded_axis(a, 1.0, (1, 2, 3))) == {0} and set(curriculum.banded_axis(a, 0.0, ())) == {0}
+    d = curriculum.difficulty(np.full(3, 9), np.full((3, 4), 0.5), 10, np.array([0, 1, 3]))
+    np.testing.assert_allclose(d, [[0.95, 0.5, 0.5, 0.5], [0.5, 0.95, 0.5, 0.5], [0.5, 0.5, 0.5, 0.95]])
+
+    frictions, rng = (0.5, 1.2), np.random.default_rng(0)
+    courses = stairs.Courses(heights=(0.03, 0.18), treads=(0.2, 0.45), stairs=(1, 10), levels=10, height_share=0.4)
+    assert courses.banded_others(frictions) == (1, 2, 3) and courses.banded_others(None) == (1, 2)
+    top = np.array([courses.draw_at(rng, 9, frictions) for _ in range(600)], dtype=float)
+    low = top[:, 0] < 0.12  # riser at most 12 cm, in the top level's episodes
+    assert np.any(low & (top[:, 2] == 10)) and np.any(low & (top[:, 3] < 0.6))  # long flights, low grip
+    assert 0.45 < np.mean(top[:, 0] < 0.165) < 0.75  # the 60 % that band another axis, less those drawn tall
+    only = dataclasses.replace(courses, height_share=1.0)
+    assert min(only.draw_at(rng, 9, frictions)[0] for _ in range(200)) >= 0.165 - 1e-9  # the riser's band only
+
+
+def test_the_courses_of_a_level_are_the_same_in_jax():
+    import jax
+    import jax.numpy as jnp
+
+    courses = stairs.Courses(heights=(0.03, 0.18), treads=(0.2, 0.45), stairs=(1, 10), levels=10, height_share=0.4)
+    rng = np.random.default_rng(2)
+    level, u, side, a = np.array([0, 5, 9, 9]), rng.uniform(size=(4, 4)), rng.uniform(size=4), rng.uniform(size=4)
+    want = courses.course_of(level, u, side, a, (0.5, 1.2))
+    got = jax.jit(lambda *x: courses.course_of(*x, (0.5, 1.2)))(*map(jnp.asarray, (level, u, side, a)))
+    for w, g in zip(want, got):
+        np.testing.assert_allclose(np.asarray(g), w, rtol=1e-5, atol=1e-6)
 
 
 def test_a_cpu_worker_draws_each_envs_course_at_its_level():

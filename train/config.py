@@ -108,6 +108,13 @@ class TrainConfig:
             "help": "levels of the adaptive course curriculum, jaxstep/curriculum.py (0: every course from the full ranges)"
         },
     )
+    curriculum_height_share: float = dataclasses.field(
+        default=1.0,
+        metadata={
+            "help": "share of the curriculum's episodes whose level sets the riser's band; the others band one of "
+            "stairs, tread or friction and cap the riser (1: the riser always)"
+        },
+    )
     focus_share: float = dataclasses.field(
         default=0.0,
         metadata={
@@ -525,6 +532,8 @@ class TrainConfig:
             raise ValueError(f"--preset must be one of {', '.join(presets.PRESETS)}, got {self.preset!r}")
         if not 0 <= self.curriculum_levels <= 100:
             raise ValueError(f"--curriculum-levels must be in [0, 100] (0: off), got {self.curriculum_levels}")
+        if not 0.0 <= self.curriculum_height_share <= 1.0:
+            raise ValueError(f"--curriculum-height-share must be in [0, 1], got {self.curriculum_height_share}")
         if self.curriculum_levels and self.focus_share:
             raise ValueError("--curriculum-levels replaces --focus-share: give one of them")
         if self.eval_every < 0:
@@ -633,6 +642,7 @@ GROUPS = {
         "tread_min",
         "tread_max",
         "curriculum_levels",
+        "curriculum_height_share",
         "focus_share",
         "focus_height_min",
         "focus_height_max",
