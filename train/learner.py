@@ -71,7 +71,7 @@ class SacParts:
     policy_opt: Any
     q_opt: Any
     losses: Any = None  # (alpha, critic, actor) losses as the gradient updates take them (`sgd_gradients`)
-    unflatten: Any = None  # the buffers' flat rows -> transitions (`nstep.unflatten_fn`), for n-step draws
+    unflatten: Any = None  # the buffers' flat rows -> transitions (`nstep.unflatten_fn`); None unless --n-step > 1
     devices: int = 1  # local devices the state is spread over (pmap)
     processes: int = 1  # JAX processes (hosts) running the same training
 
@@ -302,7 +302,7 @@ def build(
         policy_opt=policy_opt,
         q_opt=q_opt,
         losses=losses,
-        unflatten=nstep.unflatten_fn(dummy),
+        unflatten=nstep.unflatten_fn(dummy) if cfg.n_step > 1 else None,
         devices=devices,
         processes=processes,
     )
