@@ -5,7 +5,9 @@ episode at level k draws its riser height's difficulty from the k-th band, d in 
 and each other axis of its course (stairs of the flight, tread, friction) from [0, (k + 1) / levels), up to the same
 cap, so that a level mixes its hardest flights with easier ones. With a height share below 1 (`banded_axis`), the rest
 of the episodes put one of the other axes in the level's band instead and cap the riser, so that the top levels
-also hold long flights, extreme treads and low grip over low and middle risers. d = 0 is the easiest course of the training
+also hold long flights, extreme treads and low grip over low and middle risers. With a full share above 0, that
+share of the episodes draws every axis from its whole range, whatever the env's level, and leaves the level as it
+is (`next_level`'s `held`), so that the hardest courses stay in the experience before the envs reach them. d = 0 is the easiest course of the training
 ranges (the lowest riser, one step, the tread nearest `EASY_TREAD`, the highest friction) and d -> 1 the hardest
 (the tallest riser, the longest flight, the tread at either end of its range, the lowest friction). After the
 episode the env moves up a level on a success and down one on a fall (a time-out keeps it); an env that
@@ -25,8 +27,8 @@ EASY_TREAD = 0.3  # [m] the tread of difficulty 0 (clipped into the tread range)
 
 def difficulty(level, u, levels: int, banded=0):
     """level (...) int, u (..., A) uniform in [0, 1), banded (...) int -> (..., A) difficulty: axis `banded`
-    (0, the riser, unless `banded_axis` chose another) in the level's band [level / levels, (level + 1) / levels),
-    the other axes in [0, (level + 1) / levels)."""
+    (0, the riser, unless `banded_axis` chose another; -1: none) in the level's band [level / levels,
+    (level + 1) / levels), the other axes in [0, (level + 1) / levels)."""
     xp = xp_of(u)
     k = xp.asarray(level)[..., None]
     band = (k + u) / levels
@@ -62,15 +64,17 @@ def course_at(d, side, heights, stairs, treads, frictions=None):
     return height, tread, steps, friction
 
 
-def next_level(level, success, fell, redraw, levels: int):
-    """Each env's level after an episode: level, success, fell (...) and redraw (...) uniform in [0, 1)
-    -> (...) int. Up one on a success, down one on a fall (not below 0), unchanged on a time-out; a success
-    at the top level sends the env to the level floor(redraw x levels)."""
+def next_level(level, success, fell, redraw, levels: int, held=False):
+    """Each env's level after an episode: level, success, fell, held (...) and redraw (...) uniform in [0, 1)
+    -> (...) int. Up one on a success, down one on a fall (not below 0), unchanged on a time-out or where
+    `held` (an episode drawn from the full ranges, not at the env's level); a success at the top level sends
+    the env to the level floor(redraw x levels)."""
     xp = xp_of(redraw)
     level = xp.asarray(level)
     moved = xp.clip(level + xp.asarray(success, level.dtype) - xp.asarray(fell, level.dtype), 0, levels - 1)
     top = xp.asarray(success, bool) & (level == levels - 1)
-    return xp.where(top, xp.floor(redraw * levels).astype(level.dtype), moved)
+    new = xp.where(top, xp.floor(redraw * levels).astype(level.dtype), moved)
+    return xp.where(xp.asarray(held, bool), level, new)
 
 
 def level_counts(level, levels: int):

@@ -63,6 +63,7 @@ class EnvConfig:
     focus_tread: tuple[float, float] | None = None  # [m] their tread range; None: `treads`
     curriculum_levels: int = 0  # levels of the adaptive curriculum (`jaxstep.curriculum`); 0: off
     curriculum_height_share: float = 1.0  # share of its episodes whose level bands the riser (`Courses`)
+    curriculum_full_share: float = 0.0  # share of its episodes drawn from the full ranges, the level held
 
     def __post_init__(self):
         self.courses.check(self.stairs)
@@ -85,6 +86,7 @@ class EnvConfig:
             focus_treads=self.focus_tread,
             levels=self.curriculum_levels,
             height_share=self.curriculum_height_share,
+            full_share=self.curriculum_full_share,
         )
 
     @property
@@ -181,16 +183,20 @@ class StairClimbEnv(brax_base.Env):
 
     def reset_at(self, rng: jax.Array, level: jax.Array) -> brax_base.State:
         """A fresh episode at curriculum level `level` () int: its riser from that level's band and its stairs,
-        tread and friction up to that level's cap, or one of those in the band and the riser capped
-        (`stairs.Courses.course_of`), its payload as `cfg.physics` draws it."""
+        tread and friction up to that level's cap, or one of those in the band and the riser capped, or, in a
+        full share of the episodes, every axis from its whole range (`stairs.Courses.course_of`), its payload
+        as `cfg.physics` draws it."""
         courses, frictions = self.cfg.courses, self.cfg.physics.friction
         rng, k_u, k_side, k_f, k_p, k_start = jax.random.split(rng, 6)
-        a = jnp.zeros(())
-        if courses.height_share < 1.0:  # static: at the default, the draws of earlier versions
+        a, full = jnp.zeros(()), jnp.zeros((), bool)
+        if courses.height_share < 1.0:  # static: at the defaults, the draws of earlier versions
             k_u, k_axis = jax.random.split(k_u)
             a = jax.random.uniform(k_axis, ())
+        if courses.full_share > 0.0:
+            k_side, k_full = jax.random.split(k_side)
+            full = jax.random.uniform(k_full, ()) < courses.full_share
         height, tread, steps, friction = courses.course_of(
-            level, jax.random.uniform(k_u, (4,)), jax.random.uniform(k_side, ()), a, frictions
+            level, jax.random.uniform(k_u, (4,)), jax.random.uniform(k_side, ()), a, frictions, full
         )
         physics = self._draw_physics(k_f, k_p)
         if friction is not None:
@@ -200,6 +206,7 @@ class StairClimbEnv(brax_base.Env):
             self.start_data(k_start, height, tread, steps, model), height, rng, tread, steps, physics
         )
         state.info["level"] = jnp.asarray(level, jnp.int32)
+        state.info["full"] = full  # drawn from the full ranges: its outcome leaves the level as it is
         state.metrics["level"] = jnp.asarray(level, jnp.float32)
         return state
 
@@ -353,7 +360,12 @@ class FreshAutoResetWrapper(brax_training.Wrapper):
         if levels:  # promote on a success, demote on a fall; a fresh episode at the env's new level
             redraw = jax.vmap(lambda k: jax.random.uniform(jax.random.fold_in(k, 1), ()))(keys)
             level = curriculum.next_level(
-                state.info["level"], state.metrics["success"] > 0, state.metrics["fell"] > 0, redraw, levels
+                state.info["level"],
+                state.metrics["success"] > 0,
+                state.metrics["fell"] > 0,
+                redraw,
+                levels,
+                held=state.info.get("full", False),
             )
             level = jnp.where(done > 0, level, state.info["level"])
             fresh = jax.vmap(self.env.unwrapped.reset_at)(keys, level)
@@ -377,6 +389,7 @@ class FreshAutoResetWrapper(brax_training.Wrapper):
             "ep_steps",
             "footholds",
             "level",
+            "full",
         ):
             if k in state.info:
                 info[k] = pick(fresh.info[k], state.info[k])

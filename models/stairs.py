@@ -162,6 +162,7 @@ class Courses:
         0  # levels of the adaptive curriculum (`jaxstep.curriculum`); 0: every course drawn from the full ranges
     )
     height_share: float = 1.0  # share of the curriculum's episodes whose level bands the riser (`banded_axis`)
+    full_share: float = 0.0  # share of the curriculum's episodes drawn from the full ranges, the level held
 
     def banded_others(self, frictions: tuple[float, float] | None) -> tuple[int, ...]:
         """The curriculum's axes besides the riser that have a range to band: stairs 1, tread 2, friction 3."""
@@ -179,8 +180,11 @@ class Courses:
         (f_lo, f_hi), (ft_lo, ft_hi), (fn_lo, fn_hi) = self.focus
         if not 0.0 <= self.focus_share <= 1.0:
             raise ValueError(f"need 0 <= focus share <= 1, got {self.focus_share}")
-        if not 0.0 <= self.height_share <= 1.0:
-            raise ValueError(f"need 0 <= curriculum height share <= 1, got {self.height_share}")
+        if not (0.0 <= self.height_share <= 1.0 and 0.0 <= self.full_share < 1.0):
+            raise ValueError(
+                f"need 0 <= curriculum height share <= 1 and 0 <= full share < 1, got {self.height_share} and "
+                f"{self.full_share}"
+            )
         if self.levels < 0 or (self.levels and self.focus_share):
             raise ValueError(
                 f"curriculum levels must be >= 0 and go without a focus share, got {self.levels} levels "
@@ -208,20 +212,26 @@ class Courses:
         return float(last_riser_x(np.float64(self.treads[1]), layout, np.int64(self.stairs[1])) + layout.target_past)
 
     def draw_at(self, rng: np.random.Generator, level: int, frictions: tuple[float, float] | None = None):
-        """(height [m], tread [m], steps, friction (None without `frictions`)) of one episode at curriculum
-        `level` (`jaxstep.curriculum`), drawn from `rng` (NumPy; the MJX env draws its own)."""
-        a = rng.uniform() if self.height_share < 1.0 else 0.0  # no draw at the default: earlier versions' stream
-        h, t, n, f = self.course_of(np.int64(level), rng.uniform(size=4), rng.uniform(), a, frictions)
-        return float(h), float(t), int(n), None if f is None else float(f)
+        """(height [m], tread [m], steps, friction (None without `frictions`), full) of one episode at
+        curriculum `level` (`jaxstep.curriculum`), drawn from `rng` (NumPy; the MJX env draws its own); `full`:
+        drawn from the full ranges instead (`full_share`)."""
+        full = self.full_share > 0 and rng.uniform() < self.full_share  # no draws at the defaults: the same stream
+        a = rng.uniform() if self.height_share < 1.0 else 0.0
+        h, t, n, f = self.course_of(np.int64(level), rng.uniform(size=4), rng.uniform(), a, frictions, full)
+        return float(h), float(t), int(n), None if f is None else float(f), bool(full)
 
-    def course_of(self, level, u, side, a, frictions: tuple[float, float] | None = None):
+    def course_of(self, level, u, side, a, frictions: tuple[float, float] | None = None, full=False):
         """(height [m], tread [m], steps, friction (None without `frictions`)) at curriculum `level` (...) int,
         from uniform draws in [0, 1): u (..., 4) (the axes' difficulties), side (...) (the tread's side) and
-        a (...) (the axis the level bands, `curriculum.banded_axis`). NumPy or JAX, as the draws are."""
+        a (...) (the axis the level bands, `curriculum.banded_axis`); where `full` (...), from the full ranges.
+        NumPy or JAX, as the draws are."""
         from jaxstep import curriculum
 
-        banded = curriculum.banded_axis(a, self.height_share, self.banded_others(frictions))
-        d = curriculum.difficulty(level, u, self.levels, banded)
+        xp = xp_of(u)
+        banded = xp.where(
+            xp.asarray(full), -1, curriculum.banded_axis(a, self.height_share, self.banded_others(frictions))
+        )
+        d = curriculum.difficulty(xp.where(xp.asarray(full), self.levels - 1, level), u, self.levels, banded)
         return curriculum.course_at(d, side, self.heights, self.stairs, self.treads, frictions)
 
     def draw(self, rng: np.random.Generator) -> tuple[float, float, int]:

@@ -68,6 +68,7 @@ def test_the_paper_preset_is_the_papers_setup():
         (["--curriculum-levels", "5", "--focus-share", "0.3"], "--curriculum-levels"),
         (["--curriculum-height-share", "1.5"], "--curriculum-height-share"),
         (["--curriculum-height-share", "nan"], "--curriculum-height-share"),
+        (["--curriculum-full-share", "1"], "--curriculum-full-share"),
         (["--eval-every", "-5"], "--eval-every"),
         (["--eval-episodes", "0"], "--eval-episodes"),
         (["--eval-stairs", "1,11"], "--eval-stairs"),
@@ -170,6 +171,8 @@ def test_the_curriculum_promotes_on_success_demotes_on_a_fall_and_redraws_at_the
     fell = np.array([0, 0, 1, 0, 1, 0, 1], bool)
     redraw = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.45, 0.0])
     np.testing.assert_array_equal(curriculum.next_level(level, success, fell, redraw, 10), [1, 4, 2, 3, 0, 4, 8])
+    held = np.array([0, 1, 1, 0, 0, 1, 0], bool)  # episodes drawn from the full ranges leave the level as it is
+    np.testing.assert_array_equal(curriculum.next_level(level, success, fell, redraw, 10, held), [1, 3, 3, 3, 0, 9, 8])
 
 
 def test_the_curriculum_runs_the_same_in_jax():
@@ -242,15 +245,28 @@ def test_a_height_share_bands_the_other_axes_in_the_rest_of_the_episodes_with_th
     assert min(only.draw_at(rng, 9, frictions)[0] for _ in range(200)) >= 0.165 - 1e-9  # the riser's band only
 
 
+def test_a_full_share_draws_from_the_whole_ranges_at_any_level_and_says_so():
+    frictions, rng = (0.5, 1.2), np.random.default_rng(1)
+    courses = stairs.Courses(heights=(0.03, 0.18), treads=(0.2, 0.45), stairs=(1, 10), levels=10, full_share=0.3)
+    drawn = np.array([courses.draw_at(rng, 0, frictions) for _ in range(1000)], dtype=float)
+    full = drawn[:, 4] > 0
+    assert 0.25 < full.mean() < 0.35
+    assert drawn[~full, 0].max() < 0.045 + 1e-9 and set(drawn[~full, 2]) == {1}  # level 0 as before
+    h, t, n, f = drawn[full, :4].T
+    assert h.max() > 0.17 and n.max() == 10 and f.min() < 0.55 and t.min() < 0.21 and t.max() > 0.44
+
+
 def test_the_courses_of_a_level_are_the_same_in_jax():
     import jax
     import jax.numpy as jnp
 
     courses = stairs.Courses(heights=(0.03, 0.18), treads=(0.2, 0.45), stairs=(1, 10), levels=10, height_share=0.4)
     rng = np.random.default_rng(2)
-    level, u, side, a = np.array([0, 5, 9, 9]), rng.uniform(size=(4, 4)), rng.uniform(size=4), rng.uniform(size=4)
-    want = courses.course_of(level, u, side, a, (0.5, 1.2))
-    got = jax.jit(lambda *x: courses.course_of(*x, (0.5, 1.2)))(*map(jnp.asarray, (level, u, side, a)))
+    level, u, side, a = np.array([0, 5, 9, 0]), rng.uniform(size=(4, 4)), rng.uniform(size=4), rng.uniform(size=4)
+    full = np.array([False, False, False, True])
+    want = courses.course_of(level, u, side, a, (0.5, 1.2), full)
+    np.testing.assert_allclose(want[0][3], 0.03 + u[3, 0] * 0.15)  # the full ranges, though at level 0
+    got = jax.jit(lambda *x: courses.course_of(*x[:4], (0.5, 1.2), x[4]))(*map(jnp.asarray, (level, u, side, a, full)))
     for w, g in zip(want, got):
         np.testing.assert_allclose(np.asarray(g), w, rtol=1e-5, atol=1e-6)
 
@@ -317,7 +333,8 @@ def test_a_resume_reads_the_finished_evaluations_up_to_its_step_and_skips_one_cu
     assert scores_on_disk(tmp_path / "none", up_to=399) == ([], None)
 
 
-def test_a_cpu_worker_moves_each_env_up_on_a_success_and_down_on_a_fall(monkeypatch):
+@pytest.mark.parametrize("full, after", [((False, False, False), [2, 1, 3]), ((True, True, False), [1, 2, 3])])
+def test_a_cpu_worker_moves_each_env_up_on_a_success_and_down_on_a_fall(full, after, monkeypatch):
     from jaxstep import cpu_episode
     from jaxstep import task
     from train.cpu_envs import WorkerSpec, _Envs
@@ -326,6 +343,7 @@ def test_a_cpu_worker_moves_each_env_up_on_a_success_and_down_on_a_fall(monkeypa
     ep = cpu_episode.EpisodeConfig(stairs=stairs.StairsConfig(n_stairs=4))
     envs = _Envs(WorkerSpec(n=3, seed=0, courses=courses, episode=ep, episode_steps=40))
     envs.reset_all(np.array([1, 2, 3]))
+    envs.full[:] = full  # episodes drawn from the full ranges, whose outcome holds the level
     n = 3
     verdict = task.Verdict(
         terms=task.StepReward(*[np.zeros(n)] * len(task.StepReward._fields)),
@@ -342,9 +360,10 @@ def test_a_cpu_worker_moves_each_env_up_on_a_success_and_down_on_a_fall(monkeypa
     )
     monkeypatch.setattr(envs.tasks, "step", lambda actions: outcome)
     out = envs.step(np.zeros((n, 4)))
-    np.testing.assert_array_equal(out.level, [2, 1, 3])  # up, down, a time-out would keep it: still running here
+    np.testing.assert_array_equal(out.level, after)  # up, down, a time-out would keep it: still running here
     np.testing.assert_array_equal(out.finished["level"], [1, 2, 0])  # the level each finished episode was played at
-    assert envs.tasks.stairs[0] >= 2 and envs.tasks.stairs[1] <= 2  # the new episodes drawn at the new levels
+    if not any(full):
+        assert envs.tasks.stairs[0] >= 2 and envs.tasks.stairs[1] <= 2  # the new episodes drawn at the new levels
 
 
 def test_the_mjx_auto_reset_moves_each_finished_env_a_level_and_draws_its_next_episode_there():
@@ -364,6 +383,7 @@ def test_the_mjx_auto_reset_moves_each_finished_env_a_level_and_draws_its_next_e
             info = {
                 "rng": rng,
                 "level": level,
+                "full": level == 2,  # env 1's episode is drawn from the full ranges: its fall holds its level
                 "height": 0.01 * level.astype(jnp.float32),
                 "tread": jnp.float32(0.3),
                 "stairs": level + 1,
@@ -389,8 +409,8 @@ def test_the_mjx_auto_reset_moves_each_finished_env_a_level_and_draws_its_next_e
     stub = Stub()
     start = jax.vmap(stub.reset_at)(jax.random.split(jax.random.PRNGKey(0), 3), jnp.array([1, 2, 3]))
     out = FreshAutoResetWrapper(stub).step(start, jnp.zeros((3, 4)))
-    np.testing.assert_array_equal(np.asarray(out.info["level"]), [2, 1, 3])
-    np.testing.assert_array_equal(np.asarray(out.info["stairs"]), [3, 2, 4])  # the new episodes at the new levels
+    np.testing.assert_array_equal(np.asarray(out.info["level"]), [2, 2, 3])
+    np.testing.assert_array_equal(np.asarray(out.info["stairs"]), [3, 3, 4])  # the new episodes at the new levels
     np.testing.assert_array_equal(np.asarray(out.info["finished"]["level"]), [1, 2, 0])
 
 

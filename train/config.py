@@ -115,6 +115,13 @@ class TrainConfig:
             "stairs, tread or friction and cap the riser (1: the riser always)"
         },
     )
+    curriculum_full_share: float = dataclasses.field(
+        default=0.0,
+        metadata={
+            "help": "share of the curriculum's episodes drawn from the full ranges whatever the env's level, "
+            "their outcome leaving the level as it is (0: none)"
+        },
+    )
     focus_share: float = dataclasses.field(
         default=0.0,
         metadata={
@@ -534,6 +541,8 @@ class TrainConfig:
             raise ValueError(f"--curriculum-levels must be in [0, 100] (0: off), got {self.curriculum_levels}")
         if not 0.0 <= self.curriculum_height_share <= 1.0:
             raise ValueError(f"--curriculum-height-share must be in [0, 1], got {self.curriculum_height_share}")
+        if not 0.0 <= self.curriculum_full_share < 1.0:
+            raise ValueError(f"--curriculum-full-share must be in [0, 1), got {self.curriculum_full_share}")
         if self.curriculum_levels and self.focus_share:
             raise ValueError("--curriculum-levels replaces --focus-share: give one of them")
         if self.eval_every < 0:
@@ -643,6 +652,7 @@ GROUPS = {
         "tread_max",
         "curriculum_levels",
         "curriculum_height_share",
+        "curriculum_full_share",
         "focus_share",
         "focus_height_min",
         "focus_height_max",

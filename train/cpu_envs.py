@@ -70,11 +70,12 @@ class _Envs:
         self.ret = np.zeros(spec.n)
         self.obs = np.zeros((spec.n, task.obs_size(spec.episode.task.footholds)))
         self.level = np.zeros(spec.n, dtype=np.int64)
+        self.full = np.zeros(spec.n, dtype=bool)  # the episode drawn from the full ranges, its level held
 
     def reset(self, i: int) -> None:
         courses, ph, friction = self.spec.courses, self.spec.physics, None
         if courses.levels:
-            height, tread, steps, friction = courses.draw_at(self.rng, self.level[i], ph.friction)
+            height, tread, steps, friction, self.full[i] = courses.draw_at(self.rng, self.level[i], ph.friction)
         else:
             height, tread, steps = courses.draw(self.rng)
         xy, yaw = cpu_episode.draw_start_noise(self.spec.episode, self.rng)
@@ -139,6 +140,7 @@ class _Envs:
                 v.fell[done],
                 self.rng.uniform(size=int(done.sum())),
                 self.spec.courses.levels,
+                held=self.full[done],
             )
         self.obs[:] = out.obs
         for i in np.flatnonzero(done):

@@ -106,6 +106,7 @@ def env_config(cfg: TrainConfig) -> EnvConfig:
         step=cfg.step,
         curriculum_levels=cfg.curriculum_levels,
         curriculum_height_share=cfg.curriculum_height_share,
+        curriculum_full_share=cfg.curriculum_full_share,
         **focus_config(cfg),
         task=dataclasses.replace(
             TaskConfig(), r_fall=cfg.r_fall, stair_bonus=cfg.stair_bonus, footholds=cfg.obs_footholds
