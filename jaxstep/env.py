@@ -206,7 +206,8 @@ class StairClimbEnv(brax_base.Env):
             self.start_data(k_start, height, tread, steps, model), height, rng, tread, steps, physics
         )
         state.info["level"] = jnp.asarray(level, jnp.int32)
-        state.info["full"] = full  # drawn from the full ranges: its outcome leaves the level as it is
+        if courses.full_share > 0.0:  # static: the state's layout of earlier versions at the default
+            state.info["full"] = full  # drawn from the full ranges: its outcome leaves the level as it is
         state.metrics["level"] = jnp.asarray(level, jnp.float32)
         return state
 
@@ -339,9 +340,11 @@ class FreshAutoResetWrapper(brax_training.Wrapper):
     """Auto-reset that starts each new episode from `reset(new key)`: a new stair height each time.
 
     Before resetting, the finished episode's summary goes to `info['finished']`
-    (done, success, fell, blowup, return, length, height, tread, stairs, level) for logging. With the course
+    (done, success, fell, blowup, return, length, height, tread, stairs, level, friction, payload, full) for
+    logging. With the course
     curriculum (`EnvConfig.curriculum_levels`), a finished env first moves up a level on a success or down one
-    on a fall (`jaxstep.curriculum.next_level`), and its next episode is drawn at that level (`reset_at`)."""
+    on a fall (`jaxstep.curriculum.next_level`; not after an episode drawn from the full ranges, `info['full']`),
+    and its next episode is drawn at that level (`reset_at`)."""
 
     def reset(self, rng: jax.Array) -> brax_base.State:
         state = self.env.reset(rng)
@@ -412,6 +415,9 @@ def _finished(state, done):
         "tread": state.info["tread"] * done,
         "stairs": state.info["stairs"] * done,
         "level": state.info.get("level", jnp.zeros_like(done, jnp.int32)) * done,
+        "friction": state.info["friction"] * done,
+        "payload": state.info["payload"] * done,
+        "full": state.info.get("full", jnp.zeros_like(done, bool)) * done,
     }
 
 

@@ -69,6 +69,7 @@ def test_the_paper_preset_is_the_papers_setup():
         (["--curriculum-height-share", "1.5"], "--curriculum-height-share"),
         (["--curriculum-height-share", "nan"], "--curriculum-height-share"),
         (["--curriculum-full-share", "1"], "--curriculum-full-share"),
+        (["--preset", "base", "--curriculum-full-share", "0.2"], "need --curriculum-levels"),
         (["--eval-every", "-5"], "--eval-every"),
         (["--eval-episodes", "0"], "--eval-episodes"),
         (["--eval-stairs", "1,11"], "--eval-stairs"),
@@ -315,9 +316,14 @@ def test_the_evaluator_keeps_the_better_of_two_policy_files_without_blocking(tmp
     picked = json.loads(str(np.load(tmp_path / "run" / "best_policy.npz")["header"]))["picked_by"]
     assert picked["env_step"] == 100 and picked["mean_success"] == 1.0 and picked["grid"]["heights"] == "0.07"
 
+    # a resumed run whose best came in after its trainer was killed: best_policy.npz is made that file
+    again = GridEvaluator(cfg, tmp_path / "run")
+    assert not again.adopt(ev.scores[0]) and again.best == ev.scores[0]  # the file already is the best's
+    assert again.adopt(ev.scores[1]) and again.picked_step() == 200
 
-def test_a_resume_reads_the_finished_evaluations_up_to_its_step_and_skips_one_cut_short(tmp_path):
-    from train.evaluator import scores_on_disk
+
+def test_a_resume_merges_the_finished_evaluations_up_to_its_step_into_the_checkpoints(tmp_path):
+    from train.evaluator import merge_scores, scores_on_disk
 
     evals = tmp_path / "evals"
     evals.mkdir()
@@ -325,12 +331,24 @@ def test_a_resume_reads_the_finished_evaluations_up_to_its_step_and_skips_one_cu
     for step, mean in ((100, 0.5), (200, 0.75), (300, 0.75), (400, 1.0)):
         (evals / f"policy_{step:010d}.npz").write_bytes(b"")
         (evals / f"select_{step:010d}.json").write_text(json.dumps({"policies": [{**row, "mean_success": mean}]}))
-    (evals / f"select_{300:010d}.json").write_text('{"policies": [')  # killed while writing
-    scores, best = scores_on_disk(tmp_path, up_to=399)
-    assert [s.env_step for s in scores] == [100, 200] and best.env_step == 200
-    (evals / f"select_{300:010d}.json").write_text(json.dumps({"policies": [{**row, "mean_success": 0.75}]}))
-    assert scores_on_disk(tmp_path, up_to=399)[1].env_step == 300  # a tie: the later file
-    assert scores_on_disk(tmp_path / "none", up_to=399) == ([], None)
+    (evals / "select_notes.json").write_text("{}")  # not the evaluator's
+    (evals / f"policy_{200:010d}.npz").unlink()  # its file gone: the checkpoint's record stands
+    scores = scores_on_disk(tmp_path, up_to=399)
+    assert [s.env_step for s in scores] == [100, 300]
+    assert sorted(p.name for p in (evals / "rewound").iterdir()) == [
+        f"policy_{400:010d}.npz",
+        f"select_{400:010d}.json",
+    ]
+    meta = [{"env_step": 100, "policy": "elsewhere/evals/policy_0000000100.npz", "mean_success": 0.5}]
+    meta.append({"env_step": 200, "policy": "elsewhere/evals/policy_0000000200.npz", "mean_success": 0.75})
+    evaluations, best = merge_scores(meta, scores)
+    assert [(e["env_step"], Path(e["policy"]).parent) for e in evaluations] == [
+        (100, evals),
+        (200, Path("elsewhere/evals")),
+        (300, evals),
+    ]
+    assert best["env_step"] == 300  # a tie with 200: the later file
+    assert scores_on_disk(tmp_path / "none", up_to=399) == []
 
 
 @pytest.mark.parametrize("full, after", [((False, False, False), [2, 1, 3]), ((True, True, False), [1, 2, 3])])
@@ -362,6 +380,8 @@ def test_a_cpu_worker_moves_each_env_up_on_a_success_and_down_on_a_fall(full, af
     out = envs.step(np.zeros((n, 4)))
     np.testing.assert_array_equal(out.level, after)  # up, down, a time-out would keep it: still running here
     np.testing.assert_array_equal(out.finished["level"], [1, 2, 0])  # the level each finished episode was played at
+    np.testing.assert_array_equal(out.finished["full"], [full[0], full[1], False])
+    assert out.finished["friction"][0] > 0 and out.finished["friction"][2] == 0.0  # the grip each was played on
     if not any(full):
         assert envs.tasks.stairs[0] >= 2 and envs.tasks.stairs[1] <= 2  # the new episodes drawn at the new levels
 
@@ -384,6 +404,8 @@ def test_the_mjx_auto_reset_moves_each_finished_env_a_level_and_draws_its_next_e
                 "rng": rng,
                 "level": level,
                 "full": level == 2,  # env 1's episode is drawn from the full ranges: its fall holds its level
+                "friction": 0.5 + 0.1 * level.astype(jnp.float32),
+                "payload": jnp.float32(0.0),
                 "height": 0.01 * level.astype(jnp.float32),
                 "tread": jnp.float32(0.3),
                 "stairs": level + 1,
@@ -412,6 +434,8 @@ def test_the_mjx_auto_reset_moves_each_finished_env_a_level_and_draws_its_next_e
     np.testing.assert_array_equal(np.asarray(out.info["level"]), [2, 2, 3])
     np.testing.assert_array_equal(np.asarray(out.info["stairs"]), [3, 3, 4])  # the new episodes at the new levels
     np.testing.assert_array_equal(np.asarray(out.info["finished"]["level"]), [1, 2, 0])
+    np.testing.assert_allclose(np.asarray(out.info["finished"]["friction"]), [0.6, 0.7, 0.0])  # their grip
+    np.testing.assert_array_equal(np.asarray(out.info["finished"]["full"]), [0, 1, 0])
 
 
 def test_an_out_that_is_a_file_or_under_one_exits_2_with_one_line_before_anything_runs(tmp_path, capsys):
@@ -467,4 +491,4 @@ def test_a_run_scores_its_actor_during_training_and_keeps_the_best_files_checkpo
     assert res.returncode == 0, res.stderr[-2000:]
     resumed = json.loads((moved / "summary.json").read_text())
     assert [e["env_step"] for e in resumed["evaluations"]] == [*steps, 24]
-    assert Path(resumed["best"]["policy"]).parent == moved / "evals"
+    assert {Path(e["policy"]).parent for e in resumed["evaluations"]} == {moved / "evals"}  # the copies' own files

@@ -274,3 +274,8 @@ def test_a_resume_reads_a_critic_width_of_0_as_the_actors_width():
     check_resumable(TrainConfig(hidden=256, critic_hidden=0), saved)
     with pytest.raises(ValueError, match="^--resume: --critic-hidden is 512 but the checkpoint has 0$"):
         check_resumable(TrainConfig(hidden=256, critic_hidden=512), {**saved, "critic_hidden": 0})
+    with pytest.raises(ValueError, match="--curriculum-full-share"):  # the MJX env's state holds one more field
+        check_resumable(TrainConfig(hidden=256, critic_hidden=256, curriculum_full_share=0.2), saved)
+    check_resumable(
+        TrainConfig(hidden=256, critic_hidden=256, curriculum_full_share=0.2), {**saved, "curriculum_full_share": 0.1}
+    )

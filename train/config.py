@@ -112,7 +112,8 @@ class TrainConfig:
         default=1.0,
         metadata={
             "help": "share of the curriculum's episodes whose level sets the riser's band; the others band one of "
-            "stairs, tread or friction and cap the riser (1: the riser always)"
+            "stairs, tread or friction (those drawn from a range; the riser if none is) and cap the riser "
+            "(1: the riser always)"
         },
     )
     curriculum_full_share: float = dataclasses.field(
@@ -543,6 +544,8 @@ class TrainConfig:
             raise ValueError(f"--curriculum-height-share must be in [0, 1], got {self.curriculum_height_share}")
         if not 0.0 <= self.curriculum_full_share < 1.0:
             raise ValueError(f"--curriculum-full-share must be in [0, 1), got {self.curriculum_full_share}")
+        if not self.curriculum_levels and (self.curriculum_height_share != 1.0 or self.curriculum_full_share):
+            raise ValueError("--curriculum-height-share and --curriculum-full-share need --curriculum-levels")
         if self.curriculum_levels and self.focus_share:
             raise ValueError("--curriculum-levels replaces --focus-share: give one of them")
         if self.eval_every < 0:

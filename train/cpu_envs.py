@@ -30,7 +30,21 @@ import numpy as np
 from jaxstep import cpu_episode, curriculum, task
 from models import stairs
 
-FINISHED_FIELDS = ("done", "success", "fell", "blowup", "return", "length", "height", "tread", "stairs", "level")
+FINISHED_FIELDS = (
+    "done",
+    "success",
+    "fell",
+    "blowup",
+    "return",
+    "length",
+    "height",
+    "tread",
+    "stairs",
+    "level",
+    "friction",
+    "payload",
+    "full",
+)
 
 
 class BatchStep(NamedTuple):
@@ -132,6 +146,9 @@ class _Envs:
             "tread": np.where(done, treads, 0.0),
             "stairs": np.where(done, flights, 0.0),
             "level": np.where(done, levels, 0.0),
+            "friction": np.where(done, friction, 0.0),
+            "payload": np.where(done, payload, 0.0),
+            "full": (self.full & done).astype(float),
         }
         if self.spec.courses.levels:
             self.level[done] = curriculum.next_level(
@@ -298,6 +315,9 @@ class CpuEnvPool:
             "tread": zeros,
             "stairs": zeros,
             "level": zeros,
+            "friction": zeros,
+            "payload": zeros,
+            "full": zeros,
         }
         return BatchStep(
             obs=obs,

@@ -17,6 +17,8 @@ import sys
 from pathlib import Path
 from typing import NamedTuple
 
+import numpy as np
+
 
 class Score(NamedTuple):
     """One evaluated policy file."""
@@ -76,38 +78,53 @@ def read_score(select_json: Path, env_step: int, policy: Path) -> Score:
     return Score(env_step, policy, float(row["mean_success"]), row["worst"], row["by_stairs"])
 
 
-def is_better(score: Score, best: Score | None) -> bool:
-    """Whether `score` takes `best`'s place: a higher mean success, or the same (the later file wins)."""
-    return best is None or score.mean_success >= best.mean_success
+def is_better(mean_success: float, best: float | None) -> bool:
+    """Whether a later file's mean success takes the place of the best so far (None: none yet): a higher
+    one, or the same."""
+    return best is None or mean_success >= best
 
 
-def scores_on_disk(out: Path, up_to: int) -> tuple[list[Score], Score | None]:
-    """(scores, best) of the evaluations a run in `out` finished, in env-step order, up to env step `up_to`:
-    what a resume carries on from, including those scored after the checkpoint it restores was written."""
+def scores_on_disk(out: Path, up_to: int) -> list[Score]:
+    """The evaluations a run in `out` finished (`out/evals`), in env-step order, up to env step `up_to`: what
+    a resume carries on from, including those scored after the checkpoint it restores was written. Those
+    of later steps, scored from a state the resume rewinds, move to `out/evals/rewound/`."""
     scores: list[Score] = []
-    best = None
     for path in sorted((out / "evals").glob("select_*.json")):
-        step = int(path.stem.split("_")[1])
-        policy = path.with_name(f"policy_{step:010d}.npz")
-        if step > up_to or not policy.is_file():
-            continue
         try:
-            score = read_score(path, step, policy)
+            step = int(path.stem.split("_")[1])
+            policy = path.with_name(f"policy_{step:010d}.npz")
+            if step > up_to:
+                (out / "evals" / "rewound").mkdir(exist_ok=True)
+                for f in (path, policy):
+                    if f.exists():
+                        f.replace(out / "evals" / "rewound" / f.name)
+                continue
+            if policy.is_file():
+                scores.append(read_score(path, step, policy))
         except (OSError, ValueError, KeyError, IndexError):
-            continue  # a file cut short by a kill: that evaluation is lost
-        scores.append(score)
-        best = score if is_better(score, best) else best
-    return scores, best
+            continue  # not one of the evaluator's files
+    return scores
+
+
+def merge_scores(records: list[dict], scores: list[Score]) -> tuple[list[dict], dict | None]:
+    """(evaluations, best): the records of a checkpoint's metadata with `scores` (`scores_on_disk`) in their
+    place at the same env step, in env-step order, and the best of them by `is_better`."""
+    merged = {r["env_step"]: r for r in records} | {s.env_step: s.record() for s in scores}
+    evaluations = [merged[k] for k in sorted(merged)]
+    best = None
+    for r in evaluations:
+        best = r if is_better(r["mean_success"], best and best["mean_success"]) else best
+    return evaluations, best
 
 
 class GridEvaluator:
     """Scores policy files of a run in one background process at a time (`submit`, `poll`, `close`)."""
 
-    def __init__(self, cfg, out: Path, best: Score | None = None, nice: int = 10):
+    def __init__(self, cfg, out: Path, nice: int = 10):
         self.cfg, self.dir, self.nice = cfg, out / "evals", nice
         self.dir.mkdir(parents=True, exist_ok=True)
         self.best_path = out / "best_policy.npz"
-        self.best = best
+        self.best: Score | None = None  # a resumed run's: `adopt`
         self.scores: list[Score] = []
         self._job: tuple[subprocess.Popen, int, Path, Path] | None = None
 
@@ -153,19 +170,40 @@ class GridEvaluator:
             return []
         score = read_score(out, env_step, copy)
         self.scores.append(score)
-        if is_better(score, self.best):
-            from train.export import rewrite_header
-
-            self.best = score
-            grid = {
-                "heights": self.cfg.eval_heights,
-                "stairs": self.cfg.eval_stairs,
-                "treads": self.cfg.eval_treads,
-                "episodes": self.cfg.eval_episodes,
-                "seed": 0,
-            }
-            rewrite_header(copy, self.best_path, {"picked_by": {**score.record(), "grid": grid}})
+        if is_better(score.mean_success, self.best.mean_success if self.best else None):
+            self.keep_best(score)
         return [score]
+
+    def keep_best(self, score: Score) -> None:
+        """`score`'s file becomes `best_policy.npz`, its header naming the grid score it was picked by."""
+        from train.export import rewrite_header
+
+        self.best = score
+        grid = {
+            "heights": self.cfg.eval_heights,
+            "stairs": self.cfg.eval_stairs,
+            "treads": self.cfg.eval_treads,
+            "episodes": self.cfg.eval_episodes,
+            "seed": 0,
+        }
+        rewrite_header(score.policy, self.best_path, {"picked_by": {**score.record(), "grid": grid}})
+
+    def adopt(self, best: Score | None) -> bool:
+        """Takes a resumed run's `best`; where `best_policy.npz` names another file (a score that came in after
+        the trainer was killed), makes it `best`'s. Returns whether it rewrote the file."""
+        self.best = best
+        if best is None or not best.policy.is_file() or self.picked_step() == best.env_step:
+            return False
+        self.keep_best(best)
+        return True
+
+    def picked_step(self) -> int | None:
+        """The env step that `best_policy.npz`'s header names (None: no readable file)."""
+        try:
+            with np.load(self.best_path, allow_pickle=False) as z:
+                return int(json.loads(str(z["header"]))["picked_by"]["env_step"])
+        except (OSError, ValueError, KeyError):
+            return None
 
     def close(self, wait: bool) -> list[Score]:
         """Ends the run's evaluations: waits for the one in flight (`wait`) or stops it; returns its score."""

@@ -56,6 +56,9 @@ def _episodes_from_logs(logs, start_env_step: int, num_envs: int, wall_s: float)
                 "tread": round(float(fin["tread"][t, i]), 4),
                 "stairs": int(fin["stairs"][t, i]),
                 "level": int(fin["level"][t, i]),
+                "friction": round(float(fin["friction"][t, i]), 4),
+                "payload": round(float(fin["payload"][t, i]), 4),
+                "full": bool(fin["full"][t, i] > 0),
             }
         )
     return rows
@@ -216,6 +219,8 @@ def check_resumable(cfg: TrainConfig, saved: dict) -> None:
     for fields in (ours, theirs):
         if "critic_hidden" in fields:
             fields["critic_hidden"] = critic_width(fields.get("hidden", 0), fields["critic_hidden"])
+    if (cfg.curriculum_full_share > 0) != (saved.get("curriculum_full_share", 0.0) > 0):  # the MJX env's state
+        raise ValueError("--resume: --curriculum-full-share cannot be turned on or off in a resumed run")
     for name in names:
         if name in theirs and theirs[name] != ours[name]:
             raise ValueError(
@@ -298,13 +303,13 @@ class Run:
 
 def start_run(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path) -> Run:
     """A fresh run (fresh or --init-policy networks, then the demonstrations), or the latest checkpoint's.
-    A resume takes its evaluations from `out/evals` where there are any: the checkpoint's metadata lacks those
-    that finished after it was written."""
+    A resume adds the evaluations in `out/evals` to the checkpoint's (`train.evaluator.merge_scores`): its
+    metadata lacks those that finished after it was written."""
     import jax.numpy as jnp
 
     from train import checkpoint as ckpt
     from train import learner
-    from train.evaluator import scores_on_disk
+    from train.evaluator import merge_scores, scores_on_disk
     from train.export import git_commit, load_actor
 
     rs = learner.init_state(parts, cfg.seed, None if pool is None else jnp.asarray(pool.reset(), jnp.float32))
@@ -327,9 +332,9 @@ def start_run(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path) -> R
             best=meta.get("best"),
             commit=run.commit,
         )
-        scores, best = scores_on_disk(out, learner.env_steps(rs))
+        scores = scores_on_disk(out, learner.env_steps(rs))
         if scores:
-            run.evaluations, run.best = [s.record() for s in scores], best.record()
+            run.evaluations, run.best = merge_scores(run.evaluations, scores)
         if cfg.demo_steps:
             print("--demo-steps: ignored on --resume (the restored run keeps its own buffer)", file=sys.stderr)
         if cfg.init_policy:
@@ -417,7 +422,9 @@ class Trainer:
                 run.best["worst"],
                 run.best["by_stairs"],
             )
-            self.evaluator = GridEvaluator(cfg, out, best)
+            self.evaluator = GridEvaluator(cfg, out)
+            if self.evaluator.adopt(best) and best.env_step in ckpt.complete_steps(Path(mngr.directory)):
+                ckpt.keep_copy(mngr, best.env_step, out, ckpt.BEST)
         self.last_eval, self.env_levels = self.step, None
         self.marks = learning_marks(run.episodes)  # landmarks reached before a resume are not announced again
         self.finite_check = make_finite_check()
