@@ -1,0 +1,38 @@
+"""Where a run's training episodes were played: episodes and success at each curriculum level, and how many
+met the courses the shipping rule's hardest rows ask for (single stairs of 13.5 cm and more, flights of 6 and
+of 8 or more stairs).
+
+    python scripts/episode_levels.py runs/stairs/episodes.json
+"""
+
+import json
+import sys
+
+import numpy as np
+
+
+def main(path: str, window: int = 20_000) -> None:
+    e = json.load(open(path))
+    level = np.array([x["level"] for x in e])
+    height = np.array([x["height"] for x in e])
+    stairs = np.array([x["stairs"] for x in e])
+    success = np.array([x["success"] for x in e])
+    levels = int(level.max()) + 1
+    print("episodes", len(e), "by level", np.bincount(level, minlength=levels).tolist())
+    print(
+        "success by level",
+        [round(float(success[level == k].mean()), 2) if (level == k).any() else None for k in range(levels)],
+    )
+    print(f"max height {height.max():.3f}, max stairs {stairs.max()}")
+    print(
+        f"singles >= 13.5 cm: {np.sum((stairs == 1) & (height >= 0.135))}; flights >= 8: {np.sum(stairs >= 8)}; "
+        f">= 6: {np.sum(stairs >= 6)}"
+    )
+    if "friction" in e[0]:
+        print("min friction", min(x["friction"] for x in e))
+    last = [x["level"] for x in e if x["env_step"] > e[-1]["env_step"] - window]
+    print(f"last {window // 1000}k env steps: levels", np.bincount(last, minlength=levels).tolist())
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])
