@@ -29,9 +29,20 @@ def main(path: str, window: int = 20_000) -> None:
         f">= 6: {np.sum(stairs >= 6)}"
     )
     if "friction" in e[0]:
-        print("min friction", min(x["friction"] for x in e))
+        friction = np.array([x["friction"] for x in e])
+        low = friction <= 0.65
+        print(
+            f"min friction {friction.min():.2f}; friction <= 0.65: {low.sum()} episodes, success {_rate(success[low])}"
+        )
+    if "full" in e[0]:
+        full = np.array([bool(x["full"]) for x in e])
+        print(f"full-range draws: {full.sum()} episodes, success {_rate(success[full])}")
     last = [x["level"] for x in e if x["env_step"] > e[-1]["env_step"] - window]
     print(f"last {window // 1000}k env steps: levels", np.bincount(last, minlength=levels).tolist())
+
+
+def _rate(wins: np.ndarray) -> str:
+    return f"{wins.mean():.2f}" if wins.size else "-"
 
 
 if __name__ == "__main__":
