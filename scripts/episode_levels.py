@@ -1,6 +1,7 @@
 """Where a run's training episodes were played: episodes and success at each curriculum level, and how many
 met the courses the shipping rule's hardest rows ask for (single stairs of 13.5 cm and more, flights of 6 and
-of 8 or more stairs).
+of 8 or more stairs), and how many were played at friction 0.65 or less or drawn from the whole ranges
+(`--curriculum-full-share`), with their success.
 
     python scripts/episode_levels.py runs/stairs/episodes.json
 """
