@@ -304,21 +304,8 @@ class CpuEnvPool:
         zeros, ones = np.zeros(n), np.ones(n)
         metrics = {name: zeros.copy() for name in task.METRIC_NAMES}
         metrics.update({"reward/fall": r_fall, "fell": ones})
-        finished = {
-            "done": ones,
-            "success": zeros,
-            "fell": ones,
-            "blowup": zeros,
-            "return": r_fall,
-            "length": (self.ep_steps[sl] + 1).astype(float),
-            "height": zeros,
-            "tread": zeros,
-            "stairs": zeros,
-            "level": zeros,
-            "friction": zeros,
-            "payload": zeros,
-            "full": zeros,
-        }
+        finished = {name: zeros for name in FINISHED_FIELDS}
+        finished.update({"done": ones, "fell": ones, "return": r_fall, "length": (self.ep_steps[sl] + 1).astype(float)})
         return BatchStep(
             obs=obs,
             reward=r_fall,
