@@ -68,3 +68,26 @@ def test_bad_flags_give_one_line_and_exit_2(argv, flag, capsys):
     assert ship.main([*argv, "--workers", "1"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and flag in err
+
+
+def test_ship_table_sets_files_side_by_side_and_marks_the_rows_that_pass(tmp_path, capsys):
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "ship_table", Path(__file__).resolve().parents[1] / "scripts" / "ship_table.py"
+    )
+    ship_table = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ship_table)
+    flights = next(r for r in ship.rule() if r.name == "flights")
+    table4 = next(r for r in ship.rule() if r.name == "table4")
+    a = {"episodes": 100, "rows": [ship.judge(table4, [1.0] * 3), ship.judge(flights, [0.96] * 27)]}
+    b = {"episodes": 20, "rows": [ship.judge(table4, [0.9, 1.0, 1.0])]}
+    (tmp_path / "a.json").write_text(json.dumps(a))
+    (tmp_path / "b.json").write_text(json.dumps(b))
+    assert ship_table.main([f"A={tmp_path / 'a.json'}", f"B={tmp_path / 'b.json'}"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "| row | target | A (100 eps): low / mean | B (20 eps): low / mean |"
+    assert lines[2] == "| table4 | each >= 99 % | **100 / 100.0 %** | 90 / 96.7 % |"
+    assert lines[3] == "| flights | each >= 85 %, mean >= 95 % | **96 / 96.0 %** | - |"
+    assert ship_table.main(["A"]) == 2 and ship_table.main([f"A={tmp_path / 'none.json'}"]) == 2

@@ -1,0 +1,53 @@
+"""A markdown table of several `eval.ship --json` files side by side: a line per row of the shipping rule, its
+target, and each file's lowest and mean cell, marked where the row passes.
+
+    python scripts/ship_table.py shipped=docs/results/card/ship.json seed1=docs/results/seed1_2h_2026-12-20/ship20_best_601k.json
+"""
+
+import json
+import sys
+
+
+def target(v: dict) -> str:
+    """The row's floor (and mean floor) as text, e.g. 'each >= 85 %, mean >= 95 %'."""
+    t = f"each >= {100 * v['floor']:.0f} %"
+    return t + (f", mean >= {100 * v['mean_floor']:.0f} %" if v["mean_floor"] else "")
+
+
+def cell(v: dict | None) -> str:
+    """'low / mean %' of one file's row, bold where it passes; '-' where the file lacks the row."""
+    if v is None:
+        return "-"
+    text = f"{100 * v['low']:.0f} / {100 * v['mean']:.1f} %"
+    return f"**{text}**" if v["passes"] else text
+
+
+def table(files: dict[str, dict]) -> str:
+    """The markdown table of {column name: an eval.ship --json file's contents}, rows in the order the files give them."""
+    rows = {name: {v["row"]: v for v in data["rows"]} for name, data in files.items()}
+    first: dict[str, dict] = {}  # each row's verdict in the first file that has it, for its target
+    for data in files.values():
+        for v in data["rows"]:
+            first.setdefault(v["row"], v)
+    head = ["row", "target"] + [f"{n} ({files[n]['episodes']} eps): low / mean" for n in files]
+    lines = ["| " + " | ".join(head) + " |", "| " + " | ".join(["---"] * 2 + ["---:"] * len(files)) + " |"]
+    for r in first:
+        lines.append("| " + " | ".join([r, target(first[r])] + [cell(rows[n].get(r)) for n in files]) + " |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str]) -> int:
+    if not argv or any("=" not in a for a in argv):
+        print("usage: python scripts/ship_table.py NAME=SHIP_JSON [NAME=SHIP_JSON ...]", file=sys.stderr)
+        return 2
+    try:
+        files = {a.split("=", 1)[0]: json.load(open(a.split("=", 1)[1])) for a in argv}
+        print(table(files))
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        print(f"ship_table: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
