@@ -1,7 +1,8 @@
 """The shipping rule: the rows a policy file must pass to replace `models/sac_policy.npz`, in CPU MuJoCo.
 
     python -m eval.ship --policy runs/stairs/best_policy.npz --json ship.json
-    python -m eval.ship --policy runs/stairs/best_policy.npz --against docs/results/card/ship.json
+    python -m eval.ship --json shipped.json       # the shipped policy's rows, for --against
+    python -m eval.ship --policy runs/stairs/best_policy.npz --against shipped.json
 
 Every cell runs the deterministic actor for --episodes episodes (seeds --seed ..), all cells on one pool of
 --workers processes; a cell that two rows share (Table 4's heights are single stairs too) runs once.

@@ -1,7 +1,7 @@
 """A markdown table of several `eval.ship --json` files side by side: a line per row of the shipping rule, its
 target, and each file's lowest and mean cell, marked where the row passes.
 
-    python scripts/ship_table.py shipped=docs/results/card/ship.json seed1=docs/results/seed1_2h_2026-12-20/ship20_best_601k.json
+    python scripts/ship_table.py shipped=shipped.json seed1=runs/seed1/ship.json
 """
 
 import json
