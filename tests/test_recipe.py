@@ -8,14 +8,13 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from tests.test_train import ROOT, TINY, expect_one_line_exit_2, run_cli
+from tests.test_train import ROOT, TINY, expect_one_line_exit_2, load_script, run_cli
 from train.config import TrainConfig, parse_args
 from train.curves import learning_marks
 
@@ -228,13 +227,7 @@ def test_the_study_evaluates_a_finished_run_once_until_its_policy_changes(tmp_pa
 
 
 def test_pick_updates_keeps_the_learner_within_its_share_and_picks_the_batch_that_samples_most():
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location(
-        "pick_updates", Path(__file__).resolve().parents[1] / "scripts" / "pick_updates.py"
-    )
-    pick_updates = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(pick_updates)
+    pick_updates = load_script("pick_updates")
     profile = {
         "acting": {"4096": {"s_per_batched_step": 0.9}},
         "learning": {  # seconds per batched step of `updates` updates

@@ -71,14 +71,9 @@ def test_bad_flags_give_one_line_and_exit_2(argv, flag, capsys):
 
 
 def test_ship_table_sets_files_side_by_side_and_marks_the_rows_that_pass(tmp_path, capsys):
-    import importlib.util
-    from pathlib import Path
+    from tests.test_train import load_script
 
-    spec = importlib.util.spec_from_file_location(
-        "ship_table", Path(__file__).resolve().parents[1] / "scripts" / "ship_table.py"
-    )
-    ship_table = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(ship_table)
+    ship_table = load_script("ship_table")
     flights = next(r for r in ship.rule() if r.name == "flights")
     table4 = next(r for r in ship.rule() if r.name == "table4")
     a = {"episodes": 100, "rows": [ship.judge(table4, [1.0] * 3), ship.judge(flights, [0.96] * 27)]}

@@ -29,6 +29,16 @@ def run_cli(args, timeout=600):
     )
 
 
+def load_script(name):
+    """`scripts/NAME.py`, which is not a package, imported as a module."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def expect_one_line_exit_2(argv, words, capsys):
     """`parse_args(argv)` exits 2 with one line on stderr that contains `words`."""
     with pytest.raises(SystemExit) as e:
