@@ -6,6 +6,7 @@ target, and each file's lowest and mean cell, marked where the row passes.
 
 import json
 import sys
+from pathlib import Path
 
 
 def target(v: dict) -> str:
@@ -41,7 +42,7 @@ def main(argv: list[str]) -> int:
         print("usage: python scripts/ship_table.py NAME=SHIP_JSON [NAME=SHIP_JSON ...]", file=sys.stderr)
         return 2
     try:
-        files = {a.split("=", 1)[0]: json.load(open(a.split("=", 1)[1])) for a in argv}
+        files = {name: json.loads(Path(path).read_text()) for name, path in (a.split("=", 1) for a in argv)}
         print(table(files))
     except (OSError, ValueError, KeyError, TypeError) as e:
         print(f"ship_table: {e}", file=sys.stderr)
