@@ -6,16 +6,16 @@ the evaluation tools' own output files, without running an episode.
     python -m eval.report --card docs/results/card --readme README.md --results docs/RESULTS.md
 
 The card directory holds `card.json`, a manifest of figures {NAME: {title, files, source, command, run, note}},
-and the files it names: `eval.table4 --json` output (table4), an `eval.select` file (flights), `eval.sweep`'s
-sweep.csv (sweep: a height sweep; long: flights of several lengths, a file per goal read). A markdown file may
-hold blocks
+and the files it names: `eval.ship --json` output (ship: the shipping rule, row by row), `eval.table4 --json`
+output (table4), an `eval.select` file (flights), `eval.sweep`'s sweep.csv (sweep: a height sweep; long: flights
+of several lengths, a file per goal read). A markdown file may hold blocks
 
     <!-- report:NAME -->
     ... (rewritten) ...
     <!-- /report:NAME -->
 
-with NAME one of table4, flights, sweep, long, or card (all of the card's figures with their sources); only the
-blocks present in a file are rewritten, and a file with none is left alone. The PNGs (flights.png, sweep.png,
+with NAME one of ship, table4, flights, sweep, long, or card (all of the card's figures with their sources);
+only the blocks present in a file are rewritten, and a file with none is left alone. The PNGs (flights.png, sweep.png,
 long.png) are written into the card directory with `eval.sweep.heat_map` / `eval.sweep.plot`; image links are
 relative to each markdown file. A missing card, an unreadable file, or unbalanced or unknown markers: one line
 and exit status 2.
@@ -31,11 +31,11 @@ import re
 import sys
 from pathlib import Path
 
-from eval import select, sweep
+from eval import select, ship, sweep
 from eval.table4 import PAPER  # the paper's Table 4
 from jaxstep.cli import ArgumentParser, fail, pyplot
 
-FIGURES = ("table4", "flights", "sweep", "long")  # the card block's order
+FIGURES = ("ship", "table4", "flights", "sweep", "long")  # the card block's order
 PLOTS = {"flights": "flights.png", "sweep": "sweep.png", "long": "long.png"}
 MARKER = re.compile(r"<!-- (/?)report:([A-Za-z0-9_-]+) -->")
 
@@ -200,6 +200,20 @@ def long_md(files: list[list[dict]], policy: str) -> str:
     return "\n".join(lines)
 
 
+def ship_md(data: dict) -> str:
+    """An `eval.ship --json` file as a table (a line per row: its target, lowest and mean cell, the weakest cell, the
+    verdict) and a line: how many rows pass."""
+    lines = ["| row | target | low / mean | weakest cell | verdict |", "| --- | --- | ---: | --- | --- |"]
+    for v in data["rows"]:
+        low = ship.weakest(v)
+        lines.append(
+            f"| {v['row']} | {ship.target_text(v)} | {pct(v['low'])} / {100 * v['mean']:.1f} % | "
+            f"{ship.cell_text(low)}: {pct(low['success_rate'])} % | {'**passes**' if v['passes'] else 'fails'} |"
+        )
+    passing = sum(v["passes"] for v in data["rows"])
+    return "\n".join(lines) + f"\n\n{passing} of {len(data['rows'])} rows pass."
+
+
 def draw(card: dict) -> list[Path]:
     """Writes the card's PNGs into its directory (`PLOTS`: those of the figures it has); returns their paths."""
     figs, out = card["figures"], []
@@ -237,6 +251,7 @@ def figure_md(card: dict, name: str, md: Path, titled: bool = False) -> str:
         raise ValueError(f"{md}: block report:{name}, but the card {card['dir']} has no figure {name!r}")
     data, policy, title = fig["data"], card["policy"], fig.get("title", name)
     body = {
+        "ship": lambda: ship_md(data[0]),
         "table4": lambda: table4_md(data[0], policy),
         "flights": lambda: flights_md(data[0]),
         "sweep": lambda: sweep_md(data[0], policy),

@@ -1,8 +1,8 @@
 """The shipping rule: the rows a policy file must pass to replace `models/sac_policy.npz`, in CPU MuJoCo.
 
     python -m eval.ship --policy runs/stairs/best_policy.npz --json ship.json
-    python -m eval.ship --json shipped.json       # the shipped policy's rows, for --against
-    python -m eval.ship --policy runs/stairs/best_policy.npz --against shipped.json
+    python -m eval.ship --json ship.json          # the shipped policy's rows (docs/results/card/ship.json)
+    python -m eval.ship --policy runs/stairs/best_policy.npz --against docs/results/card/ship.json
 
 Every cell runs the deterministic actor for --episodes episodes (seeds --seed ..), all cells on one pool of
 --workers processes; a cell that two rows share (Table 4's heights are single stairs too) runs once.
@@ -108,11 +108,32 @@ def read_against(path: str) -> dict:
         raise ValueError(f"--against {path}: not an eval.ship --json file ({e})") from None
 
 
+def target_text(v: dict) -> str:
+    """A verdict's target as text: 'each >= 99 %', or 'each >= 85 %, mean >= 95 %'."""
+    t = f"each >= {100 * v['floor']:.0f} %"
+    return t + (f", mean >= {100 * v['mean_floor']:.0f} %" if v["mean_floor"] else "")
+
+
+def cell_text(c: dict) -> str:
+    """A cell record as text: '11 cm', '4 x 15 cm, tread 0.35 m', '3 x 10 cm, friction 0.6', '2 x 10 cm, 3 kg'."""
+    cm = f"{100 * c['height']:.0f} cm"
+    text = cm if c["stairs"] == 1 else f"{c['stairs']} x {cm}, tread {c['tread']:g} m"
+    if c.get("friction") is not None:
+        text += f", friction {c['friction']:g}"
+    if c.get("payload"):
+        text += f", {c['payload']:g} kg"
+    return text
+
+
+def weakest(v: dict) -> dict:
+    """The verdict's cell with the lowest success (the first of equals)."""
+    return min(v["cells"], key=lambda c: c["success_rate"])
+
+
 def line(v: dict) -> str:
-    target = f">= {100 * v['floor']:.0f} %" + (f", mean >= {100 * v['mean_floor']:.0f} %" if v["mean_floor"] else "")
     good = "" if "as_good" not in v else ("  as good as --against" if v["as_good"] else "  WORSE than --against")
     verdict = "PASS" if v["passes"] else "FAIL"
-    return f"{v['row']:>9}  low {100 * v['low']:5.1f} %  mean {100 * v['mean']:5.1f} %  ({target})  {verdict}{good}"
+    return f"{v['row']:>9}  low {100 * v['low']:5.1f} %  mean {100 * v['mean']:5.1f} %  ({target_text(v)})  {verdict}{good}"
 
 
 def main(argv=None) -> int:

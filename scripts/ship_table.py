@@ -8,11 +8,7 @@ import json
 import sys
 from pathlib import Path
 
-
-def target(v: dict) -> str:
-    """The row's floor (and mean floor) as text, e.g. 'each >= 85 %, mean >= 95 %'."""
-    t = f"each >= {100 * v['floor']:.0f} %"
-    return t + (f", mean >= {100 * v['mean_floor']:.0f} %" if v["mean_floor"] else "")
+from eval import ship
 
 
 def cell(v: dict | None) -> str:
@@ -33,7 +29,7 @@ def table(files: dict[str, dict]) -> str:
     head = ["row", "target"] + [f"{n} ({files[n]['episodes']} eps): low / mean" for n in files]
     lines = ["| " + " | ".join(head) + " |", "| " + " | ".join(["---"] * 2 + ["---:"] * len(files)) + " |"]
     for r in first:
-        lines.append("| " + " | ".join([r, target(first[r])] + [cell(rows[n].get(r)) for n in files]) + " |")
+        lines.append("| " + " | ".join([r, ship.target_text(first[r])] + [cell(rows[n].get(r)) for n in files]) + " |")
     return "\n".join(lines)
 
 

@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from eval import report
+from eval import report, ship
 
 SWEEP_FIELDS = [
     "policy",
@@ -39,7 +39,7 @@ def _sweep_csv(path, rows):
 
 @pytest.fixture
 def site(tmp_path):
-    """A card of four figures (two rows or cells each) and two markdown files, one in a subdirectory."""
+    """A card of five figures (two rows or cells each) and two markdown files, one in a subdirectory."""
     card = tmp_path / "card"
     card.mkdir()
     gait = {"pitch_gain": 1.0, "max_pitch": 0.5, "stand_height": 0.27, "stand_drop": 0.3}
@@ -91,7 +91,11 @@ def site(tmp_path):
     )
     _sweep_csv(card / "long.csv", [("sac", 0.10, 6, 0.7, 3), ("sac", 0.10, 8, 0.0, 10)])
     _sweep_csv(card / "long_h.csv", [("sac_h1.5", 0.10, 6, 0.9, 1), ("sac_h1.5", 0.10, 8, 0.8, 2)])
+    rows = {r.name: r for r in ship.rule()}
+    verdicts = [ship.judge(rows["table4"], [1.0] * 3), ship.judge(rows["flights"], [1.0] * 26 + [0.84])]
+    (card / "ship.json").write_text(json.dumps({"policy": "models/p.npz", "episodes": 10, "rows": verdicts}))
     figs = {
+        "ship": ["ship.json"],
         "table4": ["table4.json"],
         "flights": ["flights.json"],
         "sweep": ["sweep.csv"],
@@ -146,6 +150,9 @@ def test_blocks_are_rewritten_byte_identical_on_a_rerun_and_checked(site, capsys
         "](../card/sweep.png)",
         "### long\n",
         "(copied from `src/long.csv`, `src/long_h.csv`)",
+        "| table4 | each >= 99 % | 100 / 100.0 % | 7 cm: 100 % | **passes** |",
+        "| flights | each >= 85 %, mean >= 95 % | 84 / 99.4 % | 4 x 15 cm, tread 0.35 m: 84 % | fails |",
+        "1 of 2 rows pass.",
         "\nend\n",
     ):
         assert piece in res

@@ -44,6 +44,19 @@ def test_a_row_passes_on_its_lowest_cell_and_its_mean_and_compares_with_an_earli
     assert not ship.judge(flights, [1.0] * 26 + [0.96], earlier)["as_good"]  # a better mean, a worse cell
 
 
+def test_a_cell_is_named_by_its_course_and_physics_and_the_weakest_is_the_lowest():
+    rows = {r.name: r for r in ship.rule()}
+    named = {
+        name: [ship.cell_text(c) for c in ship.judge(rows[name], [1.0] * len(rows[name].cells))["cells"]]
+        for name in rows
+    }
+    assert named["singles"][:2] == ["3 cm", "4 cm"] and named["flights"][-1] == "4 x 15 cm, tread 0.35 m"
+    assert named["friction"][2] == "3 x 10 cm, tread 0.3 m, friction 0.6"
+    assert named["payload"][0] == "10 cm, 3 kg" and named["payload"][1] == "2 x 10 cm, tread 0.3 m, 3 kg"
+    v = ship.judge(rows["long"], [1.0, 0.5, 0.9, 0.5, 1.0, 1.0])
+    assert ship.cell_text(ship.weakest(v)) == "6 x 10 cm, tread 0.3 m" and ship.target_text(v) == "each >= 90 %"
+
+
 def test_the_command_passes_the_shipped_policy_and_fails_a_worse_one_against_it(tmp_path, capsys):
     shipped = tmp_path / "shipped.json"
     args = ["--rows", "table4", "--episodes", "1", "--workers", "1", "--progress", "false"]
