@@ -15,9 +15,9 @@ of several lengths, a file per goal read). A markdown file may hold blocks
     <!-- /report:NAME -->
 
 with NAME one of ship, table4, flights, sweep, long, or card (all of the card's figures with their sources);
-only the blocks present in a file are rewritten, and a file with none is left alone. The PNGs (flights.png, sweep.png,
-long.png) are written into the card directory with `eval.sweep.heat_map` / `eval.sweep.plot`; image links are
-relative to each markdown file. A missing card, an unreadable file, or unbalanced or unknown markers: one line
+only the blocks present in a file are rewritten, and a file with none is left alone. The PNGs (flights.png,
+sweep.png, long.png) are written into the card directory with `eval.sweep.heat_map` / `eval.sweep.plot`; image
+links are relative to each markdown file. A missing card, an unreadable file, or unbalanced or unknown markers: one line
 and exit status 2.
 """
 

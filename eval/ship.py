@@ -115,13 +115,13 @@ def target_text(v: dict) -> str:
 
 
 def cell_text(c: dict) -> str:
-    """A cell record as text: '11 cm', '4 x 15 cm, tread 0.35 m', '3 x 10 cm, friction 0.6', '2 x 10 cm, 3 kg'."""
+    """A cell record as text: '11 cm', '4 x 15 cm, tread 0.35 m', '10 cm, friction 0.6', '10 cm, 3 kg payload'."""
     cm = f"{100 * c['height']:.0f} cm"
     text = cm if c["stairs"] == 1 else f"{c['stairs']} x {cm}, tread {c['tread']:g} m"
     if c.get("friction") is not None:
         text += f", friction {c['friction']:g}"
     if c.get("payload"):
-        text += f", {c['payload']:g} kg"
+        text += f", {c['payload']:g} kg payload"
     return text
 
 

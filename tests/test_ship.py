@@ -52,7 +52,9 @@ def test_a_cell_is_named_by_its_course_and_physics_and_the_weakest_is_the_lowest
     }
     assert named["singles"][:2] == ["3 cm", "4 cm"] and named["flights"][-1] == "4 x 15 cm, tread 0.35 m"
     assert named["friction"][2] == "3 x 10 cm, tread 0.3 m, friction 0.6"
-    assert named["payload"][0] == "10 cm, 3 kg" and named["payload"][1] == "2 x 10 cm, tread 0.3 m, 3 kg"
+    assert (
+        named["payload"][0] == "10 cm, 3 kg payload" and named["payload"][1] == "2 x 10 cm, tread 0.3 m, 3 kg payload"
+    )
     v = ship.judge(rows["long"], [1.0, 0.5, 0.9, 0.5, 1.0, 1.0])
     assert ship.cell_text(ship.weakest(v)) == "6 x 10 cm, tread 0.3 m" and ship.target_text(v) == "each >= 90 %"
 
