@@ -37,6 +37,10 @@ def main(argv: list[str]) -> int:
     if not argv or any("=" not in a for a in argv):
         print("usage: python scripts/ship_table.py NAME=SHIP_JSON [NAME=SHIP_JSON ...]", file=sys.stderr)
         return 2
+    names = [a.split("=", 1)[0] for a in argv]
+    if len(set(names)) < len(names):
+        print(f"ship_table: each NAME once, got {', '.join(names)}", file=sys.stderr)
+        return 2
     try:
         files = {name: json.loads(Path(path).read_text()) for name, path in (a.split("=", 1) for a in argv)}
         print(table(files))

@@ -101,3 +101,4 @@ def test_ship_table_sets_files_side_by_side_and_marks_the_rows_that_pass(tmp_pat
     assert lines[2] == "| table4 | each >= 99 % | **100 / 100.0 %** | 90 / 96.7 % |"
     assert lines[3] == "| flights | each >= 85 %, mean >= 95 % | **96 / 96.0 %** | - |"
     assert ship_table.main(["A"]) == 2 and ship_table.main([f"A={tmp_path / 'none.json'}"]) == 2
+    assert ship_table.main([f"A={tmp_path / 'a.json'}", f"A={tmp_path / 'b.json'}"]) == 2  # a column would be lost
