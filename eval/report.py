@@ -17,8 +17,8 @@ of several lengths, a file per goal read). A markdown file may hold blocks
 with NAME one of ship, table4, flights, sweep, long, or card (all of the card's figures with their sources);
 only the blocks present in a file are rewritten, and a file with none is left alone. The PNGs (flights.png,
 sweep.png, long.png) are written into the card directory with `eval.sweep.heat_map` / `eval.sweep.plot`; image
-links are relative to each markdown file. A missing card, an unreadable file, or unbalanced or unknown markers: one line
-and exit status 2.
+links are relative to each markdown file. A missing card, an unreadable file, or unbalanced or unknown markers:
+one line and exit status 2.
 """
 
 from __future__ import annotations
@@ -207,7 +207,7 @@ def ship_md(data: dict) -> str:
     for v in data["rows"]:
         low = ship.weakest(v)
         lines.append(
-            f"| {v['row']} | {ship.target_text(v)} | {pct(v['low'])} / {100 * v['mean']:.1f} % | "
+            f"| {v['row']} | {ship.target_text(v)} | {ship.low_mean_text(v)} | "
             f"{ship.cell_text(low)}: {pct(low['success_rate'])} % | {'**passes**' if v['passes'] else 'fails'} |"
         )
     passing = sum(v["passes"] for v in data["rows"])

@@ -114,6 +114,11 @@ def target_text(v: dict) -> str:
     return t + (f", mean >= {100 * v['mean_floor']:.0f} %" if v["mean_floor"] else "")
 
 
+def low_mean_text(v: dict) -> str:
+    """A verdict's lowest and mean cell as text: '29 / 90.7 %'."""
+    return f"{100 * v['low']:.0f} / {100 * v['mean']:.1f} %"
+
+
 def cell_text(c: dict) -> str:
     """A cell record as text: '11 cm', '4 x 15 cm, tread 0.35 m', '10 cm, friction 0.6', '10 cm, 3 kg payload'."""
     cm = f"{100 * c['height']:.0f} cm"

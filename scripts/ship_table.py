@@ -15,7 +15,7 @@ def cell(v: dict | None) -> str:
     """'low / mean %' of one file's row, bold where it passes; '-' where the file lacks the row."""
     if v is None:
         return "-"
-    text = f"{100 * v['low']:.0f} / {100 * v['mean']:.1f} %"
+    text = ship.low_mean_text(v)
     return f"**{text}**" if v["passes"] else text
 
 
@@ -37,12 +37,13 @@ def main(argv: list[str]) -> int:
     if not argv or any("=" not in a for a in argv):
         print("usage: python scripts/ship_table.py NAME=SHIP_JSON [NAME=SHIP_JSON ...]", file=sys.stderr)
         return 2
-    names = [a.split("=", 1)[0] for a in argv]
+    pairs = [a.split("=", 1) for a in argv]  # [NAME, SHIP_JSON]
+    names = [name for name, _ in pairs]
     if len(set(names)) < len(names):
         print(f"ship_table: each NAME once, got {', '.join(names)}", file=sys.stderr)
         return 2
     try:
-        files = {name: json.loads(Path(path).read_text()) for name, path in (a.split("=", 1) for a in argv)}
+        files = {name: json.loads(Path(path).read_text()) for name, path in pairs}
         print(table(files))
     except (OSError, ValueError, KeyError, TypeError) as e:
         print(f"ship_table: {e}", file=sys.stderr)
