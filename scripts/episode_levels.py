@@ -1,7 +1,9 @@
 """Where a run's training episodes were played: episodes and success at each curriculum level, and how many
 met the courses the shipping rule's hardest rows ask for (single stairs of 13.5 cm and more, flights of 6 and
 of 8 or more stairs), and how many were played at friction 0.65 or less or drawn from the whole ranges
-(`--curriculum-full-share`), with their success.
+(`--curriculum-full-share`), with their success. Then, level by level, the success and fall rates of the
+episodes in the harder and the easier half of that level's draws on each axis of the course (`axis_split`):
+which axis holds an env at its level.
 
     python scripts/episode_levels.py runs/stairs/episodes.json
 """
@@ -10,6 +12,57 @@ import json
 import sys
 
 import numpy as np
+
+from jaxstep.curriculum import EASY_TREAD
+
+
+def hardness(e: list[dict]) -> dict[str, np.ndarray]:
+    """Each recorded axis of the episodes' courses as a number that grows with the course's difficulty: the
+    riser [m], the stairs of the flight, the tread's distance from `EASY_TREAD` [m], minus the friction, the
+    payload [kg]."""
+    axes = {
+        "riser": [x["height"] for x in e],
+        "stairs": [x["stairs"] for x in e],
+        "tread": [abs(x["tread"] - EASY_TREAD) for x in e],
+    }
+    if "friction" in e[0]:
+        axes["friction"] = [-x["friction"] for x in e]
+    if "payload" in e[0]:
+        axes["payload"] = [x["payload"] for x in e]
+    return {name: np.asarray(v, dtype=np.float64) for name, v in axes.items()}
+
+
+def axis_split(level, success, fell, axes: dict[str, np.ndarray], min_episodes: int = 50) -> list[dict]:
+    """For each level with `min_episodes` or more episodes, and each axis of `axes` (episode -> hardness), the
+    success and fall rates of the episodes above that level's median on the axis (the harder half) and of the
+    rest (the easier half): [{"level", "episodes", "success", "fell", AXIS: (hard success, hard fell, easy
+    success, easy fell) or None where the level's draws on the axis do not differ}]."""
+    rows = []
+    for k in range(int(level.max()) + 1):
+        at = level == k
+        if at.sum() < min_episodes:
+            continue
+        row = {"level": k, "episodes": int(at.sum()), "success": success[at].mean(), "fell": fell[at].mean()}
+        for name, v in axes.items():
+            hard = at & (v > np.median(v[at]))
+            easy = at & ~hard
+            row[name] = (
+                None
+                if not hard.any() or not easy.any()
+                else (success[hard].mean(), fell[hard].mean(), success[easy].mean(), fell[easy].mean())
+            )
+        rows.append(row)
+    return rows
+
+
+def split_text(row: dict) -> str:
+    """One level of `axis_split` as a line: success / falls overall, then per axis, harder half | easier half."""
+    parts = [f"level {row['level']} ({row['episodes']} episodes): {row['success']:.2f} / {row['fell']:.2f}"]
+    for name, rates in row.items():
+        if name in ("level", "episodes", "success", "fell") or rates is None:
+            continue
+        parts.append(f"{name} {rates[0]:.2f} / {rates[1]:.2f} | {rates[2]:.2f} / {rates[3]:.2f}")
+    return "; ".join(parts)
 
 
 def main(path: str, window: int = 20_000) -> None:
@@ -40,6 +93,12 @@ def main(path: str, window: int = 20_000) -> None:
         print(f"full-range draws: {full.sum()} episodes, success {_rate(success[full])}")
     last = [x["level"] for x in e if x["env_step"] > e[-1]["env_step"] - window]
     print(f"last {window // 1000}k env steps: levels", np.bincount(last, minlength=levels).tolist())
+    ranged = [x for x in e if not x.get("full")]  # the episodes drawn at their env's level
+    fell = np.array([x["fell"] for x in ranged])
+    print("success / falls at each level; per axis, its harder half | its easier half at that level:")
+    at = np.array([x["level"] for x in ranged])
+    for row in axis_split(at, np.array([x["success"] for x in ranged]), fell, hardness(ranged)):
+        print(" ", split_text(row))
 
 
 def _rate(wins: np.ndarray) -> str:

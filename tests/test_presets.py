@@ -246,6 +246,30 @@ def test_a_height_share_bands_the_other_axes_in_the_rest_of_the_episodes_with_th
     assert min(only.draw_at(rng, 9, frictions)[0] for _ in range(200)) >= 0.165 - 1e-9  # the riser's band only
 
 
+def test_the_level_split_names_the_axis_that_holds_a_level():
+    from tests.test_train import load_script
+
+    split = load_script("episode_levels")
+    rng = np.random.default_rng(0)
+    n = 400
+    level = np.repeat([2, 3], n // 2)
+    stairs_, tread = np.tile([1, 4], n // 2), rng.uniform(0.2, 0.4, n)
+    success = np.where(stairs_ > 2, rng.uniform(size=n) < 0.1, rng.uniform(size=n) < 0.9)  # long flights fall
+    episodes = [
+        {"height": 0.05 + 0.01 * k, "stairs": int(s), "tread": float(t), "friction": 1.0, "payload": 0.0}
+        for k, s, t in zip(level, stairs_, tread)
+    ]
+    rows = split.axis_split(level, success, ~success, split.hardness(episodes), min_episodes=50)
+    assert [r["level"] for r in rows] == [2, 3] and [r["episodes"] for r in rows] == [200, 200]
+    for r in rows:
+        hard_success, hard_fell, easy_success, easy_fell = r["stairs"]
+        assert hard_success < 0.2 < 0.8 < easy_success and hard_fell > 0.8
+        assert abs(r["tread"][0] - r["tread"][2]) < 0.2  # the tread does not matter
+        assert r["riser"] is None and r["friction"] is None  # one riser and one friction per level: no halves
+        assert "stairs 0." in split.split_text(r) and "friction" not in split.split_text(r)
+    assert split.axis_split(level, success, ~success, split.hardness(episodes), min_episodes=201) == []
+
+
 def test_a_full_share_draws_from_the_whole_ranges_at_any_level_and_says_so():
     frictions, rng = (0.5, 1.2), np.random.default_rng(1)
     courses = stairs.Courses(heights=(0.03, 0.18), treads=(0.2, 0.45), stairs=(1, 10), levels=10, full_share=0.3)
