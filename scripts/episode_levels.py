@@ -35,18 +35,19 @@ def hardness(e: list[dict]) -> dict[str, np.ndarray]:
 def axis_split(level, success, fell, axes: dict[str, np.ndarray], min_episodes: int = 50) -> list[dict]:
     """For each level with `min_episodes` or more episodes, and each axis of `axes` (episode -> hardness), the
     success and fall rates of the episodes above that level's median on the axis (the harder half) and of the
-    rest (the easier half): [{"level", "episodes", "success", "fell", AXIS: (hard success, hard fell, easy
-    success, easy fell) or None where the level's draws on the axis do not differ}]."""
+    rest (the easier half): [{"level", "episodes", "success", "fell", "axes": {AXIS: (hard success, hard fell,
+    easy success, easy fell), or None where the level's draws on the axis do not differ}}]."""
     rows = []
     for k in range(int(level.max()) + 1):
         at = level == k
         if at.sum() < min_episodes:
             continue
         row = {"level": k, "episodes": int(at.sum()), "success": success[at].mean(), "fell": fell[at].mean()}
+        row["axes"] = {}
         for name, v in axes.items():
             hard = at & (v > np.median(v[at]))
             easy = at & ~hard
-            row[name] = (
+            row["axes"][name] = (
                 None
                 if not hard.any() or not easy.any()
                 else (success[hard].mean(), fell[hard].mean(), success[easy].mean(), fell[easy].mean())
@@ -58,10 +59,9 @@ def axis_split(level, success, fell, axes: dict[str, np.ndarray], min_episodes: 
 def split_text(row: dict) -> str:
     """One level of `axis_split` as a line: success / falls overall, then per axis, harder half | easier half."""
     parts = [f"level {row['level']} ({row['episodes']} episodes): {row['success']:.2f} / {row['fell']:.2f}"]
-    for name, rates in row.items():
-        if name in ("level", "episodes", "success", "fell") or rates is None:
-            continue
-        parts.append(f"{name} {rates[0]:.2f} / {rates[1]:.2f} | {rates[2]:.2f} / {rates[3]:.2f}")
+    for name, rates in row["axes"].items():
+        if rates is not None:
+            parts.append(f"{name} {rates[0]:.2f} / {rates[1]:.2f} | {rates[2]:.2f} / {rates[3]:.2f}")
     return "; ".join(parts)
 
 
@@ -93,11 +93,11 @@ def main(path: str, window: int = 20_000) -> None:
         print(f"full-range draws: {full.sum()} episodes, success {_rate(success[full])}")
     last = [x["level"] for x in e if x["env_step"] > e[-1]["env_step"] - window]
     print(f"last {window // 1000}k env steps: levels", np.bincount(last, minlength=levels).tolist())
-    ranged = [x for x in e if not x.get("full")]  # the episodes drawn at their env's level
-    fell = np.array([x["fell"] for x in ranged])
+    ranged = np.array([not x.get("full") for x in e])  # the episodes drawn at their env's level
+    fell = np.array([x["fell"] for x in e])
+    axes = {name: v[ranged] for name, v in hardness(e).items()}
     print("success / falls at each level; per axis, its harder half | its easier half at that level:")
-    at = np.array([x["level"] for x in ranged])
-    for row in axis_split(at, np.array([x["success"] for x in ranged]), fell, hardness(ranged)):
+    for row in axis_split(level[ranged], success[ranged], fell[ranged], axes):
         print(" ", split_text(row))
 
 

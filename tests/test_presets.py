@@ -262,10 +262,11 @@ def test_the_level_split_names_the_axis_that_holds_a_level():
     rows = split.axis_split(level, success, ~success, split.hardness(episodes), min_episodes=50)
     assert [r["level"] for r in rows] == [2, 3] and [r["episodes"] for r in rows] == [200, 200]
     for r in rows:
-        hard_success, hard_fell, easy_success, easy_fell = r["stairs"]
+        hard_success, hard_fell, easy_success, easy_fell = r["axes"]["stairs"]
         assert hard_success < 0.2 < 0.8 < easy_success and hard_fell > 0.8
-        assert abs(r["tread"][0] - r["tread"][2]) < 0.2  # the tread does not matter
-        assert r["riser"] is None and r["friction"] is None  # one riser and one friction per level: no halves
+        assert abs(r["axes"]["tread"][0] - r["axes"]["tread"][2]) < 0.2  # the tread does not matter
+        # one riser and one friction per level: no halves
+        assert r["axes"]["riser"] is None and r["axes"]["friction"] is None
         assert "stairs 0." in split.split_text(r) and "friction" not in split.split_text(r)
     assert split.axis_split(level, success, ~success, split.hardness(episodes), min_episodes=201) == []
 
