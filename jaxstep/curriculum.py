@@ -14,6 +14,11 @@ episode the env moves up a level on a success and down one on a fall (a time-out
 succeeds at the top level is sent back to a level drawn uniformly, so that the whole range stays in the
 experience.
 
+With per-axis levels, each env holds a level per axis (`AXES`) instead: an episode puts the axis that
+`banded_axis` chose in that axis's band, draws each other axis up to its own level's cap, and after the episode
+only the banded axis's level moves (`next_axis_levels`), so that an env held back by long flights still climbs
+the riser's levels, and the reverse.
+
 The functions are pure and take their uniform draws as arguments, so that the same maths serves the MJX
 env (`xp` = jax.numpy, inside the vmapped reset) and the CPU twin's worker processes (`xp` = numpy).
 """
@@ -23,14 +28,15 @@ from __future__ import annotations
 from jaxstep.kinematics import xp_of
 
 EASY_TREAD = 0.3  # [m] the tread of difficulty 0 (clipped into the tread range): the paper's and Table 4's
+AXES = ("riser", "stairs", "tread", "friction")  # the course's axes, in the order of a difficulty's last index
 
 
-def difficulty(level, u, levels: int, banded=0):
-    """level (...) int, u (..., A) uniform in [0, 1), banded (...) int -> (..., A) difficulty: axis `banded`
-    (0, the riser, unless `banded_axis` chose another; -1: none) in the level's band [level / levels,
-    (level + 1) / levels), the other axes in [0, (level + 1) / levels)."""
+def difficulty(level, u, levels: int, banded=0, per_axis: bool = False):
+    """level (...) int (per_axis: (..., A), a level per axis), u (..., A) uniform in [0, 1), banded (...) int
+    -> (..., A) difficulty: axis `banded` (0, the riser, unless `banded_axis` chose another; -1: none) in its
+    level's band [level / levels, (level + 1) / levels), the other axes in [0, (level + 1) / levels)."""
     xp = xp_of(u)
-    k = xp.asarray(level)[..., None]
+    k = xp.asarray(level) if per_axis else xp.asarray(level)[..., None]
     band = (k + u) / levels
     capped = u * (k + 1) / levels
     return xp.where(xp.arange(u.shape[-1]) == xp.asarray(banded)[..., None], band, capped)
@@ -75,6 +81,27 @@ def next_level(level, success, fell, redraw, levels: int, held=False):
     top = xp.asarray(success, bool) & (level == levels - 1)
     new = xp.where(top, xp.floor(redraw * levels).astype(level.dtype), moved)
     return xp.where(xp.asarray(held, bool), level, new)
+
+
+def next_axis_levels(level, axis, success, fell, redraw, levels: int, held=False):
+    """Per-axis levels after an episode: level (..., A) int, axis (...) int (the axis the episode banded; -1:
+    none), success, fell, held and redraw (...) -> (..., A) int. Only the banded axis's level moves, as
+    `next_level` moves a level; the other axes' levels stay."""
+    xp = xp_of(redraw)
+    level, axis = xp.asarray(level), xp.asarray(axis)
+    one = xp.arange(level.shape[-1]) == axis[..., None]
+    played = xp.sum(xp.where(one, level, 0), axis=-1)
+    moved = next_level(played, success, fell, redraw, levels, held)
+    return xp.where(one, moved[..., None], level)
+
+
+def played_level(level, axis):
+    """level (..., A) int per-axis levels, axis (...) int -> (...) int the level of the episode's banded axis
+    (the riser's where it banded none, -1)."""
+    xp = xp_of(level)
+    level = xp.asarray(level)
+    one = xp.arange(level.shape[-1]) == xp.maximum(xp.asarray(axis), 0)[..., None]
+    return xp.sum(xp.where(one, level, 0), axis=-1)
 
 
 def level_counts(level, levels: int):

@@ -64,6 +64,7 @@ class EnvConfig:
     curriculum_levels: int = 0  # levels of the adaptive curriculum (`jaxstep.curriculum`); 0: off
     curriculum_height_share: float = 1.0  # share of its episodes whose level bands the riser (`Courses`)
     curriculum_full_share: float = 0.0  # share of its episodes drawn from the full ranges, the level held
+    curriculum_per_axis: bool = False  # a level per course axis, only the banded axis's moving (`Courses`)
 
     def __post_init__(self):
         self.courses.check(self.stairs)
@@ -87,6 +88,7 @@ class EnvConfig:
             levels=self.curriculum_levels,
             height_share=self.curriculum_height_share,
             full_share=self.curriculum_full_share,
+            per_axis=self.curriculum_per_axis,
         )
 
     @property
@@ -170,9 +172,11 @@ class StairClimbEnv(brax_base.Env):
         return task.observation(goal, meas.com, meas.feet, meas.foot_fz, info.get("footholds")), meas, goal
 
     def reset(self, rng: jax.Array) -> brax_base.State:
-        """A fresh episode (at curriculum level 0 where `cfg.curriculum_levels` is set: `reset_at`)."""
+        """A fresh episode (at curriculum level 0, on every axis with per-axis levels, where
+        `cfg.curriculum_levels` is set: `reset_at`)."""
         if self.cfg.curriculum_levels:
-            return self.reset_at(rng, jnp.zeros((), jnp.int32))
+            shape = (len(curriculum.AXES),) if self.cfg.curriculum_per_axis else ()
+            return self.reset_at(rng, jnp.zeros(shape, jnp.int32))
         rng, k_h, k_t, k_n, k_f, k_p, k_start = jax.random.split(rng, 7)
         height, tread, steps = self._draw_course(k_h, k_t, k_n)
         physics = self._draw_physics(k_f, k_p)
@@ -182,10 +186,12 @@ class StairClimbEnv(brax_base.Env):
         )
 
     def reset_at(self, rng: jax.Array, level: jax.Array) -> brax_base.State:
-        """A fresh episode at curriculum level `level` () int: its riser from that level's band and its stairs,
-        tread and friction up to that level's cap, or one of those in the band and the riser capped, or, in a
-        full share of the episodes, every axis from its whole range (`stairs.Courses.course_of`), its payload
-        as `cfg.physics` draws it."""
+        """A fresh episode at curriculum level `level` () int (per-axis levels: (4,), one per
+        `curriculum.AXES`): its riser from that level's band and its stairs, tread and friction up to that
+        level's cap, or one of those in the band and the riser capped, or, in a full share of the episodes,
+        every axis from its whole range (`stairs.Courses.course_of`), its payload as `cfg.physics` draws it.
+        `info['level']` is the level of the axis it banded, `info['axis']` that axis (where the riser is not
+        always the one) and `info['levels']` the per-axis levels."""
         courses, frictions = self.cfg.courses, self.cfg.physics.friction
         rng, k_u, k_side, k_f, k_p, k_start = jax.random.split(rng, 6)
         a, full = jnp.zeros(()), jnp.zeros((), bool)
@@ -205,10 +211,16 @@ class StairClimbEnv(brax_base.Env):
         state = self.state_from(
             self.start_data(k_start, height, tread, steps, model), height, rng, tread, steps, physics
         )
-        state.info["level"] = jnp.asarray(level, jnp.int32)
+        axis = courses.banded(a, full, frictions)
+        played = curriculum.played_level(level, axis) if courses.per_axis else level
+        state.info["level"] = jnp.asarray(played, jnp.int32)
+        if courses.per_axis:  # static: the state's layout of earlier versions without per-axis levels
+            state.info["levels"] = jnp.asarray(level, jnp.int32)
+        if courses.height_share < 1.0:
+            state.info["axis"] = jnp.asarray(axis, jnp.int32)
         if courses.full_share > 0.0:  # static: the state's layout of earlier versions at the default
             state.info["full"] = full  # drawn from the full ranges: its outcome leaves the level as it is
-        state.metrics["level"] = jnp.asarray(level, jnp.float32)
+        state.metrics["level"] = jnp.asarray(played, jnp.float32)
         return state
 
     def _draw_course(self, k_h, k_t, k_n):
@@ -359,18 +371,18 @@ class FreshAutoResetWrapper(brax_training.Wrapper):
         done = state.done
         finished = _finished(state, done)
         keys = jax.vmap(lambda k: jax.random.split(k)[1])(state.info["rng"])
-        levels = self.env.unwrapped.cfg.curriculum_levels
-        if levels:  # promote on a success, demote on a fall; a fresh episode at the env's new level
+        cfg = self.env.unwrapped.cfg
+        if cfg.curriculum_levels:  # promote on a success, demote on a fall; a fresh episode at the env's new level
             redraw = jax.vmap(lambda k: jax.random.uniform(jax.random.fold_in(k, 1), ()))(keys)
-            level = curriculum.next_level(
-                state.info["level"],
-                state.metrics["success"] > 0,
-                state.metrics["fell"] > 0,
-                redraw,
-                levels,
-                held=state.info.get("full", False),
-            )
-            level = jnp.where(done > 0, level, state.info["level"])
+            outcome = (state.metrics["success"] > 0, state.metrics["fell"] > 0, redraw, cfg.curriculum_levels)
+            held = state.info.get("full", False)
+            if cfg.curriculum_per_axis:  # only the level of the axis the episode banded moves
+                old = state.info["levels"]
+                level = curriculum.next_axis_levels(old, state.info["axis"], *outcome, held=held)
+                level = jnp.where(done[:, None] > 0, level, old)
+            else:
+                level = curriculum.next_level(state.info["level"], *outcome, held=held)
+                level = jnp.where(done > 0, level, state.info["level"])
             fresh = jax.vmap(self.env.unwrapped.reset_at)(keys, level)
         else:
             fresh = self.env.reset(keys)
@@ -392,6 +404,8 @@ class FreshAutoResetWrapper(brax_training.Wrapper):
             "ep_steps",
             "footholds",
             "level",
+            "levels",
+            "axis",
             "full",
         ):
             if k in state.info:
@@ -418,6 +432,7 @@ def _finished(state, done):
         "friction": state.info["friction"] * done,
         "payload": state.info["payload"] * done,
         "full": state.info.get("full", jnp.zeros_like(done, bool)) * done,
+        **({"axis": state.info["axis"] * done.astype(jnp.int32)} if "axis" in state.info else {}),
     }
 
 

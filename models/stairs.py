@@ -163,6 +163,7 @@ class Courses:
     )
     height_share: float = 1.0  # share of the curriculum's episodes whose level bands the riser (`banded_axis`)
     full_share: float = 0.0  # share of the curriculum's episodes drawn from the full ranges, the level held
+    per_axis: bool = False  # a level per course axis (`curriculum.AXES`), only the banded one's moving
 
     def banded_others(self, frictions: tuple[float, float] | None) -> tuple[int, ...]:
         """The curriculum's axes besides the riser that have a range to band: stairs 1, tread 2, friction 3."""
@@ -184,6 +185,11 @@ class Courses:
             raise ValueError(
                 f"need 0 <= curriculum height share <= 1 and 0 <= full share < 1, got {self.height_share} and "
                 f"{self.full_share}"
+            )
+        if self.per_axis and not (self.levels and self.height_share < 1.0):
+            raise ValueError(
+                f"per-axis curriculum levels need levels and a height share below 1, got {self.levels} levels and "
+                f"height share {self.height_share}"
             )
         if self.levels < 0 or (self.levels and self.focus_share):
             raise ValueError(
@@ -211,27 +217,38 @@ class Courses:
         """[m] x of the goal of the longest course (most steps at the longest tread)."""
         return float(last_riser_x(np.float64(self.treads[1]), layout, np.int64(self.stairs[1])) + layout.target_past)
 
-    def draw_at(self, rng: np.random.Generator, level: int, frictions: tuple[float, float] | None = None):
-        """(height [m], tread [m], steps, friction (None without `frictions`), full) of one episode at
-        curriculum `level` (`jaxstep.curriculum`), drawn from `rng` (NumPy; the MJX env draws its own); `full`:
-        drawn from the full ranges instead (`full_share`)."""
+    def draw_at(self, rng: np.random.Generator, level, frictions: tuple[float, float] | None = None):
+        """(height [m], tread [m], steps, friction (None without `frictions`), full, axis) of one episode at
+        curriculum `level` (`jaxstep.curriculum`; int, or (4,) with `per_axis`), drawn from `rng` (NumPy; the
+        MJX env draws its own); `full`: drawn from the full ranges instead (`full_share`); `axis`: the axis its
+        level banded (-1: none)."""
         full = self.full_share > 0 and rng.uniform() < self.full_share  # no draws at the defaults: the same stream
         a = rng.uniform() if self.height_share < 1.0 else 0.0
-        h, t, n, f = self.course_of(np.int64(level), rng.uniform(size=4), rng.uniform(), a, frictions, full)
-        return float(h), float(t), int(n), None if f is None else float(f), bool(full)
+        h, t, n, f = self.course_of(np.asarray(level, np.int64), rng.uniform(size=4), rng.uniform(), a, frictions, full)
+        axis = int(self.banded(a, full, frictions))
+        return float(h), float(t), int(n), None if f is None else float(f), bool(full), axis
+
+    def banded(self, a, full, frictions: tuple[float, float] | None = None):
+        """a, full (...) -> (...) int: the axis an episode's level bands (`curriculum.banded_axis`; -1 where
+        `full`, drawn from the full ranges)."""
+        from jaxstep import curriculum
+
+        xp = xp_of(a, full)
+        return xp.where(
+            xp.asarray(full), -1, curriculum.banded_axis(a, self.height_share, self.banded_others(frictions))
+        )
 
     def course_of(self, level, u, side, a, frictions: tuple[float, float] | None = None, full=False):
-        """(height [m], tread [m], steps, friction (None without `frictions`)) at curriculum `level` (...) int,
-        from uniform draws in [0, 1): u (..., 4) (the axes' difficulties), side (...) (the tread's side) and
-        a (...) (the axis the level bands, `curriculum.banded_axis`); where `full` (...), from the full ranges.
-        NumPy or JAX, as the draws are."""
+        """(height [m], tread [m], steps, friction (None without `frictions`)) at curriculum `level` (...) int
+        (with `per_axis`, (..., 4): a level per axis), from uniform draws in [0, 1): u (..., 4) (the axes'
+        difficulties), side (...) (the tread's side) and a (...) (the axis the level bands,
+        `curriculum.banded_axis`); where `full` (...), from the full ranges. NumPy or JAX, as the draws are."""
         from jaxstep import curriculum
 
         xp = xp_of(u)
-        banded = xp.where(
-            xp.asarray(full), -1, curriculum.banded_axis(a, self.height_share, self.banded_others(frictions))
-        )
-        d = curriculum.difficulty(xp.where(xp.asarray(full), self.levels - 1, level), u, self.levels, banded)
+        full = xp.asarray(full)
+        top = xp.where(full[..., None] if self.per_axis else full, self.levels - 1, level)
+        d = curriculum.difficulty(top, u, self.levels, self.banded(a, full, frictions), self.per_axis)
         return curriculum.course_at(d, side, self.heights, self.stairs, self.treads, frictions)
 
     def draw(self, rng: np.random.Generator) -> tuple[float, float, int]:

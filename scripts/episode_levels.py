@@ -3,7 +3,9 @@ met the courses the shipping rule's hardest rows ask for (single stairs of 13.5 
 of 8 or more stairs), and how many were played at friction 0.65 or less or drawn from the whole ranges
 (`--curriculum-full-share`), with their success. Then, level by level, the success and fall rates of the
 episodes in the harder and the easier half of that level's draws on each axis of the course (`axis_split`):
-which axis holds an env at its level.
+which axis holds an env at its level. Where the curriculum bands other axes than the riser
+(`--curriculum-height-share`, `--curriculum-per-axis`), the episodes and success at each level of each banded
+axis (`by_banded_axis`).
 
     python scripts/episode_levels.py runs/stairs/episodes.json
 """
@@ -13,7 +15,7 @@ import sys
 
 import numpy as np
 
-from jaxstep.curriculum import EASY_TREAD
+from jaxstep.curriculum import AXES, EASY_TREAD
 
 
 def hardness(e: list[dict]) -> dict[str, np.ndarray]:
@@ -65,8 +67,28 @@ def split_text(row: dict) -> str:
     return "; ".join(parts)
 
 
+def by_banded_axis(e: list[dict], levels: int) -> dict[str, tuple[list[int], list]]:
+    """For each axis that episodes of `e` banded (their "axis"; none recorded: {}), (episodes at each level,
+    success at each level, None where there were none)."""
+    out = {}
+    for a, name in enumerate(AXES):
+        on = [x for x in e if x.get("axis", -1) == a]
+        if on:
+            level = np.array([x["level"] for x in on])
+            success = np.array([x["success"] for x in on])
+            counts = np.bincount(level, minlength=levels).tolist()
+            rates = [round(float(success[level == k].mean()), 2) if counts[k] else None for k in range(levels)]
+            out[name] = (counts, rates)
+    return out
+
+
 def main(path: str, window: int = 20_000) -> None:
-    e = json.load(open(path))
+    try:
+        e = json.load(open(path))
+    except (OSError, ValueError) as err:
+        sys.exit(f"episode_levels: cannot read the episodes of {path}: {err}")
+    if not e:
+        sys.exit(f"episode_levels: {path} holds no episodes")
     level = np.array([x["level"] for x in e])
     height = np.array([x["height"] for x in e])
     stairs = np.array([x["stairs"] for x in e])
@@ -93,6 +115,8 @@ def main(path: str, window: int = 20_000) -> None:
         print(f"full-range draws: {full.sum()} episodes, success {_rate(success[full])}")
     last = [x["level"] for x in e if x["env_step"] > e[-1]["env_step"] - window]
     print(f"last {window // 1000}k env steps: levels", np.bincount(last, minlength=levels).tolist())
+    for name, (counts, rates) in by_banded_axis(e, levels).items():
+        print(f"{name} banded: episodes by level {counts}, success by level {rates}")
     ranged = np.array([not x.get("full") for x in e])  # the episodes drawn at their env's level
     fell = np.array([x["fell"] for x in e])
     axes = {name: v[ranged] for name, v in hardness(e).items()}

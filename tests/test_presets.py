@@ -421,7 +421,7 @@ def test_the_mjx_auto_reset_moves_each_finished_env_a_level_and_draws_its_next_e
     class Stub:
         """Three envs whose step ends env 0 in a success, env 1 in a fall and leaves env 2 running."""
 
-        cfg = SimpleNamespace(curriculum_levels=4)
+        cfg = SimpleNamespace(curriculum_levels=4, curriculum_per_axis=False)
         unwrapped = property(lambda self: self)
 
         def reset_at(self, rng, level):

@@ -10,7 +10,7 @@ from pathlib import Path
 from jaxstep.cli import ArgumentParser, check_writable, fail, parse_bool
 from jaxstep.gait import GAIT_LIMITS, StableStepConfig, check_gait
 from jaxstep.task import POLICY_FRAMES, STAIR_BONUSES, obs_layout
-from models.stairs import FRICTION_LIMITS, MAX_FLIGHT, MAX_TREAD, MIN_TREAD, PAYLOAD_LIMITS, Physics
+from models.stairs import FRICTION_LIMITS, MAX_FLIGHT, MAX_TREAD, MIN_TREAD, PAYLOAD_LIMITS, Courses, Physics
 
 
 @dataclasses.dataclass(frozen=True)
@@ -121,6 +121,14 @@ class TrainConfig:
         metadata={
             "help": "share of the curriculum's episodes drawn from the full ranges whatever the env's level, "
             "their outcome leaving the level as it is (0: none)"
+        },
+    )
+    curriculum_per_axis: bool = dataclasses.field(
+        default=False,
+        metadata={
+            "help": "a curriculum level per course axis (riser, stairs, tread, friction): an episode bands one "
+            "axis (the riser in --curriculum-height-share of them, which must be below 1) and draws each other "
+            "axis up to its own level's cap, and only the banded axis's level moves after it (false: one level)"
         },
     )
     focus_share: float = dataclasses.field(
@@ -546,6 +554,11 @@ class TrainConfig:
             raise ValueError(f"--curriculum-full-share must be in [0, 1), got {self.curriculum_full_share}")
         if not self.curriculum_levels and (self.curriculum_height_share != 1.0 or self.curriculum_full_share):
             raise ValueError("--curriculum-height-share and --curriculum-full-share need --curriculum-levels")
+        if self.curriculum_per_axis and not (self.curriculum_levels and self.curriculum_height_share < 1.0):
+            raise ValueError(
+                "--curriculum-per-axis needs --curriculum-levels and a --curriculum-height-share below 1 (the "
+                "riser's share of the banded axes)"
+            )
         if self.curriculum_levels and self.focus_share:
             raise ValueError("--curriculum-levels replaces --focus-share: give one of them")
         if self.eval_every < 0:
@@ -605,6 +618,15 @@ class TrainConfig:
         )
 
     @property
+    def level_axes(self) -> tuple[int, ...]:
+        """The course axes (indices of `jaxstep.curriculum.AXES`) that hold a curriculum level of their own with
+        --curriculum-per-axis: the riser and each other axis with a range to band; () with one level for all."""
+        if not self.curriculum_per_axis:
+            return ()
+        courses = Courses(treads=(self.tread_min, self.tread_max), stairs=(self.stairs_min, self.stairs_max))
+        return (0, *courses.banded_others(self.physics.friction))
+
+    @property
     def critic_width(self) -> int:
         """Width of each of the critic's hidden layers (`critic_width`)."""
         return critic_width(self.hidden, self.critic_hidden)
@@ -656,6 +678,7 @@ GROUPS = {
         "curriculum_levels",
         "curriculum_height_share",
         "curriculum_full_share",
+        "curriculum_per_axis",
         "focus_share",
         "focus_height_min",
         "focus_height_max",

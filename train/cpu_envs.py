@@ -47,6 +47,17 @@ FINISHED_FIELDS = (
 )
 
 
+def finished_fields(courses) -> tuple[str, ...]:
+    """The fields of a finished episode's summary: `FINISHED_FIELDS`, and "axis" (the one its level banded)
+    where the curriculum bands another axis than the riser in some episodes, as the MJX env's."""
+    return FINISHED_FIELDS + (("axis",) if courses.levels and courses.height_share < 1.0 else ())
+
+
+def level_shape(n: int, courses) -> tuple[int, ...]:
+    """The shape of n envs' curriculum levels: (n,), or (n, 4) with a level per axis (`curriculum.AXES`)."""
+    return (n, len(curriculum.AXES)) if courses.per_axis else (n,)
+
+
 class BatchStep(NamedTuple):
     """One batched env step of all envs, as NumPy arrays with a leading env axis."""
 
@@ -56,7 +67,7 @@ class BatchStep(NamedTuple):
     truncation: np.ndarray  # (N,) 1.0 where it ended at the step limit only (Brax's EpisodeWrapper)
     ep_steps: np.ndarray  # (N,) macro-steps of each env's current episode (0 after a reset)
     course: np.ndarray  # (N, 2) tread [m] and number of steps of each env's current course (the new one where done)
-    level: np.ndarray  # (N,) each env's curriculum level (`jaxstep.curriculum`; the new one where done; 0 without)
+    level: np.ndarray  # (N,) each env's curriculum level, (N, 4) per axis (the new one where done; 0 without)
     metrics: dict  # METRIC_NAMES -> (N,)
     finished: dict  # FINISHED_FIELDS -> (N,), zero where no episode ended
 
@@ -83,13 +94,16 @@ class _Envs:
         self.nominal_friction = float(self.tasks.friction[0])
         self.ret = np.zeros(spec.n)
         self.obs = np.zeros((spec.n, task.obs_size(spec.episode.task.footholds)))
-        self.level = np.zeros(spec.n, dtype=np.int64)
+        self.level = np.zeros(level_shape(spec.n, spec.courses), dtype=np.int64)  # per env, or per env and axis
         self.full = np.zeros(spec.n, dtype=bool)  # the episode drawn from the full ranges, its level held
+        self.axis = np.zeros(spec.n, dtype=np.int64)  # the axis each env's episode bands (-1: none)
 
     def reset(self, i: int) -> None:
         courses, ph, friction = self.spec.courses, self.spec.physics, None
         if courses.levels:
-            height, tread, steps, friction, self.full[i] = courses.draw_at(self.rng, self.level[i], ph.friction)
+            height, tread, steps, friction, self.full[i], self.axis[i] = courses.draw_at(
+                self.rng, self.level[i], ph.friction
+            )
         else:
             height, tread, steps = courses.draw(self.rng)
         xy, yaw = cpu_episode.draw_start_noise(self.spec.episode, self.rng)
@@ -100,8 +114,8 @@ class _Envs:
         self.ret[i] = 0.0
 
     def reset_all(self, level: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Fresh episodes in every env, at curriculum levels `level` (n,) (None: as they are): (first
-        observations (n, obs size), courses (n, 2))."""
+        """Fresh episodes in every env, at curriculum levels `level` (n,), or (n, 4) per axis (None: as they
+        are): (first observations (n, obs size), courses (n, 2))."""
         if level is not None:
             self.level[:] = level
         for i in range(self.spec.n):
@@ -115,7 +129,8 @@ class _Envs:
     def step(self, actions: np.ndarray) -> BatchStep:
         heights, treads = self.tasks.height.copy(), self.tasks.tread.copy()
         friction, payload = self.tasks.friction.copy(), self.tasks.payload.copy()
-        flights, levels = self.tasks.stairs.astype(float), self.level.astype(float)
+        flights, axis = self.tasks.stairs.astype(float), self.axis.copy()
+        levels = (curriculum.played_level(self.level, axis) if self.level.ndim > 1 else self.level).astype(float)
         out = self.tasks.step(actions)
         v = out.verdict
         self.ret += v.reward
@@ -150,15 +165,14 @@ class _Envs:
             "payload": np.where(done, payload, 0.0),
             "full": (self.full & done).astype(float),
         }
+        if "axis" in finished_fields(self.spec.courses):
+            finished["axis"] = np.where(done, axis, 0).astype(float)
         if self.spec.courses.levels:
-            self.level[done] = curriculum.next_level(
-                self.level[done],
-                v.success[done],
-                v.fell[done],
-                self.rng.uniform(size=int(done.sum())),
-                self.spec.courses.levels,
-                held=self.full[done],
-            )
+            outcome = (v.success[done], v.fell[done], self.rng.uniform(size=int(done.sum())), self.spec.courses.levels)
+            if self.level.ndim > 1:  # per axis: only the level of the axis each episode banded moves
+                self.level[done] = curriculum.next_axis_levels(self.level[done], axis[done], *outcome, self.full[done])
+            else:
+                self.level[done] = curriculum.next_level(self.level[done], *outcome, held=self.full[done])
         self.obs[:] = out.obs
         for i in np.flatnonzero(done):
             self.reset(i)
@@ -238,7 +252,7 @@ class CpuEnvPool:
         self._starts = [0] * workers
         self.ep_steps = np.zeros(num_envs, dtype=np.int64)
         self.course = np.zeros((num_envs, 2))  # tread [m] and steps of each env's current course
-        self.level = np.zeros(num_envs, dtype=np.int64)  # each env's curriculum level
+        self.level = np.zeros(level_shape(num_envs, courses), dtype=np.int64)  # each env's curriculum level(s)
         for w in range(workers):
             self._start(w)
         # after the first start, which registers multiprocessing's own exit handler: this one runs before it
@@ -263,8 +277,8 @@ class CpuEnvPool:
         self._procs[w], self._conns[w] = proc, parent
 
     def reset(self, level: np.ndarray | None = None) -> np.ndarray:
-        """Fresh episodes in every env, at curriculum levels `level` (N,) (None: as they are, e.g. restored
-        on a resume); (N, obs size) first observations."""
+        """Fresh episodes in every env, at curriculum levels `level` (N,), or (N, 4) per axis (None: as they
+        are, e.g. restored on a resume); (N, obs size) first observations."""
         if level is not None:
             self.level = np.asarray(level, dtype=np.int64).copy()
         for c, sl in zip(self._conns, self.slices):
@@ -304,7 +318,7 @@ class CpuEnvPool:
         zeros, ones = np.zeros(n), np.ones(n)
         metrics = {name: zeros.copy() for name in task.METRIC_NAMES}
         metrics.update({"reward/fall": r_fall, "fell": ones})
-        finished = {name: zeros for name in FINISHED_FIELDS}
+        finished = {name: zeros for name in finished_fields(self._specs[w].courses)}
         finished.update({"done": ones, "fell": ones, "return": r_fall, "length": (self.ep_steps[sl] + 1).astype(float)})
         return BatchStep(
             obs=obs,
@@ -345,7 +359,7 @@ class CpuEnvPool:
             course=np.concatenate([p.course for p in parts]),
             level=np.concatenate([p.level for p in parts]),
             metrics={k: np.concatenate([p.metrics[k] for p in parts]) for k in parts[0].metrics},
-            finished={k: np.concatenate([p.finished[k] for p in parts]) for k in FINISHED_FIELDS},
+            finished={k: np.concatenate([p.finished[k] for p in parts]) for k in parts[0].finished},
         )
         self.ep_steps, self.course, self.level = out.ep_steps.copy(), out.course.copy(), out.level.copy()
         return out

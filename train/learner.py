@@ -107,6 +107,7 @@ def env_config(cfg: TrainConfig) -> EnvConfig:
         curriculum_levels=cfg.curriculum_levels,
         curriculum_height_share=cfg.curriculum_height_share,
         curriculum_full_share=cfg.curriculum_full_share,
+        curriculum_per_axis=cfg.curriculum_per_axis,
         **focus_config(cfg),
         task=dataclasses.replace(
             TaskConfig(), r_fall=cfg.r_fall, stair_bonus=cfg.stair_bonus, footholds=cfg.obs_footholds
@@ -646,7 +647,7 @@ def make_chunk(parts: SacParts):
         logs = {
             "finished": env_state.info["finished"],
             "learned": ready,
-            "level": env_state.info.get("level", jnp.zeros(parts.local_envs)),
+            "level": env_state.info.get("levels", env_state.info.get("level", jnp.zeros(parts.local_envs))),
             **means,
         }
         return rs, logs

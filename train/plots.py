@@ -56,21 +56,27 @@ def plot_curves(episodes: list[dict], out_dir: str | Path) -> list[Path]:
     return paths
 
 
-def plot_curriculum(history: list[list[int]], levels: int, path: str | Path) -> Path:
+def plot_curriculum(history: list[list[int]], levels: int, path: str | Path, axes: tuple[str, ...] = ("",)) -> Path:
     """curriculum.png: the share of envs at each curriculum level over env steps (stacked), and the share at
-    the top level (the figure to read: the mean level settles mid-scale once envs re-draw at the top).
-    history: rows of [env_step, envs at level 0, ..., envs at level levels - 1]."""
+    the top level (the figure to read: the mean level settles mid-scale once envs re-draw at the top); one
+    panel per axis that holds a level of its own (`axes`, their names; [""]: one level of all).
+    history: rows of [env_step, envs at level 0, ..., envs at level levels - 1], those counts axis after axis."""
     plt = pyplot()
 
-    rows = np.asarray(history, dtype=np.float64).reshape(-1, levels + 1)
-    fig, ax = plt.subplots(figsize=(7, 3.5))
-    if len(rows):
-        steps, share = rows[:, 0], rows[:, 1:] / np.maximum(rows[:, 1:].sum(axis=1, keepdims=True), 1.0)
-        colours = plt.get_cmap("viridis")(np.linspace(0, 1, levels))
-        ax.stackplot(steps, share.T, colors=colours, labels=[str(k) for k in range(levels)], alpha=0.85)
-        ax.plot(steps, share[:, -1], "k-", lw=1.5, label="at the top level")
-        ax.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=7, title="level")
-    ax.set(xlabel="env steps", ylabel="share of envs", ylim=(0, 1), title="Curriculum levels")
+    rows = np.asarray(history, dtype=np.float64).reshape(-1, len(axes) * levels + 1)
+    fig, panels = plt.subplots(len(axes), 1, figsize=(7, 1.0 + 2.5 * len(axes)), sharex=True, squeeze=False)
+    colours = plt.get_cmap("viridis")(np.linspace(0, 1, levels))
+    for i, (name, ax) in enumerate(zip(axes, panels[:, 0])):
+        if len(rows):
+            counts = rows[:, 1 + i * levels : 1 + (i + 1) * levels]
+            steps, share = rows[:, 0], counts / np.maximum(counts.sum(axis=1, keepdims=True), 1.0)
+            ax.stackplot(steps, share.T, colors=colours, labels=[str(k) for k in range(levels)], alpha=0.85)
+            ax.plot(steps, share[:, -1], "k-", lw=1.5, label="at the top level")
+            if i == 0:
+                ax.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=7, title="level")
+        title = f"Curriculum levels: {name}" if name else "Curriculum levels"
+        ax.set(ylabel="share of envs", ylim=(0, 1), title=title)
+    panels[-1, 0].set(xlabel="env steps")
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=120)

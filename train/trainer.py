@@ -59,6 +59,7 @@ def _episodes_from_logs(logs, start_env_step: int, num_envs: int, wall_s: float)
                 "friction": round(float(fin["friction"][t, i]), 4),
                 "payload": round(float(fin["payload"][t, i]), 4),
                 "full": bool(fin["full"][t, i] > 0),
+                **({"axis": int(fin["axis"][t, i])} if "axis" in fin else {}),
             }
         )
     return rows
@@ -219,8 +220,15 @@ def check_resumable(cfg: TrainConfig, saved: dict) -> None:
     for fields in (ours, theirs):
         if "critic_hidden" in fields:
             fields["critic_hidden"] = critic_width(fields.get("hidden", 0), fields["critic_hidden"])
-    if (cfg.curriculum_full_share > 0) != (saved.get("curriculum_full_share", 0.0) > 0):  # the MJX env's state
-        raise ValueError("--resume: --curriculum-full-share cannot be turned on or off in a resumed run")
+    layout = (  # what the envs' state holds: the MJX env's info, the CPU envs' levels
+        ("curriculum-full-share", "above 0", lambda c: c.get("curriculum_full_share", 0.0) > 0),
+        ("curriculum-height-share", "below 1", lambda c: c.get("curriculum_height_share", 1.0) < 1),
+        ("curriculum-per-axis", "on", lambda c: bool(c.get("curriculum_per_axis", False))),
+    )
+    for flag, what, on in layout:
+        if on(dataclasses.asdict(cfg)) != on(saved):
+            was = "was" if on(saved) else "was not"
+            raise ValueError(f"--resume: the checkpoint's --{flag} {was} {what}; a resumed run cannot change that")
     for name in names:
         if name in theirs and theirs[name] != ours[name]:
             raise ValueError(
@@ -367,17 +375,42 @@ def lineage(cfg: TrainConfig, run: Run, step: int, complete: bool) -> dict:
     }  # for --init-alpha of a fine-tune
 
 
+def level_names(cfg: TrainConfig) -> list[str]:
+    """The names of the axes that hold a level: [""] for one level of all, else those of `cfg.level_axes`."""
+    from jaxstep.curriculum import AXES
+
+    return [AXES[a] for a in cfg.level_axes] or [""]
+
+
+def level_groups(cfg: TrainConfig, levels) -> dict[str, np.ndarray]:
+    """The envs' levels (N,), or (N, 4) per axis, by the name of the axis that holds them (`level_names`)."""
+    levels = np.asarray(levels)
+    return dict(zip(level_names(cfg), [levels[:, a] for a in cfg.level_axes] or [levels]))
+
+
 def record_levels(cfg: TrainConfig, run: Run, step: int, levels, logger) -> None:
-    """The curriculum's level distribution after a chunk: a row of `run.levels`, and TensorBoard scalars."""
+    """The curriculum's level distribution after a chunk: a row of `run.levels` (the env step, then the envs at
+    each level, axis after axis with per-axis levels), and TensorBoard scalars."""
     from jaxstep.curriculum import level_counts
 
     if not cfg.curriculum_levels:
         return
-    counts = level_counts(levels, cfg.curriculum_levels)
-    run.levels.append([step, *map(int, counts)])
-    logger.writer.add_scalar("curriculum/top_share", counts[-1] / max(counts.sum(), 1), step)
-    logger.writer.add_scalar("curriculum/mean_level", float(np.mean(levels)), step)
-    logger.writer.add_histogram("curriculum/level", np.asarray(levels), step)
+    row = [step]
+    for name, group in level_groups(cfg, levels).items():
+        counts = level_counts(group, cfg.curriculum_levels)
+        row.extend(map(int, counts))
+        tag = f"curriculum/{name}/" if name else "curriculum/"
+        logger.writer.add_scalar(tag + "top_share", counts[-1] / max(counts.sum(), 1), step)
+        logger.writer.add_scalar(tag + "mean_level", float(np.mean(group)), step)
+        logger.writer.add_histogram(tag + "level", np.asarray(group), step)
+    run.levels.append(row)
+
+
+def top_shares(cfg: TrainConfig, row: list[int]) -> dict[str, float]:
+    """The share of envs at the top level in a row of `run.levels`, by axis name as `level_groups`."""
+    names = level_names(cfg)
+    counts = np.asarray(row[1:], dtype=np.float64).reshape(len(names), cfg.curriculum_levels)
+    return {n: float(c[-1] / max(c.sum(), 1.0)) for n, c in zip(names, counts)}
 
 
 def record_scores(run: Run, scores, logger) -> None:
@@ -468,7 +501,7 @@ class Trainer:
             "levels": run.levels,
             "evaluations": run.evaluations,
             "best": self.best,
-            "env_levels": None if self.env_levels is None else [int(x) for x in self.env_levels],
+            "env_levels": None if self.env_levels is None else np.asarray(self.env_levels).astype(int).tolist(),
         }
         ckpt.save(self.mngr, step, run.rs, meta, self.with_buffer)
         ckpt.keep_last_finite(self.mngr, step, out)  # every state saved has passed the check after its chunk
@@ -477,7 +510,7 @@ class Trainer:
         write_atomic(out / "policies" / f"policy_{step:010d}.npz", policy.read_bytes())  # eval.select may read
         plot_curves(run.episodes, out)
         if cfg.curriculum_levels:
-            plot_curriculum(run.levels, cfg.curriculum_levels, out / "curriculum.png")
+            plot_curriculum(run.levels, cfg.curriculum_levels, out / "curriculum.png", tuple(level_names(cfg)))
 
     def train_chunk(self):
         """One jitted chunk; returns (its logs, its env steps, its wall time [s]). Raises Diverged, writing no
@@ -584,6 +617,8 @@ class Trainer:
             self.record(ev.close(wait=True))
         self.logger.close()
         recent, steady, pool = run.episodes[-200:], self.steady, self.pool
+        top_share = top_shares(self.cfg, run.levels[-1]) if run.levels else {}  # by axis with per-axis levels
+        top_share = top_share.get("", top_share)
         summary = {
             "env_steps": step,
             "episodes": len(run.episodes),
@@ -599,7 +634,7 @@ class Trainer:
             "env_steps_per_s": (step - steady[0]) / max(loop_end - steady[1], 1e-9) if steady else None,
             "success_rate_last_200": float(np.mean([e["success"] for e in recent])) if recent else None,
             "return_last_200": float(np.mean([e["return"] for e in recent])) if recent else None,
-            "curriculum_top_share": (run.levels[-1][-1] / max(sum(run.levels[-1][1:]), 1)) if run.levels else None,
+            "curriculum_top_share": top_share if run.levels else None,
             "evaluations": run.evaluations,
             "best": self.best,
             **learning_marks(run.episodes),
