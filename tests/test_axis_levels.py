@@ -10,6 +10,7 @@ import pytest
 
 from jaxstep import curriculum
 from models import stairs
+from tests.test_presets import ThreeEnvStub
 from tests.test_train import TINY, expect_one_line_exit_2, run_cli
 from train.config import TrainConfig
 
@@ -108,20 +109,15 @@ def test_a_cpu_worker_moves_only_the_banded_axis_of_each_finished_env(monkeypatc
 def test_the_mjx_auto_reset_moves_only_the_banded_axis_and_draws_the_next_episode_at_the_new_levels():
     import jax
     import jax.numpy as jnp
-    from brax.envs import base as brax_base
 
     from jaxstep.env import FreshAutoResetWrapper
 
-    class Stub:
-        """Three envs whose step ends env 0 in a success, env 1 in a fall and leaves env 2 running."""
-
+    class Stub(ThreeEnvStub):
         cfg = SimpleNamespace(curriculum_levels=4, curriculum_per_axis=True)
-        unwrapped = property(lambda self: self)
 
-        def reset_at(self, rng, level):
+        def info(self, level):
             axis = jnp.sum(level) % 4  # any axis, from the levels: the test follows it
-            info = {
-                "rng": rng,
+            return {
                 "levels": level,
                 "axis": axis,
                 "level": curriculum.played_level(level, axis),
@@ -131,19 +127,6 @@ def test_the_mjx_auto_reset_moves_only_the_banded_axis_and_draws_the_next_episod
                 "tread": jnp.float32(0.3),
                 "stairs": level[1] + 1,
             }
-            zero = jnp.zeros(())
-            metrics = {"success": zero, "fell": zero, "blowup": zero}
-            return brax_base.State(
-                pipeline_state=zero, obs=jnp.zeros(2), reward=zero, done=zero, metrics=metrics, info=info
-            )
-
-        def step(self, state, action):
-            metrics = {
-                "success": jnp.array([1.0, 0.0, 0.0]),
-                "fell": jnp.array([0.0, 1.0, 0.0]),
-                "blowup": jnp.zeros(3),
-            }
-            return state.replace(done=jnp.array([1.0, 1.0, 0.0]), metrics=metrics)
 
     stub = Stub()
     start = jnp.array([[1, 0, 0, 0], [1, 1, 0, 0], [2, 2, 2, 1]])  # axes banded: 1, 2, 3

@@ -411,22 +411,41 @@ def test_a_cpu_worker_moves_each_env_up_on_a_success_and_down_on_a_fall(full, af
         assert envs.tasks.stairs[0] >= 2 and envs.tasks.stairs[1] <= 2  # the new episodes drawn at the new levels
 
 
+class ThreeEnvStub:
+    """An env of three whose step ends env 0 in a success, env 1 in a fall and leaves env 2 running; its
+    `reset_at` makes a state of `info(level)` (a subclass's) for `FreshAutoResetWrapper`."""
+
+    unwrapped = property(lambda self: self)
+
+    def reset_at(self, rng, level):
+        import jax.numpy as jnp
+        from brax.envs import base as brax_base
+
+        zero = jnp.zeros(())
+        metrics = {"success": zero, "fell": zero, "blowup": zero}
+        info = {"rng": rng, **self.info(level)}
+        return brax_base.State(
+            pipeline_state=zero, obs=jnp.zeros(2), reward=zero, done=zero, metrics=metrics, info=info
+        )
+
+    def step(self, state, action):
+        import jax.numpy as jnp
+
+        metrics = {"success": jnp.array([1.0, 0.0, 0.0]), "fell": jnp.array([0.0, 1.0, 0.0]), "blowup": jnp.zeros(3)}
+        return state.replace(done=jnp.array([1.0, 1.0, 0.0]), metrics=metrics)
+
+
 def test_the_mjx_auto_reset_moves_each_finished_env_a_level_and_draws_its_next_episode_there():
     import jax
     import jax.numpy as jnp
-    from brax.envs import base as brax_base
 
     from jaxstep.env import FreshAutoResetWrapper
 
-    class Stub:
-        """Three envs whose step ends env 0 in a success, env 1 in a fall and leaves env 2 running."""
-
+    class Stub(ThreeEnvStub):
         cfg = SimpleNamespace(curriculum_levels=4, curriculum_per_axis=False)
-        unwrapped = property(lambda self: self)
 
-        def reset_at(self, rng, level):
-            info = {
-                "rng": rng,
+        def info(self, level):
+            return {
                 "level": level,
                 "full": level == 2,  # env 1's episode is drawn from the full ranges: its fall holds its level
                 "friction": 0.5 + 0.1 * level.astype(jnp.float32),
@@ -435,23 +454,6 @@ def test_the_mjx_auto_reset_moves_each_finished_env_a_level_and_draws_its_next_e
                 "tread": jnp.float32(0.3),
                 "stairs": level + 1,
             }
-            zero = jnp.zeros(())
-            return brax_base.State(
-                pipeline_state=zero,
-                obs=jnp.zeros(2),
-                reward=zero,
-                done=zero,
-                metrics={"success": zero, "fell": zero, "blowup": zero},
-                info=info,
-            )
-
-        def step(self, state, action):
-            metrics = {
-                "success": jnp.array([1.0, 0.0, 0.0]),
-                "fell": jnp.array([0.0, 1.0, 0.0]),
-                "blowup": jnp.zeros(3),
-            }
-            return state.replace(done=jnp.array([1.0, 1.0, 0.0]), metrics=metrics)
 
     stub = Stub()
     start = jax.vmap(stub.reset_at)(jax.random.split(jax.random.PRNGKey(0), 3), jnp.array([1, 2, 3]))
