@@ -352,11 +352,12 @@ class FreshAutoResetWrapper(brax_training.Wrapper):
     """Auto-reset that starts each new episode from `reset(new key)`: a new stair height each time.
 
     Before resetting, the finished episode's summary goes to `info['finished']`
-    (done, success, fell, blowup, return, length, height, tread, stairs, level, friction, payload, full) for
-    logging. With the course
-    curriculum (`EnvConfig.curriculum_levels`), a finished env first moves up a level on a success or down one
-    on a fall (`jaxstep.curriculum.next_level`; not after an episode drawn from the full ranges, `info['full']`),
-    and its next episode is drawn at that level (`reset_at`)."""
+    (done, success, fell, blowup, return, length, height, tread, stairs, level, friction, payload, full, and
+    axis where the env's info holds the banded axis) for logging. With the course curriculum
+    (`EnvConfig.curriculum_levels`), a finished env first moves up a level on a success or down one on a fall
+    (`jaxstep.curriculum.next_level`, or with per-axis levels `next_axis_levels`, the banded axis's level only;
+    not after an episode drawn from the full ranges, `info['full']`), and its next episode is drawn at that
+    level (`reset_at`)."""
 
     def reset(self, rng: jax.Array) -> brax_base.State:
         state = self.env.reset(rng)

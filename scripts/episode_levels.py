@@ -5,7 +5,8 @@ of 8 or more stairs), and how many were played at friction 0.65 or less or drawn
 episodes in the harder and the easier half of that level's draws on each axis of the course (`axis_split`):
 which axis holds an env at its level. Where the curriculum bands other axes than the riser
 (`--curriculum-height-share`, `--curriculum-per-axis`), the episodes and success at each level of each banded
-axis (`by_banded_axis`).
+axis (`by_banded_axis`). With per-axis levels an episode's level is that of the axis it banded, so the tables by
+level mix the axes' levels; read `by_banded_axis` there.
 
     python scripts/episode_levels.py runs/stairs/episodes.json
 """

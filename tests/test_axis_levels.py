@@ -129,13 +129,14 @@ def test_the_mjx_auto_reset_moves_only_the_banded_axis_and_draws_the_next_episod
             }
 
     stub = Stub()
-    start = jnp.array([[1, 0, 0, 0], [1, 1, 0, 0], [2, 2, 2, 1]])  # axes banded: 1, 2, 3
+    start = jnp.array([[0, 0, 1, 1], [0, 1, 2, 2], [2, 2, 2, 1]])  # axes banded: 2 (level 1), 1 (level 1), 3
     state = jax.vmap(stub.reset_at)(jax.random.split(jax.random.PRNGKey(0), 3), start)
     out = FreshAutoResetWrapper(stub).step(state, jnp.zeros((3, 4)))
-    np.testing.assert_array_equal(np.asarray(out.info["levels"]), [[1, 1, 0, 0], [1, 1, 0, 0], [2, 2, 2, 1]])
-    np.testing.assert_array_equal(np.asarray(out.info["stairs"]), [2, 2, 3])  # the new episodes at the new levels
-    np.testing.assert_array_equal(np.asarray(out.info["finished"]["axis"]), [1, 2, 0])
-    np.testing.assert_array_equal(np.asarray(out.info["finished"]["level"]), [0, 0, 0])
+    # env 0's tread up, env 1's stairs down, env 2 still running
+    np.testing.assert_array_equal(np.asarray(out.info["levels"]), [[0, 0, 2, 1], [0, 0, 2, 2], [2, 2, 2, 1]])
+    np.testing.assert_array_equal(np.asarray(out.info["stairs"]), [1, 1, 3])  # the new episodes at the new levels
+    np.testing.assert_array_equal(np.asarray(out.info["finished"]["axis"]), [2, 1, 0])
+    np.testing.assert_array_equal(np.asarray(out.info["finished"]["level"]), [1, 1, 0])
 
 
 def test_the_mjx_env_draws_its_episode_at_its_per_axis_levels():
@@ -173,8 +174,6 @@ def test_per_axis_levels_need_a_curriculum_and_a_height_share_below_1(tmp_path, 
         expect_one_line_exit_2(
             [*flags, "--backend", "cpu", "--out", str(tmp_path / "run")], "--curriculum-per-axis", capsys
         )
-    cfg = TrainConfig(curriculum_levels=4, curriculum_height_share=0.5, curriculum_per_axis=True, stairs_max=3)
-    assert cfg.level_axes == (0, 1)  # the riser and the stairs: the tread and friction have no range here
 
 
 def test_a_resume_cannot_turn_per_axis_levels_on_or_off():
@@ -185,11 +184,39 @@ def test_a_resume_cannot_turn_per_axis_levels_on_or_off():
         "curriculum_levels": 4,
         "curriculum_height_share": 0.5,
     }
-    check_resumable(cfg, saved)
+    per_axis = TrainConfig(curriculum_levels=4, curriculum_height_share=0.5, curriculum_per_axis=True)
+    check_resumable(cfg, {**saved, "curriculum_per_axis": False})
     with pytest.raises(ValueError, match="--curriculum-per-axis was not on"):
-        check_resumable(TrainConfig(curriculum_levels=4, curriculum_height_share=0.5, curriculum_per_axis=True), saved)
-    with pytest.raises(ValueError, match="--curriculum-height-share was below 1"):
-        check_resumable(TrainConfig(curriculum_levels=4), saved)
+        check_resumable(per_axis, {**saved, "curriculum_per_axis": False})
+    with pytest.raises(ValueError, match="--curriculum-per-axis was on"):
+        check_resumable(cfg, {**saved, "curriculum_per_axis": True})
+    with pytest.raises(ValueError, match="--curriculum-height-share was below 1"):  # the MJX env's state
+        check_resumable(TrainConfig(curriculum_levels=4), {**saved, "curriculum_per_axis": False})
+    check_resumable(TrainConfig(curriculum_levels=4), {**saved, "curriculum_per_axis": False}, "cpu")  # none there
+    with pytest.raises(ValueError, match="did not record the banded axis"):  # an MJX state of an earlier version
+        check_resumable(cfg, saved)
+    check_resumable(cfg, saved, "cpu")
+
+
+def test_without_per_axis_levels_the_draws_and_the_mjx_state_are_as_before():
+    import jax
+
+    from jaxstep.env import EnvConfig, StairClimbEnv
+
+    courses = stairs.Courses(
+        heights=(0.03, 0.18), treads=(0.2, 0.45), stairs=(1, 10), levels=10, height_share=0.4, full_share=0.2
+    )
+    rng = np.random.default_rng(7)
+    drawn = [courses.draw_at(rng, k, FRICTIONS)[:5] for k in (0, 3, 9)]
+    golden = [  # the same seed's draws before per-axis levels were added
+        (0.041635, 0.296998, 1, 1.138851, False),
+        (0.058076, 0.267216, 2, 1.128637, False),
+        (0.179325, 0.237782, 10, 0.507728, False),
+    ]
+    np.testing.assert_allclose(np.array(drawn, dtype=float), np.array(golden, dtype=float), atol=1e-6)
+    cfg = EnvConfig(stairs=stairs.StairsConfig(n_stairs=4), stairs_range=(1, 4), curriculum_levels=4)
+    info = jax.eval_shape(StairClimbEnv(cfg).reset, jax.random.PRNGKey(0)).info
+    assert "level" in info and not {"levels", "axis"} & set(info)  # the state's layout without the options
 
 
 def test_a_cpu_run_with_per_axis_levels_records_plots_and_resumes_them(tmp_path):
@@ -217,3 +244,24 @@ def test_a_cpu_run_with_per_axis_levels_records_plots_and_resumes_them(tmp_path)
     res = run_cli([*flags, "--num-timesteps", "56", "--resume"])
     assert res.returncode == 0, res.stderr[-2000:]
     assert json.loads((run / "summary.json").read_text())["env_steps"] == 56
+    assert np.asarray(ckpt.latest_meta(ckpt.manager(run, 3))["env_levels"]).shape == (4, 4)
+
+
+def test_a_cpu_pool_starts_its_envs_at_the_per_axis_levels_it_is_given():
+    from jaxstep import cpu_episode
+    from train.cpu_envs import CpuEnvPool
+
+    courses = stairs.Courses(
+        heights=(0.03, 0.18), treads=(0.2, 0.45), stairs=(1, 4), levels=4, height_share=0.25, per_axis=True
+    )
+    ep = cpu_episode.EpisodeConfig(stairs=stairs.StairsConfig(n_stairs=4))
+    pool = CpuEnvPool(4, 2, 0, courses, ep, 40)
+    try:
+        start = np.array([[3, 0, 0, 0], [0, 3, 0, 0], [0, 0, 3, 0], [1, 2, 3, 1]])
+        pool.reset(start)  # as a resume restores them
+        out = pool.step(np.zeros((4, 4)))
+        moved = np.abs(out.level - start)
+        assert (out.done == 0).any() and moved[out.done == 0].sum() == 0  # the envs still playing keep theirs
+        assert np.all((moved > 0).sum(axis=1) <= 1)  # a finished one moved one axis at most
+    finally:
+        pool.close()

@@ -10,7 +10,7 @@ from pathlib import Path
 from jaxstep.cli import ArgumentParser, check_writable, fail, parse_bool
 from jaxstep.gait import GAIT_LIMITS, StableStepConfig, check_gait
 from jaxstep.task import POLICY_FRAMES, STAIR_BONUSES, obs_layout
-from models.stairs import FRICTION_LIMITS, MAX_FLIGHT, MAX_TREAD, MIN_TREAD, PAYLOAD_LIMITS, Courses, Physics
+from models.stairs import FRICTION_LIMITS, MAX_FLIGHT, MAX_TREAD, MIN_TREAD, PAYLOAD_LIMITS, Physics
 
 
 @dataclasses.dataclass(frozen=True)
@@ -112,8 +112,8 @@ class TrainConfig:
         default=1.0,
         metadata={
             "help": "share of the curriculum's episodes whose level sets the riser's band; the others band one of "
-            "stairs, tread or friction (those drawn from a range; the riser if none is) and cap the riser "
-            "(1: the riser always)"
+            "stairs, tread or friction (those drawn from a range; the riser if none is) and cap the riser at the "
+            "level (at the riser's own level with --curriculum-per-axis) (1: the riser always)"
         },
     )
     curriculum_full_share: float = dataclasses.field(
@@ -616,15 +616,6 @@ class TrainConfig:
             friction=None if self.friction_min == self.friction_max == 1.0 else (self.friction_min, self.friction_max),
             payload=None if self.payload_min == self.payload_max == 0.0 else (self.payload_min, self.payload_max),
         )
-
-    @property
-    def level_axes(self) -> tuple[int, ...]:
-        """The course axes (indices of `jaxstep.curriculum.AXES`) that hold a curriculum level of their own with
-        --curriculum-per-axis: the riser and each other axis with a range to band; () with one level for all."""
-        if not self.curriculum_per_axis:
-            return ()
-        courses = Courses(treads=(self.tread_min, self.tread_max), stairs=(self.stairs_min, self.stairs_max))
-        return (0, *courses.banded_others(self.physics.friction))
 
     @property
     def critic_width(self) -> int:

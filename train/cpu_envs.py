@@ -69,7 +69,7 @@ class BatchStep(NamedTuple):
     course: np.ndarray  # (N, 2) tread [m] and number of steps of each env's current course (the new one where done)
     level: np.ndarray  # (N,) each env's curriculum level, (N, 4) per axis (the new one where done; 0 without)
     metrics: dict  # METRIC_NAMES -> (N,)
-    finished: dict  # FINISHED_FIELDS -> (N,), zero where no episode ended
+    finished: dict  # `finished_fields` -> (N,), zero where no episode ended
 
 
 @dataclasses.dataclass(frozen=True)
@@ -319,6 +319,8 @@ class CpuEnvPool:
         metrics = {name: zeros.copy() for name in task.METRIC_NAMES}
         metrics.update({"reward/fall": r_fall, "fell": ones})
         finished = {name: zeros for name in finished_fields(self._specs[w].courses)}
+        if "axis" in finished:
+            finished["axis"] = -ones  # cut short by the restart: no axis's outcome
         finished.update({"done": ones, "fell": ones, "return": r_fall, "length": (self.ep_steps[sl] + 1).astype(float)})
         return BatchStep(
             obs=obs,

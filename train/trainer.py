@@ -212,19 +212,28 @@ SHAPE_FIELDS = (
 )  # what fixes the layout of the saved state
 
 
-def check_resumable(cfg: TrainConfig, saved: dict) -> None:
-    """Raises ValueError if `cfg` would build a state of another layout than the checkpoint's config."""
+def check_resumable(cfg: TrainConfig, saved: dict, backend: str = "mjx") -> None:
+    """Raises ValueError if `cfg` would build a state of another layout than the checkpoint's config `saved`,
+    trained on `backend`: the networks and buffers, and what the envs' state holds (the MJX env's info, the
+    CPU envs' levels)."""
     names = SHAPE_FIELDS + (("demo_steps",) if cfg.demo_ratio > 0 else ())
     ours = {name: getattr(cfg, name) for name in names}
     theirs = dict(saved)
     for fields in (ours, theirs):
         if "critic_hidden" in fields:
             fields["critic_hidden"] = critic_width(fields.get("hidden", 0), fields["critic_hidden"])
-    layout = (  # what the envs' state holds: the MJX env's info, the CPU envs' levels
+    layout = [
         ("curriculum-full-share", "above 0", lambda c: c.get("curriculum_full_share", 0.0) > 0),
-        ("curriculum-height-share", "below 1", lambda c: c.get("curriculum_height_share", 1.0) < 1),
         ("curriculum-per-axis", "on", lambda c: bool(c.get("curriculum_per_axis", False))),
-    )
+    ]
+    if backend == "mjx":  # its env's state holds the banded axis where the riser is not the only one banded
+        banding = ("curriculum-height-share", "below 1", lambda c: c.get("curriculum_height_share", 1.0) < 1)
+        layout.append(banding)
+        if banding[2](saved) and "curriculum_per_axis" not in saved:
+            raise ValueError(
+                "--resume: the checkpoint's MJX env state comes from a version that did not record the banded axis "
+                "of --curriculum-height-share below 1; start the run afresh"
+            )
     for flag, what, on in layout:
         if on(dataclasses.asdict(cfg)) != on(saved):
             was = "was" if on(saved) else "was not"
@@ -303,7 +312,7 @@ class Run:
     episodes: list  # every finished episode (`_episodes_from_logs`)
     wall0: float = 0.0  # training wall time of the runs before this one (resume) [s]
     demo_transitions: int = 0  # scripted transitions put into the replay buffer before training
-    levels: list = dataclasses.field(default_factory=list)  # curriculum rows: [env step, envs at each level]
+    levels: list = dataclasses.field(default_factory=list)  # [env step, envs at each level (axis after axis)]
     evaluations: list = dataclasses.field(default_factory=list)  # `train.evaluator.Score.record()` of each
     best: dict | None = None  # the record of best_policy.npz
     commit: str | None = None  # the code's commit (`train.export.git_commit`)
@@ -326,7 +335,7 @@ def start_run(cfg: TrainConfig, backend: str, parts, mngr, pool, out: Path) -> R
     run = Run(rs=rs, episodes=[], commit=git_commit())
     if cfg.resume:
         saved = ckpt.latest_meta(mngr)
-        check_resumable(cfg, saved.get("config", {}))
+        check_resumable(cfg, saved.get("config", {}), saved.get("backend", backend))
         if saved.get("backend", backend) != backend:
             raise ValueError(f"--resume: the checkpoint was trained with --backend {saved['backend']}, not {backend}")
         rs, meta, _ = ckpt.restore(mngr, rs)
@@ -376,16 +385,17 @@ def lineage(cfg: TrainConfig, run: Run, step: int, complete: bool) -> dict:
 
 
 def level_names(cfg: TrainConfig) -> list[str]:
-    """The names of the axes that hold a level: [""] for one level of all, else those of `cfg.level_axes`."""
+    """The names of the axes that hold a level: [""] for one level of all, every one of `curriculum.AXES` with
+    --curriculum-per-axis (an axis without a range stays at level 0)."""
     from jaxstep.curriculum import AXES
 
-    return [AXES[a] for a in cfg.level_axes] or [""]
+    return list(AXES) if cfg.curriculum_per_axis else [""]
 
 
 def level_groups(cfg: TrainConfig, levels) -> dict[str, np.ndarray]:
     """The envs' levels (N,), or (N, 4) per axis, by the name of the axis that holds them (`level_names`)."""
     levels = np.asarray(levels)
-    return dict(zip(level_names(cfg), [levels[:, a] for a in cfg.level_axes] or [levels]))
+    return dict(zip(level_names(cfg), levels.T if cfg.curriculum_per_axis else [levels]))
 
 
 def record_levels(cfg: TrainConfig, run: Run, step: int, levels, logger) -> None:
