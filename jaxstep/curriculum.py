@@ -87,12 +87,10 @@ def next_axis_levels(level, axis, success, fell, redraw, levels: int, held=False
     """Per-axis levels after an episode: level (..., A) int, axis (...) int (the axis the episode banded; -1:
     none), success, fell, held and redraw (...) -> (..., A) int. Only the banded axis's level moves, as
     `next_level` moves a level; the other axes' levels stay."""
-    xp = xp_of(redraw)
+    xp = xp_of(level, redraw)
     level, axis = xp.asarray(level), xp.asarray(axis)
-    one = xp.arange(level.shape[-1]) == axis[..., None]
-    played = xp.sum(xp.where(one, level, 0), axis=-1)
-    moved = next_level(played, success, fell, redraw, levels, held)
-    return xp.where(one, moved[..., None], level)
+    moved = next_level(played_level(level, axis), success, fell, redraw, levels, held)
+    return xp.where(xp.arange(level.shape[-1]) == axis[..., None], moved[..., None], level)  # -1: none moves
 
 
 def played_level(level, axis):
