@@ -465,6 +465,42 @@ def test_the_mjx_auto_reset_moves_each_finished_env_a_level_and_draws_its_next_e
     np.testing.assert_array_equal(np.asarray(out.info["finished"]["full"]), [0, 1, 0])
 
 
+class PromotingPool:
+    """A CPU pool of `n` envs at level 0 whose every step ends each env's episode in a success that moves it up a
+    level, as the crawls' episodes would during the demonstrations."""
+
+    def __init__(self, n: int, obs_size: int):
+        self.n, self.obs_size = n, obs_size
+        self.level = np.zeros(n, np.int64)
+        self.ep_steps, self.course = np.zeros(n, np.int64), np.tile([0.3, 1.0], (n, 1))
+
+    def step(self, actions):
+        self.level = self.level + 1
+        zeros = np.zeros(self.n)
+        return SimpleNamespace(obs=np.zeros((self.n, self.obs_size)), reward=zeros, done=zeros + 1, truncation=zeros)
+
+    def reset(self, level=None):
+        if level is not None:
+            self.level = np.asarray(level, np.int64).copy()
+        return np.zeros((self.n, self.obs_size))
+
+
+def test_the_demonstrations_leave_the_cpu_envs_at_their_starting_levels_as_on_mjx():
+    import jax.numpy as jnp
+
+    from jaxstep import task
+    from train import learner
+
+    flags = "--preset base --backend cpu --num-envs 3 --hidden 8 --layers 1 --replay-size 64 --min-replay 8"
+    cfg = parse_args([*flags.split(), "--demo-steps", "2", "--curriculum-levels", "4"])
+    parts = learner.build(cfg, with_env=False)
+    pool = PromotingPool(3, task.obs_size(cfg.obs_footholds))
+    rs = learner.init_state(parts, seed=0, env_state=jnp.asarray(pool.reset(), jnp.float32))
+    still = SimpleNamespace(actions=lambda obs, step, course: np.zeros((len(obs), task.ACTION_SIZE)))
+    learner.make_cpu_prefill(parts, pool, still, steps=2)(rs)
+    np.testing.assert_array_equal(pool.level, [0, 0, 0])  # make_prefill's env.reset: level 0
+
+
 def test_an_out_that_is_a_file_or_under_one_exits_2_with_one_line_before_anything_runs(tmp_path, capsys):
     afile = tmp_path / "afile"
     afile.write_text("x")

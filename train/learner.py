@@ -692,17 +692,20 @@ def cpu_transitions(obs, actions, out) -> types.Transition:
 
 
 def make_cpu_prefill(parts: SacParts, pool, demo, steps: int):
-    """As `make_prefill`, with the envs of `pool` (a `CpuEnvPool`); `demo.actions` runs in NumPy."""
+    """As `make_prefill`, with the envs of `pool` (a `CpuEnvPool`); `demo.actions` runs in NumPy. The envs are
+    then reset at the curriculum levels they started at, as `make_prefill` resets them at level 0: the
+    demonstrations' episodes do not move the levels."""
     store = jax.jit(lambda rs, tr: store_demonstrations(parts, rs, tr), donate_argnums=0)
 
     def prefill(rs: RunState) -> RunState:
+        start = pool.level.copy()
         obs = np.asarray(rs.env)
         for _ in range(steps):
             actions = np.asarray(demo.actions(obs, pool.ep_steps, pool.course.T), dtype=np.float32)
             out = pool.step(actions)
             rs = store(rs, cpu_transitions(obs, actions, out))
             obs = out.obs
-        return rs._replace(env=jnp.asarray(pool.reset(), jnp.float32))
+        return rs._replace(env=jnp.asarray(pool.reset(start), jnp.float32))
 
     return prefill
 
