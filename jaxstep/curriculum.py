@@ -12,7 +12,8 @@ ranges (the lowest riser, one step, the tread nearest `EASY_TREAD`, the highest 
 (the tallest riser, the longest flight, the tread at either end of its range, the lowest friction). After the
 episode the env moves up a level on a success and down one on a fall (a time-out keeps it); an env that
 succeeds at the top level is sent back to a level drawn uniformly, so that the whole range stays in the
-experience.
+experience. The envs start at level 0, or at levels drawn up to an initial level (`initial_level`), so that a run
+of many envs and few episodes each meets the upper levels from its start.
 
 With per-axis levels, each env holds a level per axis (`AXES`) instead: an episode puts the axis that
 `banded_axis` chose in that axis's band, draws each other axis up to its own level's cap, and after the episode
@@ -68,6 +69,13 @@ def course_at(d, side, heights, stairs, treads, frictions=None):
     tread = xp.where(side < 0.5, t0 - d[..., 2] * (t0 - t_lo), t0 + d[..., 2] * (t_hi - t0))
     friction = None if frictions is None else frictions[1] - d[..., 3] * (frictions[1] - frictions[0])
     return height, tread, steps, friction
+
+
+def initial_level(u, init_level: int):
+    """u (...) uniform in [0, 1) -> (...) int: an env's first level, uniform over [0, init_level], as legged_gym's
+    `max_init_terrain_level` (0: every env starts at the easiest level)."""
+    xp = xp_of(u)
+    return xp.floor(xp.asarray(u) * (init_level + 1)).astype(xp.int32)
 
 
 def next_level(level, success, fell, redraw, levels: int, held=False):

@@ -65,6 +65,7 @@ class EnvConfig:
     curriculum_height_share: float = 1.0  # share of its episodes whose level bands the riser (`Courses`)
     curriculum_full_share: float = 0.0  # share of its episodes drawn from the full ranges, the level held
     curriculum_per_axis: bool = False  # a level per course axis, only the banded axis's moving (`Courses`)
+    curriculum_init_level: int = 0  # the highest level an env's first episode is drawn at (`Courses`)
 
     def __post_init__(self):
         self.courses.check(self.stairs)
@@ -89,6 +90,7 @@ class EnvConfig:
             height_share=self.curriculum_height_share,
             full_share=self.curriculum_full_share,
             per_axis=self.curriculum_per_axis,
+            init_level=self.curriculum_init_level,
         )
 
     @property
@@ -172,11 +174,15 @@ class StairClimbEnv(brax_base.Env):
         return task.observation(goal, meas.com, meas.feet, meas.foot_fz, info.get("footholds")), meas, goal
 
     def reset(self, rng: jax.Array) -> brax_base.State:
-        """A fresh episode (at curriculum level 0, on every axis with per-axis levels, where
-        `cfg.curriculum_levels` is set: `reset_at`)."""
+        """A fresh episode (where `cfg.curriculum_levels` is set: `reset_at` curriculum level 0, or a level drawn
+        up to `cfg.curriculum_init_level`, on every axis with per-axis levels)."""
         if self.cfg.curriculum_levels:
             shape = (len(curriculum.AXES),) if self.cfg.curriculum_per_axis else ()
-            return self.reset_at(rng, jnp.zeros(shape, jnp.int32))
+            level = jnp.zeros(shape, jnp.int32)
+            if self.cfg.curriculum_init_level:  # static: no draw at the default, the same stream as before
+                rng, k_level = jax.random.split(rng)
+                level = curriculum.initial_level(jax.random.uniform(k_level, shape), self.cfg.curriculum_init_level)
+            return self.reset_at(rng, level)
         rng, k_h, k_t, k_n, k_f, k_p, k_start = jax.random.split(rng, 7)
         height, tread, steps = self._draw_course(k_h, k_t, k_n)
         physics = self._draw_physics(k_f, k_p)

@@ -164,6 +164,7 @@ class Courses:
     height_share: float = 1.0  # share of the curriculum's episodes whose level bands the riser (`banded_axis`)
     full_share: float = 0.0  # share of the curriculum's episodes drawn from the full ranges, the level held
     per_axis: bool = False  # a level per course axis (`curriculum.AXES`), only the banded one's moving
+    init_level: int = 0  # the highest level an env starts at, drawn uniformly (`curriculum.initial_level`)
 
     def banded_others(self, frictions: tuple[float, float] | None) -> tuple[int, ...]:
         """The curriculum's axes besides the riser that have a range to band: stairs 1, tread 2, friction 3."""
@@ -191,6 +192,8 @@ class Courses:
                 f"per-axis curriculum levels need levels and a height share below 1, got {self.levels} levels and "
                 f"height share {self.height_share}"
             )
+        if not 0 <= self.init_level < max(self.levels, 1):
+            raise ValueError(f"need 0 <= initial curriculum level < levels (0 without), got {self.init_level}")
         if self.levels < 0 or (self.levels and self.focus_share):
             raise ValueError(
                 f"curriculum levels must be >= 0 and go without a focus share, got {self.levels} levels "

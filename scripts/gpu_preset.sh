@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # On a GPU machine without network access (wheels carried in .whl/, see scripts/device_env.sh): one detached
 # job that (1) profiles the default preset's learner against its MJX acting at NUM_ENVS envs (train.profile)
-# for three batch sizes, (2) picks the batch and updates per batched step that keep the learner at or under a
-# quarter of a training step (scripts/pick_updates.py best), and (3) trains the default preset with them for
-# MINUTES. The pick caps the updates per env step; docs/RESULTS.md ("On a GPU the learner must be fed") has
-# what a recipe with far fewer of them than the CPU's learnt.
+# for three batch sizes, (2) picks the batch that allows the most updates per batched step with the learner at
+# or under a quarter of a training step (scripts/pick_updates.py best), and (3) trains the default preset with
+# them for MINUTES. docs/RESULTS.md ("On a GPU the learner must be fed") has what recipes with fewer updates
+# per env step than the CPU's learnt.
 # Follow it with `bash scripts/device_train.sh follow NAME SECONDS`.
 # Usage: bash scripts/gpu_preset.sh NAME MINUTES FOLLOW_S ["more train.sac flags"]   (env: NUM_ENVS, default 4096)
 set -u
@@ -17,5 +17,5 @@ job="mkdir -p runs/$name; python3 -m train.profile --num-envs $n --reps 2 \
 read batch updates < <(python3 scripts/pick_updates.py runs/$name/profile.json best $n 0.25); \
 echo \"picked batch \$batch, updates \$updates\"; \
 python3 -m train.sac --out runs/$name --max-minutes $minutes --progress false --num-envs $n \
---batch-size \$batch --grad-updates-per-step \$updates --min-replay 32768 --eval-every 400000 $flags"
+--batch-size \$batch --grad-updates-per-step \$updates $flags"
 exec bash scripts/device_train.sh start "$name" "$follow_s" bash -c "$job"

@@ -3,9 +3,11 @@ a target, from a `train.profile` result.
 
     python scripts/pick_updates.py PROFILE.json RECIPE NUM_ENVS SHARE   prints the updates for RECIPE
     python scripts/pick_updates.py PROFILE.json best NUM_ENVS SHARE     prints "BATCH UPDATES": of the
-        profiled recipes, the one whose picked updates sample the most transitions per batched step
+        profiled recipes, the one that makes the most updates per batched step (the most samples on a tie)
 
-Updates are clamped to [8, 256]; a missing or broken profile prints the fallback 16 (with batch 512)."""
+Updates are clamped to [8, 1024]; a missing or broken profile prints the fallback 16 (with batch 512). The
+most updates, not the most samples: SAC here learns by its updates per env step (docs/RESULTS.md, "On a GPU
+the learner must be fed as on the CPU")."""
 
 import json
 import math
@@ -17,13 +19,14 @@ def pick(profile: dict, recipe: str, num_envs: int, share: float) -> int:
     learn = profile["learning"][recipe]
     per_update = learn["s_per_batched_step"] / learn["updates"]
     # learner / (acting + learner) <= share  <=>  learner <= acting * share / (1 - share)
-    return max(8, min(256, math.floor(acting * share / (1.0 - share) / per_update)))
+    return max(8, min(1024, math.floor(acting * share / (1.0 - share) / per_update)))
 
 
 def best(profile: dict, num_envs: int, share: float) -> tuple[int, int]:
-    """(batch size, updates) of the recipe that samples the most transitions per batched step."""
+    """(batch size, updates) of the recipe that makes the most updates per batched step (on a tie, the one that
+    samples the most transitions)."""
     picks = [(learn["batch_size"], pick(profile, name, num_envs, share)) for name, learn in profile["learning"].items()]
-    return max(picks, key=lambda bu: bu[0] * bu[1])
+    return max(picks, key=lambda bu: (bu[1], bu[0] * bu[1]))
 
 
 if __name__ == "__main__":

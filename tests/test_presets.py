@@ -37,7 +37,7 @@ def test_the_default_preset_is_the_recipe_with_the_backends_sizes():
     for name, value in {**presets.PRESETS["stairs"], **presets.SIZES["stairs"]["cpu"]}.items():
         assert getattr(cfg, name) == value, name
     mjx = parse_args(["--backend", "mjx"])
-    assert (mjx.num_envs, mjx.batch_size, mjx.grad_updates_per_step) == (1024, 512, 256)
+    assert (mjx.num_envs, mjx.batch_size, mjx.grad_updates_per_step, mjx.demo_steps) == (4096, 512, 960, 16)
     # the GPU and CPU variants differ only in sizes
     differ = {f.name for f in dataclasses.fields(TrainConfig) if getattr(cfg, f.name) != getattr(mjx, f.name)}
     assert differ <= set(presets.SIZES["stairs"]["mjx"]) | set(presets.SIZES["stairs"]["cpu"]) | {"backend"}
@@ -70,6 +70,8 @@ def test_the_paper_preset_is_the_papers_setup():
         (["--curriculum-height-share", "nan"], "--curriculum-height-share"),
         (["--curriculum-full-share", "1"], "--curriculum-full-share"),
         (["--preset", "base", "--curriculum-full-share", "0.2"], "need --curriculum-levels"),
+        (["--curriculum-init-level", "10"], "--curriculum-init-level"),
+        (["--preset", "base", "--curriculum-init-level", "1"], "--curriculum-init-level"),
         (["--eval-every", "-5"], "--eval-every"),
         (["--eval-episodes", "0"], "--eval-episodes"),
         (["--eval-stairs", "1,11"], "--eval-stairs"),
@@ -193,6 +195,40 @@ def test_the_curriculum_runs_the_same_in_jax():
         jnp.asarray(level), jnp.array([1, 0, 1], bool), jnp.array([0, 1, 0], bool), jnp.array([0.0, 0.0, 0.15]), 10
     )
     np.testing.assert_array_equal(np.asarray(moved), [1, 4, 1])
+
+
+def test_envs_start_at_level_0_or_at_levels_drawn_up_to_the_initial_level_in_numpy_jax_and_the_cpu_pool():
+    import jax
+    import jax.numpy as jnp
+
+    from jaxstep.env import StairClimbEnv
+    from train import learner
+    from train.cpu_envs import initial_levels
+
+    u = np.linspace(0.0, 0.999, 1000)
+    np.testing.assert_array_equal(curriculum.initial_level(u, 0), 0)
+    np.testing.assert_array_equal(np.bincount(curriculum.initial_level(u, 4)), [200] * 5)  # 0-4, each as often
+    np.testing.assert_array_equal(np.asarray(curriculum.initial_level(jnp.asarray(u), 4)), curriculum.initial_level(u, 4))
+
+    def first_levels(init_level, per_axis=False):  # the MJX env's reset, its episode replaced by its level
+        cfg = SimpleNamespace(curriculum_levels=10, curriculum_per_axis=per_axis, curriculum_init_level=init_level)
+        env = SimpleNamespace(cfg=cfg, reset_at=lambda rng, level: level)
+        return np.asarray(jax.vmap(lambda k: StairClimbEnv.reset(env, k))(jax.random.split(jax.random.PRNGKey(0), 500)))
+
+    assert set(first_levels(0).ravel()) == {0}
+    assert set(first_levels(5).ravel()) == set(range(6))
+    axes = first_levels(5, per_axis=True)
+    assert axes.shape == (500, 4) and set(axes.ravel()) == set(range(6)) and (axes[:, 0] != axes[:, 1]).any()
+
+    courses = stairs.Courses(levels=10, init_level=3)
+    pool = initial_levels(400, courses, seed=0)
+    assert set(pool) == {0, 1, 2, 3} and pool.dtype == np.int64
+    np.testing.assert_array_equal(pool, initial_levels(400, courses, seed=0))  # the seed's own stream
+    assert (initial_levels(400, stairs.Courses(levels=10), seed=0) == 0).all()
+    with pytest.raises(ValueError, match="initial curriculum level"):
+        stairs.Courses(levels=4, init_level=4).check(stairs.StairsConfig())
+    cfg = parse_args(["--backend", "cpu", "--curriculum-init-level", "7"])
+    assert learner.env_config(cfg).courses.init_level == 7
 
 
 def test_the_curriculum_levels_cover_the_ranges_from_easy_to_hard():

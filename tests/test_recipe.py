@@ -226,7 +226,7 @@ def test_the_study_evaluates_a_finished_run_once_until_its_policy_changes(tmp_pa
     assert len(calls) == 3 * len(study.EVAL_HEIGHTS)
 
 
-def test_pick_updates_keeps_the_learner_within_its_share_and_picks_the_batch_that_samples_most():
+def test_pick_updates_keeps_the_learner_within_its_share_and_picks_the_batch_that_updates_most():
     pick_updates = load_script("pick_updates")
     profile = {
         "acting": {"4096": {"s_per_batched_step": 0.9}},
@@ -236,9 +236,13 @@ def test_pick_updates_keeps_the_learner_within_its_share_and_picks_the_batch_tha
         },
     }
     # a quarter: the learner may take 0.3 s beside 0.9 s of acting
-    assert pick_updates.pick(profile, "b512", 4096, 0.25) == 256  # 300 clamped to 256
+    assert pick_updates.pick(profile, "b512", 4096, 0.25) == 300
     assert pick_updates.pick(profile, "b8192", 4096, 0.25) == 30
-    assert pick_updates.best(profile, 4096, 0.25) == (8192, 30)  # 245,760 samples beat 131,072
+    assert pick_updates.best(profile, 4096, 0.25) == (512, 300)  # 300 updates beat 30, though of fewer samples
+    profile["acting"]["4096"]["s_per_batched_step"] = 9.0
+    assert pick_updates.pick(profile, "b512", 4096, 0.25) == 1024  # 3,000 clamped to 1,024
+    profile["learning"]["b8192"]["s_per_batched_step"] = 0.008  # as fast an update as 512's: the tie samples more
+    assert pick_updates.best(profile, 4096, 0.25) == (8192, 1024)
 
 
 def test_a_wider_critic_widens_the_critic_only_and_a_negative_width_is_refused():

@@ -131,6 +131,13 @@ class TrainConfig:
             "axis up to its own level's cap, and only the banded axis's level moves after it (false: one level)"
         },
     )
+    curriculum_init_level: int = dataclasses.field(
+        default=0,
+        metadata={
+            "help": "the highest curriculum level an env starts at: each env's first level is drawn uniformly from "
+            "[0, this], as legged_gym's max_init_terrain_level (0: every env starts at the easiest level)"
+        },
+    )
     focus_share: float = dataclasses.field(
         default=0.0,
         metadata={
@@ -552,6 +559,11 @@ class TrainConfig:
             raise ValueError(f"--curriculum-height-share must be in [0, 1], got {self.curriculum_height_share}")
         if not 0.0 <= self.curriculum_full_share < 1.0:
             raise ValueError(f"--curriculum-full-share must be in [0, 1), got {self.curriculum_full_share}")
+        if not 0 <= self.curriculum_init_level < max(self.curriculum_levels, 1):
+            raise ValueError(
+                "--curriculum-init-level must be in [0, --curriculum-levels - 1] (0 without --curriculum-levels), "
+                f"got {self.curriculum_init_level}"
+            )
         if not self.curriculum_levels and (self.curriculum_height_share != 1.0 or self.curriculum_full_share):
             raise ValueError("--curriculum-height-share and --curriculum-full-share need --curriculum-levels")
         if self.curriculum_per_axis and not (self.curriculum_levels and self.curriculum_height_share < 1.0):
@@ -670,6 +682,7 @@ GROUPS = {
         "curriculum_height_share",
         "curriculum_full_share",
         "curriculum_per_axis",
+        "curriculum_init_level",
         "focus_share",
         "focus_height_min",
         "focus_height_max",

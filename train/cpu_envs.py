@@ -53,6 +53,13 @@ def finished_fields(courses) -> tuple[str, ...]:
     return FINISHED_FIELDS + (("axis",) if courses.levels and courses.height_share < 1.0 else ())
 
 
+def initial_levels(n: int, courses, seed: int) -> np.ndarray:
+    """(n,) or (n, 4) int: n envs' first curriculum levels, drawn up to `courses.init_level` from a stream of
+    `seed` of their own (all 0 at the default init level)."""
+    u = np.random.default_rng(np.random.SeedSequence([seed, 1 << 20])).uniform(size=level_shape(n, courses))
+    return curriculum.initial_level(u, courses.init_level).astype(np.int64)
+
+
 def level_shape(n: int, courses) -> tuple[int, ...]:
     """The shape of n envs' curriculum levels: (n,), or (n, 4) with a level per axis (`curriculum.AXES`)."""
     return (n, len(curriculum.AXES)) if courses.per_axis else (n,)
@@ -252,7 +259,7 @@ class CpuEnvPool:
         self._starts = [0] * workers
         self.ep_steps = np.zeros(num_envs, dtype=np.int64)
         self.course = np.zeros((num_envs, 2))  # tread [m] and steps of each env's current course
-        self.level = np.zeros(level_shape(num_envs, courses), dtype=np.int64)  # each env's curriculum level(s)
+        self.level = initial_levels(num_envs, courses, seed)  # each env's curriculum level(s)
         for w in range(workers):
             self._start(w)
         # after the first start, which registers multiprocessing's own exit handler: this one runs before it

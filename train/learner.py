@@ -108,6 +108,7 @@ def env_config(cfg: TrainConfig) -> EnvConfig:
         curriculum_height_share=cfg.curriculum_height_share,
         curriculum_full_share=cfg.curriculum_full_share,
         curriculum_per_axis=cfg.curriculum_per_axis,
+        curriculum_init_level=cfg.curriculum_init_level,
         **focus_config(cfg),
         task=dataclasses.replace(
             TaskConfig(), r_fall=cfg.r_fall, stair_bonus=cfg.stair_bonus, footholds=cfg.obs_footholds
@@ -693,8 +694,8 @@ def cpu_transitions(obs, actions, out) -> types.Transition:
 
 def make_cpu_prefill(parts: SacParts, pool, demo, steps: int):
     """As `make_prefill`, with the envs of `pool` (a `CpuEnvPool`); `demo.actions` runs in NumPy. The envs are
-    then reset at the curriculum levels they started at, as `make_prefill` resets them at level 0: the
-    demonstrations' episodes do not move the levels."""
+    then reset at the curriculum levels they started at, as `make_prefill` resets them at fresh initial levels:
+    the demonstrations' episodes do not move the levels."""
     store = jax.jit(lambda rs, tr: store_demonstrations(parts, rs, tr), donate_argnums=0)
 
     def prefill(rs: RunState) -> RunState:

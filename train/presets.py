@@ -3,8 +3,8 @@
 Each preset is a base plus its differences, as MuJoCo Playground's `config/` presets: `RECIPE` holds what
 the learnt recipes share (the networks, gait and SAC settings that made SAC climb here, docs/RESULTS.md),
 and each preset names only the fields in which it differs from `train.config.TrainConfig`'s defaults. What
-depends on where the envs step, the number of envs, the batch, the gradient updates per batched step and the
-length of the run, comes from `SIZES[preset][backend]`; a flag given on the command line overrides any
+depends on where the envs step, the number of envs, the batch, the gradient updates per batched step, the demo
+steps per env and the length of the run, comes from `SIZES[preset][backend]`; a flag given on the command line overrides any
 field, and only a flag that is given does (`resolve`).
 """
 
@@ -96,7 +96,9 @@ PRESETS: dict[str, dict] = {
 }
 
 # Envs, batch, gradient updates per batched step and run length per backend: the CPU twin's 32 envs on
-# 2 cores, and the GPU run that keeps the learner fed (1024 MJX envs, 256 updates of batch 512).
+# 2 cores, and 4096 MJX envs on one GPU with the learner `train.profile` allows within a quarter of a training
+# step there (960 updates of batch 512, one per 4.3 env steps, about the CPU's one per 4; docs/BENCHMARKS.md),
+# with 16 crawl steps of demonstrations per env (65,536 transitions) and a run of about 20 minutes.
 _CPU = {
     "num_envs": 32,
     "batch_size": 256,
@@ -107,13 +109,14 @@ _CPU = {
     "eval_every": 50_000,
 }
 _MJX = {
-    "num_envs": 1024,
+    "num_envs": 4096,
     "batch_size": 512,
-    "grad_updates_per_step": 256,
-    "min_replay": 16384,
+    "grad_updates_per_step": 960,
+    "min_replay": 32768,
+    "demo_steps": 16,
     "steps_per_chunk": 4,
-    "num_timesteps": 1_200_000,
-    "eval_every": 100_000,
+    "num_timesteps": 1_700_000,
+    "eval_every": 150_000,
     "checkpoint_minutes": 2.0,
 }
 SIZES: dict[str, dict[str, dict]] = {
