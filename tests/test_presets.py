@@ -58,6 +58,8 @@ def test_the_paper_preset_is_the_papers_setup():
     assert (cfg.obs_frame, cfg.hidden, cfg.layers) == ("world", 512, 4)
     assert (cfg.init_alpha, cfg.critic_layer_norm, cfg.demo_steps, cfg.r_fall) == (1.0, False, 0, -0.3)
     assert cfg.curriculum_levels == 0 and cfg.pitch_gain == 0.0
+    on_gpu = parse_args(["--preset", "paper", "--backend", "mjx"])
+    assert (on_gpu.demo_steps, on_gpu.init_alpha, on_gpu.hidden) == (0, 1.0, 512)  # the GPU's sizes, not its recipe
 
 
 @pytest.mark.parametrize(
@@ -197,26 +199,37 @@ def test_the_curriculum_runs_the_same_in_jax():
     np.testing.assert_array_equal(np.asarray(moved), [1, 4, 1])
 
 
-def test_envs_start_at_level_0_or_at_levels_drawn_up_to_the_initial_level_in_numpy_jax_and_the_cpu_pool():
+def test_envs_start_at_level_0_or_at_levels_drawn_up_to_the_initial_level_in_numpy_jax_and_the_cpu_pool(monkeypatch):
     import jax
     import jax.numpy as jnp
 
     from jaxstep.env import StairClimbEnv
     from train import learner
-    from train.cpu_envs import initial_levels
+    from train.cpu_envs import CpuEnvPool, initial_levels
 
     u = np.linspace(0.0, 0.999, 1000)
     np.testing.assert_array_equal(curriculum.initial_level(u, 0), 0)
     np.testing.assert_array_equal(np.bincount(curriculum.initial_level(u, 4)), [200] * 5)  # 0-4, each as often
-    np.testing.assert_array_equal(np.asarray(curriculum.initial_level(jnp.asarray(u), 4)), curriculum.initial_level(u, 4))
+    np.testing.assert_array_equal(
+        np.asarray(curriculum.initial_level(jnp.asarray(u), 4)), curriculum.initial_level(u, 4)
+    )
 
-    def first_levels(init_level, per_axis=False):  # the MJX env's reset, its episode replaced by its level
+    keys = jax.random.split(jax.random.PRNGKey(0), 500)
+
+    def first_episodes(init_level, per_axis=False):  # the MJX env's reset: the key and level its episode gets
         cfg = SimpleNamespace(curriculum_levels=10, curriculum_per_axis=per_axis, curriculum_init_level=init_level)
-        env = SimpleNamespace(cfg=cfg, reset_at=lambda rng, level: level)
-        return np.asarray(jax.vmap(lambda k: StairClimbEnv.reset(env, k))(jax.random.split(jax.random.PRNGKey(0), 500)))
+        env = SimpleNamespace(cfg=cfg, reset_at=lambda rng, level: (rng, level))
+        rng, level = jax.vmap(lambda k: StairClimbEnv.reset(env, k))(keys)
+        return np.asarray(rng), np.asarray(level)
 
-    assert set(first_levels(0).ravel()) == {0}
+    def first_levels(init_level, per_axis=False):
+        return first_episodes(init_level, per_axis)[1]
+
+    rng, level = first_episodes(0)
+    assert set(level.ravel()) == {0}
+    np.testing.assert_array_equal(rng, np.asarray(keys))  # the default draws nothing: the episode's stream as before
     assert set(first_levels(5).ravel()) == set(range(6))
+    assert not np.array_equal(first_episodes(5)[0], np.asarray(keys))
     axes = first_levels(5, per_axis=True)
     assert axes.shape == (500, 4) and set(axes.ravel()) == set(range(6)) and (axes[:, 0] != axes[:, 1]).any()
 
@@ -225,6 +238,10 @@ def test_envs_start_at_level_0_or_at_levels_drawn_up_to_the_initial_level_in_num
     assert set(pool) == {0, 1, 2, 3} and pool.dtype == np.int64
     np.testing.assert_array_equal(pool, initial_levels(400, courses, seed=0))  # the seed's own stream
     assert (initial_levels(400, stairs.Courses(levels=10), seed=0) == 0).all()
+    monkeypatch.setattr(CpuEnvPool, "_start", lambda self, w: None)  # no workers: only the levels it starts with
+    started = CpuEnvPool(400, 2, 0, courses, episode_cfg=None, episode_steps=1)
+    started._closed = True
+    np.testing.assert_array_equal(started.level, pool)
     with pytest.raises(ValueError, match="initial curriculum level"):
         stairs.Courses(levels=4, init_level=4).check(stairs.StairsConfig())
     cfg = parse_args(["--backend", "cpu", "--curriculum-init-level", "7"])

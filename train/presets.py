@@ -95,10 +95,10 @@ PRESETS: dict[str, dict] = {
     },
 }
 
-# Envs, batch, gradient updates per batched step and run length per backend: the CPU twin's 32 envs on
-# 2 cores, and 4096 MJX envs on one GPU with the learner `train.profile` allows within a quarter of a training
-# step there (960 updates of batch 512, one per 4.3 env steps, about the CPU's one per 4; docs/BENCHMARKS.md),
-# with 16 crawl steps of demonstrations per env (65,536 transitions) and a run of about 20 minutes.
+# Envs, batch, gradient updates per batched step, demo steps per env and run length per backend: the CPU
+# twin's 32 envs on 2 cores, and 4096 MJX envs on one GPU with 960 updates of batch 512 per batched step (one
+# update per 4.3 env steps, near the CPU's one per 4) and 16 crawl steps of demonstrations per env; how they
+# were chosen: docs/BENCHMARKS.md ("Current figures") and docs/RESULTS.md ("On one GPU at 4,096 envs").
 _CPU = {
     "num_envs": 32,
     "batch_size": 256,
@@ -123,7 +123,7 @@ SIZES: dict[str, dict[str, dict]] = {
     "base": {"cpu": {}, "mjx": {}},
     "stairs": {"cpu": _CPU, "mjx": _MJX},
     "grid": {"cpu": _CPU, "mjx": _MJX},
-    "paper": {"cpu": {**_CPU, "batch_size": 256}, "mjx": {**_MJX, "batch_size": 256}},
+    "paper": {"cpu": {**_CPU, "batch_size": 256}, "mjx": {**_MJX, "batch_size": 256, "demo_steps": 0}},
 }
 
 
