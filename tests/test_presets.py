@@ -222,15 +222,12 @@ def test_envs_start_at_level_0_or_at_levels_drawn_up_to_the_initial_level_in_num
         rng, level = jax.vmap(lambda k: StairClimbEnv.reset(env, k))(keys)
         return np.asarray(rng), np.asarray(level)
 
-    def first_levels(init_level, per_axis=False):
-        return first_episodes(init_level, per_axis)[1]
-
     rng, level = first_episodes(0)
     assert set(level.ravel()) == {0}
     np.testing.assert_array_equal(rng, np.asarray(keys))  # the default draws nothing: the episode's stream as before
-    assert set(first_levels(5).ravel()) == set(range(6))
-    assert not np.array_equal(first_episodes(5)[0], np.asarray(keys))
-    axes = first_levels(5, per_axis=True)
+    rng, level = first_episodes(5)
+    assert set(level.ravel()) == set(range(6)) and not np.array_equal(rng, np.asarray(keys))
+    axes = first_episodes(5, per_axis=True)[1]
     assert axes.shape == (500, 4) and set(axes.ravel()) == set(range(6)) and (axes[:, 0] != axes[:, 1]).any()
 
     courses = stairs.Courses(levels=10, init_level=3)

@@ -4,8 +4,8 @@ Each preset is a base plus its differences, as MuJoCo Playground's `config/` pre
 the learnt recipes share (the networks, gait and SAC settings that made SAC climb here, docs/RESULTS.md),
 and each preset names only the fields in which it differs from `train.config.TrainConfig`'s defaults. What
 depends on where the envs step, the number of envs, the batch, the gradient updates per batched step, the demo
-steps per env and the length of the run, comes from `SIZES[preset][backend]`; a flag given on the command line overrides any
-field, and only a flag that is given does (`resolve`).
+steps per env and the length of the run, comes from `SIZES[preset][backend]`; a flag given on the command line
+overrides any field, and only a flag that is given does (`resolve`).
 """
 
 from __future__ import annotations
