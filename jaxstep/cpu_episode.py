@@ -92,7 +92,7 @@ def start_pose(
 class StepOutcome(NamedTuple):
     """What one macro-step of `CpuTask` (or, batched over its rows, `CpuTasks`) gives back."""
 
-    obs: np.ndarray  # (task.obs_size(cfg.task.footholds),) float64
+    obs: np.ndarray  # (task.obs_size(cfg.task.footholds, cfg.task.privileged),) float64
     verdict: task.Verdict
     result: gait.StepResult
 
@@ -154,14 +154,23 @@ class CpuTasks:
 
     def _observe(self, rows: np.ndarray, start: bool = False):
         """(observations, measurement) of envs `rows`; `start`: at an episode's start, where each foot's
-        foothold is where it stands. The footholds join the observation where `cfg.task.footholds`."""
+        foothold is where it stands. The footholds join the observation where `cfg.task.footholds`, the course
+        as the critic reads it (`task.privileged_observation`) where `cfg.task.privileged`."""
         self.reader.read(self.datas, rows)
         meas = self.reader.measurement(rows)
         if start:
             self.footholds[rows] = meas.feet
         self.feet[rows] = meas.feet
         holds = self.footholds[rows] if self.cfg.task.footholds else None
-        return task.observation(self.goal[rows], meas.com, meas.feet, meas.foot_fz, holds), meas
+        obs = task.observation(self.goal[rows], meas.com, meas.feet, meas.foot_fz, holds)
+        if self.cfg.task.privileged:
+            h, t, n = self.height[rows], self.tread[rows], self.stairs[rows]
+            edges = stairs.flight_edges(h, t, self.cfg.stairs, n)
+            extra = task.privileged_observation(
+                meas.com, meas.feet, edges, h, t, n, self.friction[rows], self.payload[rows]
+            )
+            obs = np.concatenate([obs, extra], axis=-1)
+        return obs, meas
 
     def step(self, actions, rows=None, on_tick=None) -> StepOutcome:
         """One macro-step of envs `rows` (default: all) for actions (len(rows), 4) in [-1, 1]; returns
@@ -334,7 +343,7 @@ def run_episodes(
     env = CpuTasks(scene, cfg, n)
     records: dict[int, dict] = {}
     slots: list[tuple[int, _Episode] | None] = [None] * n
-    obs = np.zeros((n, task.obs_size(cfg.task.footholds)))
+    obs = np.zeros((n, task.obs_size(cfg.task.footholds, cfg.task.privileged)))
     queue = iter(enumerate(seeds))
 
     def refill(i):

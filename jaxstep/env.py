@@ -116,7 +116,7 @@ class StairClimbEnv(brax_base.Env):
 
     @property
     def observation_size(self) -> int:
-        return task.obs_size(self.cfg.task.footholds)
+        return task.obs_size(self.cfg.task.footholds, self.cfg.task.privileged)
 
     @property
     def action_size(self) -> int:
@@ -168,10 +168,16 @@ class StairClimbEnv(brax_base.Env):
 
     def _observe(self, data, info):
         """(observation, measurement, goal) of `data`; the footholds of `info` join the observation
-        where `cfg.task.footholds` (only then does `info` carry them)."""
+        where `cfg.task.footholds` (only then does `info` carry them), the course of `info` as the critic reads it
+        (`task.privileged_observation`) where `cfg.task.privileged`."""
         meas = measure(self.ids, data)
         goal = stairs.goal_position(info["height"], self.cfg.stairs, info["tread"], info["stairs"])
-        return task.observation(goal, meas.com, meas.feet, meas.foot_fz, info.get("footholds")), meas, goal
+        obs = task.observation(goal, meas.com, meas.feet, meas.foot_fz, info.get("footholds"))
+        if self.cfg.task.privileged:
+            edges = stairs.flight_edges(info["height"], info["tread"], self.cfg.stairs, info["stairs"])
+            course = (info[k] for k in ("height", "tread", "stairs", "friction", "payload"))
+            obs = jnp.concatenate([obs, task.privileged_observation(meas.com, meas.feet, edges, *course)], axis=-1)
+        return obs, meas, goal
 
     def reset(self, rng: jax.Array) -> brax_base.State:
         """A fresh episode (where `cfg.curriculum_levels` is set: `reset_at` curriculum level 0, or a level drawn

@@ -27,16 +27,27 @@ OBS_SIZE = sum(w for _, w, _ in OBS_LAYOUT)
 # stair whose edge it cannot see (docs/RESULTS.md).
 FOOTHOLDS_FIELD = ("footholds", 12, "m")  # FR, FL, RR, RL: the tip before that foot's last swing, (x, y, z)
 OBS_SIZE_FOOTHOLDS = OBS_SIZE + FOOTHOLDS_FIELD[1]
+# With `TaskConfig.privileged`, the env's observation ends with what a blind robot cannot know about its course
+# (`privileged_observation`), for the critic alone: the actor, and every exported policy, read the rest.
+PRIVILEGED_LAYOUT = (
+    ("edge_dx", 4, "m"),  # FR, FL, RR, RL: foot x - the nearest riser's x, clipped to +- EDGE_CLIP
+    ("clearance", 4, "m"),  # FR, FL, RR, RL: foot z - the top of the tread under the foot
+    ("course", 5, "m, m, 1, 1, kg"),  # riser height, tread, stairs, friction, payload
+    ("stairs_ahead", 1, "1"),  # risers ahead of the CoM
+)
+PRIVILEGED_SIZE = sum(w for _, w, _ in PRIVILEGED_LAYOUT)
+EDGE_CLIP = 0.5  # [m]
 
 
 def obs_layout(footholds: bool) -> tuple:
-    """The observation's layout: OBS_LAYOUT, followed by `FOOTHOLDS_FIELD` where `footholds`."""
+    """The actor's observation layout: OBS_LAYOUT, followed by `FOOTHOLDS_FIELD` where `footholds`."""
     return OBS_LAYOUT + ((FOOTHOLDS_FIELD,) if footholds else ())
 
 
-def obs_size(footholds: bool) -> int:
-    """Width of the observation: OBS_SIZE, or OBS_SIZE_FOOTHOLDS with `footholds`."""
-    return OBS_SIZE_FOOTHOLDS if footholds else OBS_SIZE
+def obs_size(footholds: bool, privileged: bool = False) -> int:
+    """Width of the env's observation: OBS_SIZE, or OBS_SIZE_FOOTHOLDS with `footholds`, and PRIVILEGED_SIZE
+    more with `privileged`. The actor reads the first `obs_size(footholds)`."""
+    return (OBS_SIZE_FOOTHOLDS if footholds else OBS_SIZE) + (PRIVILEGED_SIZE if privileged else 0)
 
 
 def obs_slice(name: str) -> slice:
@@ -124,6 +135,7 @@ class TaskConfig:
     course_m: float = 1.5  # [m] the paper's course: a longer one gets max_steps per course_m (`episode_limit`)
     success_tolerance: float = 0.0  # [m] CoM x >= target_x - tolerance counts as reaching it
     footholds: bool = False  # the observation goes on with each foot's previous foothold (`FOOTHOLDS_FIELD`)
+    privileged: bool = False  # the observation ends with the course as the critic reads it (`PRIVILEGED_LAYOUT`)
 
     def __post_init__(self):
         if self.progress_from not in ("best", "previous"):
@@ -181,6 +193,30 @@ def observation(goal, com, feet, foot_fz, footholds=None):
     if footholds is not None:
         parts.append(xp.reshape(footholds, footholds.shape[:-2] + (12,)))
     return xp.concatenate(parts, axis=-1)
+
+
+def privileged_observation(com, feet, edges, height, tread, steps, friction, payload):
+    """What the critic alone reads of the course (`PRIVILEGED_LAYOUT`). com (..., 3), feet (..., 4, 3) [m];
+    edges: `models.stairs.FlightEdges` (..., n); height, tread [m], steps, friction, payload [kg] (...) ->
+    (..., PRIVILEGED_SIZE). The tread under a foot is the top of the last used riser behind it (0: the floor)."""
+    xp = xp_of(com, feet)
+    riser_x, used = edges.riser_x[..., None, :], edges.used[..., None, :]  # (..., 1, n) against the feet
+    dx = feet[..., :, None, 0] - riser_x  # (..., 4, n)
+    far = xp.where(used, xp.abs(dx), xp.inf)
+    nearest = xp.take_along_axis(dx, xp.argmin(far, axis=-1)[..., None], axis=-1)[..., 0]
+    behind = used & (dx > 0)
+    support = xp.max(xp.where(behind, edges.top_z[..., None, :], 0.0), axis=-1)
+    ahead = xp.sum(edges.used & (edges.riser_x > com[..., None, 0]), axis=-1)
+    course = [xp.asarray(v, dtype=feet.dtype) + 0 * com[..., 0] for v in (height, tread, steps, friction, payload)]
+    return xp.concatenate(
+        [
+            xp.clip(nearest, -EDGE_CLIP, EDGE_CLIP),
+            feet[..., 2] - support,
+            xp.stack(course, axis=-1),
+            xp.asarray(ahead, dtype=feet.dtype)[..., None],
+        ],
+        axis=-1,
+    )
 
 
 def update_footholds(footholds, feet_before, leg):

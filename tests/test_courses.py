@@ -558,3 +558,47 @@ def test_the_footholds_remember_where_each_swung_foot_stood_and_start_afresh_in_
         state = nxt
     assert np.all(np.asarray(state.info["finished"]["done"]) > 0)  # episode_length 2: new episodes
     np.testing.assert_allclose(_holds(state.obs), _feet(state.obs), atol=1e-6)  # their footholds afresh
+
+
+# --- the course, for the critic alone ---------------------------------------------------------------
+
+PRIV = slice(task.OBS_SIZE, task.OBS_SIZE + task.PRIVILEGED_SIZE)
+
+
+def test_the_critics_course_reads_each_foots_riser_and_tread_in_numpy_and_jax():
+    """Two stairs of 10 cm at 0.3 m in a layout of four: the unused risers count for nothing."""
+    layout = stairs.StairsConfig(n_stairs=4, tread=0.3)
+    for xp, f in ((np, np.float64), (jnp, jnp.float32)):
+        edges = stairs.flight_edges(f(0.1), f(0.3), layout, xp.asarray(2))
+        r0, r1 = float(edges.riser_x[0]), float(edges.riser_x[1])
+        feet = xp.asarray(
+            [[r0 + 0.05, 0.1, 0.12], [r1 + 0.02, -0.1, 0.21], [r0 - 0.1, 0.1, 0.02], [r1 + 0.7, 0.0, 0.2]], f
+        )
+        com = xp.asarray([r0 - 0.01, 0.0, 0.3], f)
+        got = np.asarray(task.privileged_observation(com, feet, edges, f(0.1), f(0.3), xp.asarray(2), f(0.8), f(1.5)))
+        want = [0.05, 0.02, -0.1, task.EDGE_CLIP, 0.02, 0.01, 0.02, 0.0, 0.1, 0.3, 2.0, 0.8, 1.5, 2.0]
+        np.testing.assert_allclose(got, want, atol=1e-6)
+        assert got.shape == (task.PRIVILEGED_SIZE,)
+
+
+def test_the_twin_and_mjx_give_the_critic_the_same_course_after_the_blind_observation():
+    on = task.TaskConfig(privileged=True)
+    width = task.obs_size(False, True)
+    assert width == task.OBS_SIZE + task.PRIVILEGED_SIZE
+    layout = stairs.StairsConfig(n_stairs=4)
+    tasks = cpu_episode.CpuTasks(cpu_episode.Scene(layout), cpu_episode.EpisodeConfig(stairs=layout, task=on), 1)
+    cpu = tasks.reset(0, 0.12, tread=0.25, steps=3, physics=(0.7, 0.0))
+    plain = cpu_episode.CpuTasks(cpu_episode.Scene(layout), cpu_episode.EpisodeConfig(stairs=layout), 1)
+    np.testing.assert_allclose(cpu[: task.OBS_SIZE], plain.reset(0, 0.12, tread=0.25, steps=3, physics=(0.7, 0.0)))
+    assert cpu.shape == (width,)
+    riser = float(stairs.flight_edges(0.12, 0.25, layout, 3).riser_x[0])
+    rear = np.clip(_feet(cpu)[:, 0] - riser, -task.EDGE_CLIP, task.EDGE_CLIP)  # all four before the first riser,
+    np.testing.assert_allclose(cpu[PRIV][:4], rear)
+    np.testing.assert_allclose(cpu[PRIV][4:8], _feet(cpu)[:, 2])  # on the floor
+    np.testing.assert_allclose(cpu[PRIV][8:], [0.12, 0.25, 3, 0.7, 0.0, 3])  # the course; 3 risers ahead
+
+    env = StairClimbEnv(EnvConfig(stairs=layout, task=on))
+    assert env.observation_size == width
+    course = {"height": 0.12, "tread": 0.25, "stairs": 3, "friction": 0.7, "payload": 0.0}
+    mjx_obs, _, _ = env._observe(env._data0, {k: jnp.asarray(v) for k, v in course.items()})  # the same standing pose
+    np.testing.assert_allclose(np.asarray(mjx_obs), cpu, atol=2e-3)

@@ -1,5 +1,6 @@
 """train.sac: CLI, a tiny CPU run with checkpoints/events/policy/plots, resume, and the export."""
 
+import functools
 import json
 import os
 import subprocess
@@ -195,6 +196,41 @@ def test_a_body_frame_policy_acts_in_numpy_and_in_the_mjx_sweep_as_in_training(g
         policy.weights, policy.biases, policy.obs_mean, policy.obs_std, {**policy.header, "policy_input": None}
     )
     assert as_world.frame == "world" and not np.allclose(as_world.act(obs), policy.act(obs), atol=1e-3)
+
+
+def test_a_privileged_critic_reads_the_course_and_the_exported_actor_does_not(tmp_path):
+    """With --critic-privileged the critic's input is the actor's and the course after it; the actor reads the
+    first columns alone, so the exported file (its normaliser cut to them) acts on a blind observation as the
+    training actor on the full one."""
+    from train import learner
+    from train.export import export_policy
+
+    cfg = TrainConfig(num_envs=2, hidden=32, layers=2, critic_hidden=48, obs_frame="body", critic_privileged=True)
+    parts = learner.build(cfg, with_env=False)
+    blind, full = task.OBS_SIZE, task.OBS_SIZE + task.PRIVILEGED_SIZE
+    assert learner.env_config(cfg).task.privileged and (learner.actor_width(cfg), learner.obs_width(cfg)) == (
+        blind,
+        full,
+    )
+    actor = parts.networks.policy_network.init(jax.random.PRNGKey(3))
+    critic = parts.networks.q_network.init(jax.random.PRNGKey(4))
+    assert actor["params"]["hidden_0"]["kernel"].shape == (blind, 32)
+    assert {v["hidden_0"]["kernel"].shape for v in critic["params"].values()} == {(full + task.ACTION_SIZE, 48)}
+    obs = np.random.default_rng(0).normal(size=(64, full)).astype(np.float32)
+    norm = learner.update_normalizer(cfg, learner.fresh_normalizer(cfg), obs)
+    np.testing.assert_allclose(np.asarray(norm.mean)[blind:], obs[:, blind:].mean(axis=0), atol=1e-5)  # as it is
+    act_jax, _ = parts.make_policy((norm, actor), deterministic=True)(obs, jax.random.PRNGKey(0))
+    moved = obs.copy()
+    moved[:, blind:] += 5.0  # another course: the actor does not see it, the critic does
+    np.testing.assert_allclose(
+        np.asarray(parts.make_policy((norm, actor), deterministic=True)(moved, jax.random.PRNGKey(0))[0]),
+        np.asarray(act_jax),
+    )
+    q = functools.partial(parts.networks.q_network.apply, norm, critic)
+    assert not np.allclose(q(obs, np.zeros((64, task.ACTION_SIZE))), q(moved, np.zeros((64, task.ACTION_SIZE))))
+    policy = Policy.load(export_policy(tmp_path / "asym.npz", norm, actor, cfg, seed=0))
+    assert policy.obs_mean.shape == (blind,) and policy.header["obs_size"] == blind
+    np.testing.assert_allclose(policy.act(obs[:, :blind]), np.asarray(act_jax), atol=1e-5)
 
 
 def test_a_policy_file_records_its_gait_and_its_episodes_run_on_it(tiny_parts, tmp_path):
@@ -517,6 +553,7 @@ def test_an_init_policy_that_does_not_fit_the_flags_exits_2_with_one_line(tmp_pa
         (["--hidden", "16", "--layers", "2", "--obs-footholds"], "observation layout"),
         (["--hidden", "16", "--layers", "2", "--actor-hold", "-1"], "actor-hold"),
         (["--hidden", "16", "--layers", "2", "--bc-weight", "-1"], "bc-weight"),
+        (["--hidden", "16", "--layers", "2", "--critic-privileged"], "critic-privileged"),
     ):
         expect_one_line_exit_2([*base, *extra], words, capsys)
     expect_one_line_exit_2(["--init-policy", str(tmp_path / "none.npz")], "not found", capsys)

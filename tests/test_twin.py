@@ -138,14 +138,17 @@ def test_a_blowup_in_a_cpu_env_ends_that_episode_as_a_fall_and_is_counted():
 
 
 def test_training_on_the_twin_writes_a_checkpoint_policy_and_curves_and_resumes(tmp_path):
-    """Here with the footholds in the observation (`--obs-footholds`): the pool's envs, the networks, the
-    policy file and the resume all carry the wider observation."""
+    """Here with the footholds in the observation (`--obs-footholds`) and the course for the critic
+    (`--critic-privileged`): the pool's envs, the networks and the resume carry the wider observation, the
+    policy file the actor's."""
     run = tmp_path / "run"
     args = [*TINY, "--backend", "cpu", "--workers", "2", "--out", str(run), "--obs-footholds", "true"]
+    args += ["--critic-privileged", "true"]
     first = run_cli([*args, "--num-timesteps", "16"])
     assert first.returncode == 0, first.stderr[-2000:]
     policy = Policy.load(run / "policy.npz")
     assert policy.footholds and policy.act(np.zeros(task.OBS_SIZE_FOOTHOLDS)).shape == (4,)
+    assert policy.obs_mean.shape == (task.OBS_SIZE_FOOTHOLDS,) and policy.header["train_config"]["critic_privileged"]
     summary = json.loads(first.stdout.strip().splitlines()[-1])
     assert summary["backend"] == "cpu" and summary["env_steps"] == 16 and summary["worker_restarts"] == 0
     for name in ("policy.npz", "success_rate.png", "return.png", "episodes.json"):

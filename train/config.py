@@ -223,6 +223,12 @@ class TrainConfig:
     obs_footholds: bool = dataclasses.field(
         default=False, metadata={"help": "append each foot's previous foothold to the observation"}
     )
+    critic_privileged: bool = dataclasses.field(
+        default=False,
+        metadata={
+            "help": "the critic also reads the course (each foot's distance to the nearest riser and height over its tread, the riser, tread, stairs, grip, payload and the stairs ahead); the actor stays blind"
+        },
+    )
     # --- reward ---
     r_fall: float = dataclasses.field(
         default=-3.0,
@@ -524,6 +530,10 @@ class TrainConfig:
         self.validate_curriculum()
         if self.actor_hold < 0:
             raise ValueError(f"--actor-hold must be >= 0 gradient updates, got {self.actor_hold}")
+        if self.init_policy and self.critic_privileged:
+            raise ValueError(
+                "--critic-privileged starts a critic on an observation no policy file holds: not with --init-policy"
+            )
         if self.init_policy and (not self.resume or self.bc_weight > 0):  # a resume restores the actor it had
             self.check_init_policy()  # reached, but the BC anchor is read from the file again
 
@@ -695,7 +705,7 @@ GROUPS = {
     ),
     "physics": ("friction_min", "friction_max", "payload_min", "payload_max"),
     "gait": ("pitch_gain", "max_pitch", "stand_height", "stand_drop", "edge_nz"),
-    "observation": ("obs_frame", "goal_horizon", "goal_rise", "obs_footholds"),
+    "observation": ("obs_frame", "goal_horizon", "goal_rise", "obs_footholds", "critic_privileged"),
     "reward": ("r_fall", "stair_bonus"),
     "sac": (
         "hidden",

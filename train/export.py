@@ -67,10 +67,11 @@ def export_policy(
         },
         **(extra or {}),
     }
+    n = header["obs_size"]  # the actor's columns: a critic's course after them (--critic-privileged) stays out
     arrays = {
         "header": np.array(json.dumps(header)),
-        "obs_mean": np.asarray(normalizer_params.mean, np.float32),
-        "obs_std": np.asarray(normalizer_params.std, np.float32),
+        "obs_mean": np.asarray(normalizer_params.mean, np.float32)[:n],
+        "obs_std": np.asarray(normalizer_params.std, np.float32)[:n],
     }
     for i, (w, b) in enumerate(layers):
         arrays[f"w{i}"], arrays[f"b{i}"] = w.astype(np.float32), b.astype(np.float32)

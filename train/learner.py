@@ -111,7 +111,11 @@ def env_config(cfg: TrainConfig) -> EnvConfig:
         curriculum_init_level=cfg.curriculum_init_level,
         **focus_config(cfg),
         task=dataclasses.replace(
-            TaskConfig(), r_fall=cfg.r_fall, stair_bonus=cfg.stair_bonus, footholds=cfg.obs_footholds
+            TaskConfig(),
+            r_fall=cfg.r_fall,
+            stair_bonus=cfg.stair_bonus,
+            footholds=cfg.obs_footholds,
+            privileged=cfg.critic_privileged,
         ),
     )
 
@@ -132,9 +136,23 @@ def make_env(cfg: TrainConfig) -> StairClimbEnv:
     return StairClimbEnv(env_config(cfg))
 
 
+def obs_width(cfg: TrainConfig) -> int:
+    """Width of the env's observation, the critic's input: the actor's (`actor_width`), and the course after
+    it with `cfg.critic_privileged`."""
+    return task.obs_size(cfg.obs_footholds, cfg.critic_privileged)
+
+
+def actor_width(cfg: TrainConfig) -> int:
+    """Width of the actor's input, the first columns of the observation (of every exported policy's)."""
+    return task.obs_size(cfg.obs_footholds)
+
+
 def policy_input(cfg: TrainConfig, obs):
-    """The observation in the frame the networks read (`task.policy_input` with `cfg.obs_frame`)."""
-    return task.policy_input(obs, cfg.obs_frame, cfg.goal_horizon, cfg.goal_rise_cap)
+    """The observation in the frame the networks read (`task.policy_input` with `cfg.obs_frame` on the actor's
+    columns; the critic's course after them, with `cfg.critic_privileged`, as it is)."""
+    n = actor_width(cfg)
+    seen = task.policy_input(obs[..., :n], cfg.obs_frame, cfg.goal_horizon, cfg.goal_rise_cap)
+    return jnp.concatenate([seen, obs[..., n:]], axis=-1) if cfg.critic_privileged else seen
 
 
 def update_normalizer(cfg: TrainConfig, normalizer_params, obs, axis: str | None = None):
@@ -143,28 +161,33 @@ def update_normalizer(cfg: TrainConfig, normalizer_params, obs, axis: str | None
     return running_statistics.update(normalizer_params, policy_input(cfg, obs), pmap_axis_name=axis)
 
 
-def make_networks(cfg: TrainConfig, obs_size: int, action_size: int) -> sac_networks.SACNetworks:
+def make_networks(cfg: TrainConfig, action_size: int) -> sac_networks.SACNetworks:
     """Actor and critic: `cfg.layers` hidden layers of `cfg.hidden` (the critic's of `cfg.critic_hidden`
     when set), ReLU (paper section 3.5); LayerNorm in the critic with `cfg.critic_layer_norm`. Both read the
-    observation in `cfg.obs_frame`, normalised."""
+    observation in `cfg.obs_frame`, normalised; with `cfg.critic_privileged` the actor reads its first
+    `actor_width` columns and the critic the course after them too (an asymmetric actor-critic)."""
+    n_actor = actor_width(cfg)
 
     def preprocess(obs, normalizer_params):
         return running_statistics.normalize(policy_input(cfg, obs), normalizer_params)
 
-    def networks(width: int) -> sac_networks.SACNetworks:
+    def preprocess_actor(obs, normalizer_params):
+        return preprocess(obs, normalizer_params)[..., :n_actor]
+
+    def networks(width: int, obs_size: int, prep) -> sac_networks.SACNetworks:
         return sac_networks.make_sac_networks(
             observation_size=obs_size,
             action_size=action_size,
-            preprocess_observations_fn=preprocess,
+            preprocess_observations_fn=prep,
             hidden_layer_sizes=(width,) * cfg.layers,
             activation=linen.relu,
             q_network_layer_norm=cfg.critic_layer_norm,
         )
 
-    nets = networks(cfg.hidden)
-    if cfg.critic_width == cfg.hidden:
+    nets = networks(cfg.hidden, n_actor, preprocess_actor)
+    if cfg.critic_width == cfg.hidden and not cfg.critic_privileged:
         return nets
-    return dataclasses.replace(nets, q_network=networks(cfg.critic_width).q_network)
+    return dataclasses.replace(nets, q_network=networks(cfg.critic_width, obs_width(cfg), preprocess).q_network)
 
 
 def demo_policy(cfg: TrainConfig):
@@ -187,8 +210,8 @@ def build(
     shards = devices * processes
     axis = AXIS if shards > 1 else None
     env = wrap_for_training(base_env or make_env(cfg)) if with_env else None
-    obs_size = task.obs_size(cfg.obs_footholds)
-    nets = make_networks(cfg, obs_size, task.ACTION_SIZE)
+    obs_size = obs_width(cfg)
+    nets = make_networks(cfg, task.ACTION_SIZE)
     alpha_opt = optax.adam(learning_rate=3e-4)  # as sac.train
     policy_opt = optax.adam(learning_rate=cfg.actor_lr)
     q_opt = optax.adam(learning_rate=cfg.learning_rate)
@@ -360,7 +383,7 @@ def retargeted_alpha_loss(alpha_loss, target_entropy: float):
 
 def fresh_normalizer(cfg: TrainConfig):
     """Brax's running statistics of the observation, before any is seen."""
-    return running_statistics.init_state(specs.Array((task.obs_size(cfg.obs_footholds),), jnp.dtype("float32")))
+    return running_statistics.init_state(specs.Array((obs_width(cfg),), jnp.dtype("float32")))
 
 
 def anchor_actor(cfg: TrainConfig, nets: sac_networks.SACNetworks):
