@@ -38,6 +38,7 @@ def test_the_default_preset_is_the_recipe_with_the_backends_sizes():
         assert getattr(cfg, name) == value, name
     mjx = parse_args(["--backend", "mjx"])
     assert (mjx.num_envs, mjx.batch_size, mjx.grad_updates_per_step, mjx.demo_steps) == (4096, 512, 960, 16)
+    assert (mjx.curriculum_init_level, cfg.curriculum_init_level) == (9, 0)  # 4096 envs of few episodes each
     # the GPU and CPU variants differ only in sizes
     differ = {f.name for f in dataclasses.fields(TrainConfig) if getattr(cfg, f.name) != getattr(mjx, f.name)}
     assert differ <= set(presets.SIZES["stairs"]["mjx"]) | set(presets.SIZES["stairs"]["cpu"]) | {"backend"}
@@ -60,6 +61,10 @@ def test_the_paper_preset_is_the_papers_setup():
     assert cfg.curriculum_levels == 0 and cfg.pitch_gain == 0.0
     on_gpu = parse_args(["--preset", "paper", "--backend", "mjx"])
     assert (on_gpu.demo_steps, on_gpu.init_alpha, on_gpu.hidden) == (0, 1.0, 512)  # the GPU's sizes, not its recipe
+    assert (
+        on_gpu.curriculum_init_level == 0
+        and parse_args(["--preset", "grid", "--backend", "mjx"]).curriculum_init_level == 9
+    )
 
 
 @pytest.mark.parametrize(

@@ -97,8 +97,9 @@ PRESETS: dict[str, dict] = {
 
 # Envs, batch, gradient updates per batched step, demo steps per env and run length per backend: the CPU
 # twin's 32 envs on 2 cores, and 4096 MJX envs on one GPU with 960 updates of batch 512 per batched step (one
-# update per 4.3 env steps, near the CPU's one per 4) and 16 crawl steps of demonstrations per env; how they
-# were chosen: docs/BENCHMARKS.md ("Current figures") and docs/RESULTS.md ("On one GPU at 4,096 envs").
+# update per 4.3 env steps, near the CPU's one per 4), 16 crawl steps of demonstrations per env and first
+# curriculum levels drawn from 0 to 9, as each of the many envs plays only a few episodes; how they were
+# chosen: docs/BENCHMARKS.md ("Current figures") and docs/RESULTS.md ("On one GPU at 4,096 envs").
 _CPU = {
     "num_envs": 32,
     "batch_size": 256,
@@ -114,6 +115,7 @@ _MJX = {
     "grad_updates_per_step": 960,
     "min_replay": 32768,
     "demo_steps": 16,
+    "curriculum_init_level": 9,
     "steps_per_chunk": 4,
     "num_timesteps": 1_700_000,
     "eval_every": 150_000,
@@ -123,7 +125,10 @@ SIZES: dict[str, dict[str, dict]] = {
     "base": {"cpu": {}, "mjx": {}},
     "stairs": {"cpu": _CPU, "mjx": _MJX},
     "grid": {"cpu": _CPU, "mjx": _MJX},
-    "paper": {"cpu": {**_CPU, "batch_size": 256}, "mjx": {**_MJX, "batch_size": 256, "demo_steps": 0}},
+    "paper": {
+        "cpu": {**_CPU, "batch_size": 256},
+        "mjx": {**_MJX, "batch_size": 256, "demo_steps": 0, "curriculum_init_level": 0},
+    },
 }
 
 
