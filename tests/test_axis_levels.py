@@ -198,6 +198,19 @@ def test_a_resume_cannot_turn_per_axis_levels_on_or_off():
     check_resumable(cfg, saved, "cpu")
 
 
+def test_a_resume_cannot_change_the_observations_width():
+    from train.trainer import SHAPE_FIELDS, check_resumable
+
+    cfg = TrainConfig()
+    saved = {name: getattr(cfg, name) for name in SHAPE_FIELDS}  # a checkpoint from before either flag
+    check_resumable(cfg, saved, "cpu")
+    for flag in ("obs_footholds", "critic_privileged"):
+        with pytest.raises(ValueError, match=f"--{flag.replace('_', '-')} was not on"):
+            check_resumable(TrainConfig(**{flag: True}), saved, "cpu")
+        with pytest.raises(ValueError, match=f"--{flag.replace('_', '-')} was on"):
+            check_resumable(cfg, {**saved, flag: True}, "cpu")
+
+
 def test_without_per_axis_levels_the_draws_and_the_mjx_state_are_as_before():
     import jax
 

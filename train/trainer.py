@@ -225,6 +225,8 @@ def check_resumable(cfg: TrainConfig, saved: dict, backend: str = "mjx") -> None
     layout = [
         ("curriculum-full-share", "above 0", lambda c: c.get("curriculum_full_share", 0.0) > 0),
         ("curriculum-per-axis", "on", lambda c: bool(c.get("curriculum_per_axis", False))),
+        ("obs-footholds", "on", lambda c: bool(c.get("obs_footholds", False))),  # the observation's width
+        ("critic-privileged", "on", lambda c: bool(c.get("critic_privileged", False))),
     ]
     if backend == "mjx":  # its env's state holds the banded axis where the riser is not the only one banded
         banding = ("curriculum-height-share", "below 1", lambda c: c.get("curriculum_height_share", 1.0) < 1)
