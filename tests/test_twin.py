@@ -157,7 +157,8 @@ def test_training_on_the_twin_writes_a_checkpoint_policy_and_curves_and_resumes(
     second = run_cli([*args, "--num-timesteps", "24", "--resume"])
     assert second.returncode == 0, second.stderr[-2000:]
     assert json.loads(second.stdout.strip().splitlines()[-1])["env_steps"] == 24
-    wrong = run_cli([*TINY, "--backend", "mjx", "--out", str(run), "--num-timesteps", "32", "--resume"])
+    wider = ["--obs-footholds", "true", "--critic-privileged", "true"]  # the same observation: only the backend differs
+    wrong = run_cli([*TINY, "--backend", "mjx", "--out", str(run), *wider, "--num-timesteps", "32", "--resume"])
     assert wrong.returncode == 2 and "--backend" in wrong.stderr.strip().splitlines()[-1]
 
 
