@@ -92,7 +92,7 @@ def start_pose(
 class StepOutcome(NamedTuple):
     """What one macro-step of `CpuTask` (or, batched over its rows, `CpuTasks`) gives back."""
 
-    obs: np.ndarray  # (task.obs_size(cfg.task.footholds, cfg.task.privileged),) float64
+    obs: np.ndarray  # (cfg.task.obs_width,) float64
     verdict: task.Verdict
     result: gait.StepResult
 
@@ -343,7 +343,7 @@ def run_episodes(
     env = CpuTasks(scene, cfg, n)
     records: dict[int, dict] = {}
     slots: list[tuple[int, _Episode] | None] = [None] * n
-    obs = np.zeros((n, task.obs_size(cfg.task.footholds, cfg.task.privileged)))
+    obs = np.zeros((n, cfg.task.obs_width))
     queue = iter(enumerate(seeds))
 
     def refill(i):

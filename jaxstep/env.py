@@ -116,7 +116,7 @@ class StairClimbEnv(brax_base.Env):
 
     @property
     def observation_size(self) -> int:
-        return task.obs_size(self.cfg.task.footholds, self.cfg.task.privileged)
+        return self.cfg.task.obs_width
 
     @property
     def action_size(self) -> int:
@@ -166,15 +166,16 @@ class StairClimbEnv(brax_base.Env):
             jnp.asarray(sc.n_stairs if steps is None else steps, jnp.int32),
         )
 
-    def _observe(self, data, info):
+    def _observe(self, data, info, edges=None):
         """(observation, measurement, goal) of `data`; the footholds of `info` join the observation
         where `cfg.task.footholds` (only then does `info` carry them), the course of `info` as the critic reads it
-        (`task.privileged_observation`) where `cfg.task.privileged`."""
+        (`task.privileged_observation`, from the flight's `edges` where given) where `cfg.task.privileged`."""
         meas = measure(self.ids, data)
         goal = stairs.goal_position(info["height"], self.cfg.stairs, info["tread"], info["stairs"])
         obs = task.observation(goal, meas.com, meas.feet, meas.foot_fz, info.get("footholds"))
         if self.cfg.task.privileged:
-            edges = stairs.flight_edges(info["height"], info["tread"], self.cfg.stairs, info["stairs"])
+            if edges is None:
+                edges = stairs.flight_edges(info["height"], info["tread"], self.cfg.stairs, info["stairs"])
             course = (info[k] for k in ("height", "tread", "stairs", "friction", "payload"))
             obs = jnp.concatenate([obs, task.privileged_observation(meas.com, meas.feet, edges, *course)], axis=-1)
         return obs, meas, goal
@@ -307,10 +308,10 @@ class StairClimbEnv(brax_base.Env):
         data, res = stable_step(self.episode_model(info), state.pipeline_state, leg, dx, dy, h, cfg.step, self.ids)
         if cfg.task.footholds:
             info = {**info, "footholds": task.update_footholds(info["footholds"], before.feet, leg)}
-        obs, meas, goal = self._observe(data, info)
+        edges = stairs.flight_edges(info["height"], info["tread"], cfg.stairs, info["stairs"])
+        obs, meas, goal = self._observe(data, info, edges)
         obs, finite = task.finite_observation(obs, data.qpos, data.qvel)
         steps = info["ep_steps"] + 1
-        edges = stairs.flight_edges(info["height"], info["tread"], cfg.stairs, info["stairs"])
         v = task.judge_step(
             before.com,
             meas.com,

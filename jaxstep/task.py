@@ -137,6 +137,11 @@ class TaskConfig:
     footholds: bool = False  # the observation goes on with each foot's previous foothold (`FOOTHOLDS_FIELD`)
     privileged: bool = False  # the observation ends with the course as the critic reads it (`PRIVILEGED_LAYOUT`)
 
+    @property
+    def obs_width(self) -> int:
+        """Width of the env's observation under this config (`obs_size`)."""
+        return obs_size(self.footholds, self.privileged)
+
     def __post_init__(self):
         if self.progress_from not in ("best", "previous"):
             raise ValueError(f"progress_from must be 'best' or 'previous', got {self.progress_from!r}")

@@ -100,7 +100,7 @@ class _Envs:
         self.tasks = cpu_episode.CpuTasks(cpu_episode.Scene(spec.episode.stairs), spec.episode, spec.n)
         self.nominal_friction = float(self.tasks.friction[0])
         self.ret = np.zeros(spec.n)
-        self.obs = np.zeros((spec.n, task.obs_size(spec.episode.task.footholds, spec.episode.task.privileged)))
+        self.obs = np.zeros((spec.n, spec.episode.task.obs_width))
         self.level = np.zeros(level_shape(spec.n, spec.courses), dtype=np.int64)  # per env, or per env and axis
         self.full = np.zeros(spec.n, dtype=bool)  # the episode drawn from the full ranges, its level held
         self.axis = np.zeros(spec.n, dtype=np.int64)  # the axis each env's episode bands (-1: none)
