@@ -12,8 +12,11 @@ ranges (the lowest riser, one step, the tread nearest `EASY_TREAD`, the highest 
 (the tallest riser, the longest flight, the tread at either end of its range, the lowest friction). After the
 episode the env moves up a level on a success and down one on a fall (a time-out keeps it); an env that
 succeeds at the top level is sent back to a level drawn uniformly, so that the whole range stays in the
-experience. The envs start at level 0, or at levels drawn up to an initial level (`initial_level`), so that a run
-of many envs and few episodes each meets the upper levels from its start.
+experience. With a demotion progress P above 0, a fall demotes only when its episode passed fewer than a share P
+of the flight's stairs (`fell_short`), as legged_gym moves a robot down only when it walked less than half its
+tile, so that an env that falls high on a long flight keeps its level. The envs start at level 0, or at levels
+drawn up to an initial level (`initial_level`), so that a run of many envs and few episodes each meets the upper
+levels from its start.
 
 With per-axis levels, each env holds a level per axis (`AXES`) instead: an episode puts the axis that
 `banded_axis` chose in that axis's band, draws each other axis up to its own level's cap, and after the episode
@@ -76,6 +79,17 @@ def initial_level(u, init_level: int):
     `max_init_terrain_level` (0: every env starts at the easiest level)."""
     xp = xp_of(u)
     return xp.floor(xp.asarray(u) * (init_level + 1)).astype(xp.int32)
+
+
+def fell_short(fell, passed, stairs, progress: float):
+    """fell, passed (the stairs of the flight all four feet passed) and stairs (the flight's) (...) -> (...) bool:
+    the falls that demote an env, those of episodes that passed fewer than a share `progress` of their flight's
+    stairs, as legged_gym demotes a robot that walked less than half its tile (0: every fall)."""
+    xp = xp_of(passed, stairs)
+    fell = xp.asarray(fell, bool)
+    if progress <= 0.0:
+        return fell
+    return fell & (xp.asarray(passed) < progress * xp.asarray(stairs))
 
 
 def next_level(level, success, fell, redraw, levels: int, held=False):

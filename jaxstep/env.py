@@ -65,6 +65,7 @@ class EnvConfig:
     curriculum_height_share: float = 1.0  # share of its episodes whose level bands the riser (`Courses`)
     curriculum_full_share: float = 0.0  # share of its episodes drawn from the full ranges, the level held
     curriculum_per_axis: bool = False  # a level per course axis, only the banded axis's moving (`Courses`)
+    curriculum_demote_progress: float = 0.0  # a fall demotes below this share of the flight passed (`Courses`)
     curriculum_init_level: int = 0  # the highest level an env's first episode is drawn at (`Courses`)
 
     def __post_init__(self):
@@ -90,6 +91,7 @@ class EnvConfig:
             height_share=self.curriculum_height_share,
             full_share=self.curriculum_full_share,
             per_axis=self.curriculum_per_axis,
+            demote_progress=self.curriculum_demote_progress,
             init_level=self.curriculum_init_level,
         )
 
@@ -369,8 +371,8 @@ class FreshAutoResetWrapper(brax_training.Wrapper):
     axis where the env's info holds the banded axis) for logging. With the course curriculum
     (`EnvConfig.curriculum_levels`), a finished env first moves up a level on a success or down one on a fall
     (`jaxstep.curriculum.next_level`, or with per-axis levels `next_axis_levels`, the banded axis's level only;
-    not after an episode drawn from the full ranges, `info['full']`), and its next episode is drawn at that
-    level (`reset_at`)."""
+    not after an episode drawn from the full ranges, `info['full']`; with a demotion progress, down only on a fall
+    short of it, `fell_short`), and its next episode is drawn at that level (`reset_at`)."""
 
     def reset(self, rng: jax.Array) -> brax_base.State:
         state = self.env.reset(rng)
@@ -388,7 +390,9 @@ class FreshAutoResetWrapper(brax_training.Wrapper):
         cfg = self.env.unwrapped.cfg
         if cfg.curriculum_levels:  # promote on a success, demote on a fall; a fresh episode at the env's new level
             redraw = jax.vmap(lambda k: jax.random.uniform(jax.random.fold_in(k, 1), ()))(keys)
-            outcome = (state.metrics["success"] > 0, state.metrics["fell"] > 0, redraw, cfg.curriculum_levels)
+            passed, flight = state.info["passed"], state.info["stairs"]
+            fell = curriculum.fell_short(state.metrics["fell"] > 0, passed, flight, cfg.curriculum_demote_progress)
+            outcome = (state.metrics["success"] > 0, fell, redraw, cfg.curriculum_levels)
             held = state.info.get("full", False)
             if cfg.curriculum_per_axis:  # only the level of the axis the episode banded moves
                 old = state.info["levels"]

@@ -164,6 +164,7 @@ class Courses:
     height_share: float = 1.0  # share of the curriculum's episodes whose level bands the riser (`banded_axis`)
     full_share: float = 0.0  # share of the curriculum's episodes drawn from the full ranges, the level held
     per_axis: bool = False  # a level per course axis (`curriculum.AXES`), only the banded one's moving
+    demote_progress: float = 0.0  # a fall demotes below this share of the flight passed (`curriculum.fell_short`)
     init_level: int = 0  # the highest level an env starts at, drawn uniformly (`curriculum.initial_level`)
 
     def banded_others(self, frictions: tuple[float, float] | None) -> tuple[int, ...]:
@@ -192,6 +193,8 @@ class Courses:
                 f"per-axis curriculum levels need levels and a height share below 1, got {self.levels} levels and "
                 f"height share {self.height_share}"
             )
+        if not 0.0 <= self.demote_progress <= 1.0:
+            raise ValueError(f"need 0 <= curriculum demote progress <= 1, got {self.demote_progress}")
         if not 0 <= self.init_level < max(self.levels, 1):
             raise ValueError(f"need 0 <= initial curriculum level < levels (0 without), got {self.init_level}")
         if self.levels < 0 or (self.levels and self.focus_share):

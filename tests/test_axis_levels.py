@@ -113,11 +113,12 @@ def test_the_mjx_auto_reset_moves_only_the_banded_axis_and_draws_the_next_episod
     from jaxstep.env import FreshAutoResetWrapper
 
     class Stub(ThreeEnvStub):
-        cfg = SimpleNamespace(curriculum_levels=4, curriculum_per_axis=True)
+        cfg = SimpleNamespace(curriculum_levels=4, curriculum_per_axis=True, curriculum_demote_progress=0.0)
 
         def info(self, level):
             axis = jnp.sum(level) % 4  # any axis, from the levels: the test follows it
             return {
+                "passed": jnp.int32(0),
                 "levels": level,
                 "axis": axis,
                 "level": curriculum.played_level(level, axis),

@@ -78,6 +78,8 @@ def test_the_paper_preset_is_the_papers_setup():
         (["--curriculum-full-share", "1"], "--curriculum-full-share"),
         (["--preset", "base", "--curriculum-full-share", "0.2"], "need --curriculum-levels"),
         (["--curriculum-init-level", "10"], "--curriculum-init-level"),
+        (["--curriculum-demote-progress", "1.5"], "--curriculum-demote-progress"),
+        (["--preset", "base", "--curriculum-demote-progress", "0.5"], "need --curriculum-levels"),
         (["--preset", "base", "--curriculum-init-level", "1"], "--curriculum-init-level"),
         (["--eval-every", "-5"], "--eval-every"),
         (["--eval-episodes", "0"], "--eval-episodes"),
@@ -183,6 +185,18 @@ def test_the_curriculum_promotes_on_success_demotes_on_a_fall_and_redraws_at_the
     np.testing.assert_array_equal(curriculum.next_level(level, success, fell, redraw, 10), [1, 4, 2, 3, 0, 4, 8])
     held = np.array([0, 1, 1, 0, 0, 1, 0], bool)  # episodes drawn from the full ranges leave the level as it is
     np.testing.assert_array_equal(curriculum.next_level(level, success, fell, redraw, 10, held), [1, 3, 3, 3, 0, 9, 8])
+
+
+def test_a_fall_demotes_only_short_of_the_demotion_progress_in_numpy_and_jax():
+    import jax.numpy as jnp
+
+    fell = np.array([1, 1, 1, 1, 0], bool)
+    passed, flight = np.array([0, 1, 2, 4, 0]), np.array([1, 4, 4, 4, 4])
+    np.testing.assert_array_equal(curriculum.fell_short(fell, passed, flight, 0.0), fell)  # off: every fall
+    np.testing.assert_array_equal(curriculum.fell_short(fell, passed, flight, 0.5), [1, 1, 0, 0, 0])
+    np.testing.assert_array_equal(curriculum.fell_short(fell, passed, flight, 1.0), [1, 1, 1, 0, 0])
+    got = curriculum.fell_short(jnp.asarray(fell), jnp.asarray(passed), jnp.asarray(flight), 0.5)
+    np.testing.assert_array_equal(np.asarray(got), [1, 1, 0, 0, 0])
 
 
 def test_the_curriculum_runs_the_same_in_jax():
@@ -431,13 +445,18 @@ def test_a_resume_merges_the_finished_evaluations_up_to_its_step_into_the_checkp
     assert scores_on_disk(tmp_path / "none", up_to=399) == []
 
 
-@pytest.mark.parametrize("full, after", [((False, False, False), [2, 1, 3]), ((True, True, False), [1, 2, 3])])
-def test_a_cpu_worker_moves_each_env_up_on_a_success_and_down_on_a_fall(full, after, monkeypatch):
+@pytest.mark.parametrize(
+    "full, progress, after",
+    [((False, False, False), 0.0, [2, 1, 3]), ((True, True, False), 0.0, [1, 2, 3]), ((False,) * 3, 0.5, [2, 2, 3])],
+)
+def test_a_cpu_worker_moves_each_env_up_on_a_success_and_down_on_a_fall(full, progress, after, monkeypatch):
     from jaxstep import cpu_episode
     from jaxstep import task
     from train.cpu_envs import WorkerSpec, _Envs
 
-    courses = stairs.Courses(heights=(0.03, 0.18), treads=(0.2, 0.45), stairs=(1, 4), levels=4)
+    courses = stairs.Courses(
+        heights=(0.03, 0.18), treads=(0.2, 0.45), stairs=(1, 4), levels=4, demote_progress=progress
+    )
     ep = cpu_episode.EpisodeConfig(stairs=stairs.StairsConfig(n_stairs=4))
     envs = _Envs(WorkerSpec(n=3, seed=0, courses=courses, episode=ep, episode_steps=40))
     envs.reset_all(np.array([1, 2, 3]))
@@ -450,7 +469,7 @@ def test_a_cpu_worker_moves_each_env_up_on_a_success_and_down_on_a_fall(full, af
         fell=np.array([False, True, False]),
         blowup=np.zeros(n, bool),
         success=np.array([True, False, False]),
-        passed=np.zeros(n, int),
+        passed=envs.tasks.stairs.copy(),  # env 1 falls on the top platform: past any progress but 0
         best_x=np.zeros(n),
     )
     outcome = cpu_episode.StepOutcome(
@@ -490,19 +509,23 @@ class ThreeEnvStub:
         return state.replace(done=jnp.array([1.0, 1.0, 0.0]), metrics=metrics)
 
 
-def test_the_mjx_auto_reset_moves_each_finished_env_a_level_and_draws_its_next_episode_there():
+@pytest.mark.parametrize(
+    "progress, held, after", [(0.0, True, [2, 2, 3]), (0.0, False, [2, 1, 3]), (0.5, False, [2, 2, 3])]
+)
+def test_the_mjx_auto_reset_moves_each_finished_env_a_level_and_draws_its_next_episode_there(progress, held, after):
     import jax
     import jax.numpy as jnp
 
     from jaxstep.env import FreshAutoResetWrapper
 
     class Stub(ThreeEnvStub):
-        cfg = SimpleNamespace(curriculum_levels=4, curriculum_per_axis=False)
+        cfg = SimpleNamespace(curriculum_levels=4, curriculum_per_axis=False, curriculum_demote_progress=progress)
 
         def info(self, level):
             return {
                 "level": level,
-                "full": level == 2,  # env 1's episode is drawn from the full ranges: its fall holds its level
+                "passed": level,  # env 1 falls having passed 2 of its 3 stairs: past a progress of 0.5, short of 1
+                "full": (level == 2) & held,  # env 1's episode drawn from the full ranges: its fall holds its level
                 "friction": 0.5 + 0.1 * level.astype(jnp.float32),
                 "payload": jnp.float32(0.0),
                 "height": 0.01 * level.astype(jnp.float32),
@@ -513,11 +536,11 @@ def test_the_mjx_auto_reset_moves_each_finished_env_a_level_and_draws_its_next_e
     stub = Stub()
     start = jax.vmap(stub.reset_at)(jax.random.split(jax.random.PRNGKey(0), 3), jnp.array([1, 2, 3]))
     out = FreshAutoResetWrapper(stub).step(start, jnp.zeros((3, 4)))
-    np.testing.assert_array_equal(np.asarray(out.info["level"]), [2, 2, 3])
-    np.testing.assert_array_equal(np.asarray(out.info["stairs"]), [3, 3, 4])  # the new episodes at the new levels
+    np.testing.assert_array_equal(np.asarray(out.info["level"]), after)
+    np.testing.assert_array_equal(np.asarray(out.info["stairs"]), np.add(after, 1))  # the new episodes there
     np.testing.assert_array_equal(np.asarray(out.info["finished"]["level"]), [1, 2, 0])
     np.testing.assert_allclose(np.asarray(out.info["finished"]["friction"]), [0.6, 0.7, 0.0])  # their grip
-    np.testing.assert_array_equal(np.asarray(out.info["finished"]["full"]), [0, 1, 0])
+    np.testing.assert_array_equal(np.asarray(out.info["finished"]["full"]), [0, held, 0])
 
 
 class PromotingPool:

@@ -131,6 +131,13 @@ class TrainConfig:
             "axis up to its own level's cap, and only the banded axis's level moves after it (false: one level)"
         },
     )
+    curriculum_demote_progress: float = dataclasses.field(
+        default=0.0,
+        metadata={
+            "help": "a fall demotes an env only when its episode passed fewer than this share of the flight's "
+            "stairs, as legged_gym demotes a robot that walked less than half its tile (0: every fall demotes)"
+        },
+    )
     curriculum_init_level: int = dataclasses.field(
         default=0,
         metadata={
@@ -569,13 +576,20 @@ class TrainConfig:
             raise ValueError(f"--curriculum-height-share must be in [0, 1], got {self.curriculum_height_share}")
         if not 0.0 <= self.curriculum_full_share < 1.0:
             raise ValueError(f"--curriculum-full-share must be in [0, 1), got {self.curriculum_full_share}")
+        if not 0.0 <= self.curriculum_demote_progress <= 1.0:
+            raise ValueError(f"--curriculum-demote-progress must be in [0, 1], got {self.curriculum_demote_progress}")
         if not 0 <= self.curriculum_init_level < max(self.curriculum_levels, 1):
             raise ValueError(
                 "--curriculum-init-level must be in [0, --curriculum-levels - 1] (0 without --curriculum-levels), "
                 f"got {self.curriculum_init_level}"
             )
-        if not self.curriculum_levels and (self.curriculum_height_share != 1.0 or self.curriculum_full_share):
-            raise ValueError("--curriculum-height-share and --curriculum-full-share need --curriculum-levels")
+        if not self.curriculum_levels and (
+            self.curriculum_height_share != 1.0 or self.curriculum_full_share or self.curriculum_demote_progress
+        ):
+            raise ValueError(
+                "--curriculum-height-share, --curriculum-full-share and --curriculum-demote-progress need "
+                "--curriculum-levels"
+            )
         if self.curriculum_per_axis and not (self.curriculum_levels and self.curriculum_height_share < 1.0):
             raise ValueError(
                 "--curriculum-per-axis needs --curriculum-levels and a --curriculum-height-share below 1 (the "
@@ -692,6 +706,7 @@ GROUPS = {
         "curriculum_height_share",
         "curriculum_full_share",
         "curriculum_per_axis",
+        "curriculum_demote_progress",
         "curriculum_init_level",
         "focus_share",
         "focus_height_min",

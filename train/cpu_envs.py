@@ -175,7 +175,9 @@ class _Envs:
         if "axis" in finished_fields(self.spec.courses):
             finished["axis"] = np.where(done, axis, 0).astype(float)
         if self.spec.courses.levels:
-            outcome = (v.success[done], v.fell[done], self.rng.uniform(size=int(done.sum())), self.spec.courses.levels)
+            courses = self.spec.courses
+            fell = curriculum.fell_short(v.fell[done], v.passed[done], flights[done], courses.demote_progress)
+            outcome = (v.success[done], fell, self.rng.uniform(size=int(done.sum())), courses.levels)
             if self.level.ndim > 1:  # per axis: only the level of the axis each episode banded moves
                 self.level[done] = curriculum.next_axis_levels(self.level[done], axis[done], *outcome, self.full[done])
             else:

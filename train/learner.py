@@ -108,6 +108,7 @@ def env_config(cfg: TrainConfig) -> EnvConfig:
         curriculum_height_share=cfg.curriculum_height_share,
         curriculum_full_share=cfg.curriculum_full_share,
         curriculum_per_axis=cfg.curriculum_per_axis,
+        curriculum_demote_progress=cfg.curriculum_demote_progress,
         curriculum_init_level=cfg.curriculum_init_level,
         **focus_config(cfg),
         task=dataclasses.replace(
