@@ -367,7 +367,7 @@ class FreshAutoResetWrapper(brax_training.Wrapper):
     """Auto-reset that starts each new episode from `reset(new key)`: a new stair height each time.
 
     Before resetting, the finished episode's summary goes to `info['finished']`
-    (done, success, fell, blowup, return, length, height, tread, stairs, level, friction, payload, full, and
+    (done, success, fell, blowup, return, length, height, tread, stairs, passed, level, friction, payload, full, and
     axis where the env's info holds the banded axis) for logging. With the course curriculum
     (`EnvConfig.curriculum_levels`), a finished env first moves up a level on a success or down one on a fall
     (`jaxstep.curriculum.next_level`, or with per-axis levels `next_axis_levels`, the banded axis's level only;
@@ -446,6 +446,7 @@ def _finished(state, done):
         "height": state.info["height"] * done,
         "tread": state.info["tread"] * done,
         "stairs": state.info["stairs"] * done,
+        "passed": state.info["passed"] * done,
         "level": state.info.get("level", jnp.zeros_like(done, jnp.int32)) * done,
         "friction": state.info["friction"] * done,
         "payload": state.info["payload"] * done,

@@ -1,7 +1,7 @@
 """Where a run's training episodes were played: episodes and success at each curriculum level, and how many
 met the courses the shipping rule's hardest rows ask for (single stairs of 13.5 cm and more, flights of 6 and
 of 8 or more stairs), and how many were played at friction 0.65 or less or drawn from the whole ranges
-(`--curriculum-full-share`), with their success. Then, level by level, the success and fall rates of the
+(`--curriculum-full-share`), with their success, and how far along their flights the falls came. Then, level by level, the success and fall rates of the
 episodes in the harder and the easier half of that level's draws on each axis of the course (`axis_split`):
 which axis holds an env at its level. Where the curriculum bands other axes than the riser
 (`--curriculum-height-share`, `--curriculum-per-axis`), the episodes and success at each level of each banded
@@ -83,6 +83,21 @@ def by_banded_axis(e: list[dict], levels: int) -> dict[str, tuple[list[int], lis
     return out
 
 
+def fall_progress(e: list[dict]) -> dict[str, int] | None:
+    """The falls of `e` by how far along their flight they came ("passed", the stairs all four feet passed; not
+    recorded: None): none passed, under half the flight, half or more (those a demotion progress of 0.5 holds)."""
+    falls = [x for x in e if x["fell"]]
+    if not falls or "passed" not in falls[0]:
+        return None
+    share = np.array([x["passed"] / max(x["stairs"], 1) for x in falls])
+    return {
+        "falls": len(falls),
+        "none": int(np.sum(share == 0)),
+        "under half": int(np.sum((share > 0) & (share < 0.5))),
+        "half or more": int(np.sum(share >= 0.5)),
+    }
+
+
 def main(path: str, window: int = 20_000) -> None:
     try:
         e = json.load(open(path))
@@ -114,6 +129,9 @@ def main(path: str, window: int = 20_000) -> None:
     if "full" in e[0]:
         full = np.array([bool(x["full"]) for x in e])
         print(f"full-range draws: {full.sum()} episodes, success {_rate(success[full])}")
+    progress = fall_progress(e)
+    if progress is not None:
+        print("falls by the share of their flight passed:", progress)
     last = [x["level"] for x in e if x["env_step"] > e[-1]["env_step"] - window]
     print(f"last {window // 1000}k env steps: levels", np.bincount(last, minlength=levels).tolist())
     for name, (counts, rates) in by_banded_axis(e, levels).items():

@@ -338,6 +338,11 @@ def test_the_level_split_names_the_axis_that_holds_a_level():
         assert r["axes"]["riser"] is None and r["axes"]["friction"] is None
         assert "stairs 0." in split.split_text(r) and "friction" not in split.split_text(r)
     assert split.axis_split(level, success, ~success, split.hardness(episodes), min_episodes=201) == []
+    falls = [
+        {"fell": f, "passed": p, "stairs": n} for f, p, n in [(1, 0, 1), (1, 1, 4), (1, 2, 4), (1, 3, 3), (0, 4, 4)]
+    ]
+    assert split.fall_progress(falls) == {"falls": 4, "none": 1, "under half": 1, "half or more": 2}
+    assert split.fall_progress([{"fell": True, "stairs": 2}]) is None  # an older run's records: not recorded
 
 
 def test_a_full_share_draws_from_the_whole_ranges_at_any_level_and_says_so():
@@ -480,6 +485,7 @@ def test_a_cpu_worker_moves_each_env_up_on_a_success_and_down_on_a_fall(full, pr
     np.testing.assert_array_equal(out.level, after)  # up, down, a time-out would keep it: still running here
     np.testing.assert_array_equal(out.finished["level"], [1, 2, 0])  # the level each finished episode was played at
     np.testing.assert_array_equal(out.finished["full"], [full[0], full[1], False])
+    np.testing.assert_array_equal(out.finished["passed"], [*verdict.passed[:2], 0])  # how far each came
     assert out.finished["friction"][0] > 0 and out.finished["friction"][2] == 0.0  # the grip each was played on
     if not any(full):
         assert envs.tasks.stairs[0] >= 2 and envs.tasks.stairs[1] <= 2  # the new episodes drawn at the new levels
@@ -541,6 +547,7 @@ def test_the_mjx_auto_reset_moves_each_finished_env_a_level_and_draws_its_next_e
     np.testing.assert_array_equal(np.asarray(out.info["finished"]["level"]), [1, 2, 0])
     np.testing.assert_allclose(np.asarray(out.info["finished"]["friction"]), [0.6, 0.7, 0.0])  # their grip
     np.testing.assert_array_equal(np.asarray(out.info["finished"]["full"]), [0, held, 0])
+    np.testing.assert_array_equal(np.asarray(out.info["finished"]["passed"]), [1, 2, 0])
 
 
 class PromotingPool:

@@ -55,6 +55,7 @@ def _episodes_from_logs(logs, start_env_step: int, num_envs: int, wall_s: float)
                 "height": float(fin["height"][t, i]),
                 "tread": round(float(fin["tread"][t, i]), 4),
                 "stairs": int(fin["stairs"][t, i]),
+                "passed": int(fin["passed"][t, i]),
                 "level": int(fin["level"][t, i]),
                 "friction": round(float(fin["friction"][t, i]), 4),
                 "payload": round(float(fin["payload"][t, i]), 4),
