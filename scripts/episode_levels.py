@@ -1,7 +1,8 @@
 """Where a run's training episodes were played: episodes and success at each curriculum level, and how many
 met the courses the shipping rule's hardest rows ask for (single stairs of 13.5 cm and more, flights of 6 and
 of 8 or more stairs), and how many were played at friction 0.65 or less or drawn from the whole ranges
-(`--curriculum-full-share`), with their success, and how far along their flights the falls came. Then, level by level, the success and fall rates of the
+(`--curriculum-full-share`), with their success, and how far along their flights the falls came
+(`fall_progress`). Then, level by level, the success and fall rates of the
 episodes in the harder and the easier half of that level's draws on each axis of the course (`axis_split`):
 which axis holds an env at its level. Where the curriculum bands other axes than the riser
 (`--curriculum-height-share`, `--curriculum-per-axis`), the episodes and success at each level of each banded
