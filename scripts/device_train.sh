@@ -13,8 +13,9 @@
 #
 # On return, copies into $OUT the job's log, the exported policy (runs/RUN/policy.npz or
 # runs/RUN/jaxstep/policy.npz) and RUN.tgz: every small file of runs/RUN (json, png, logs, the exported
-# policy; no checkpoints) and RUN_policies.tgz: the newest checkpoints' policies (runs/RUN/policies/) that
-# fit in 15 MB (a returned file's limit is 16 MiB).
+# policy, best_policy.npz and each file the in-training evaluator scored, evals/policy_*.npz; no
+# checkpoints) and RUN_policies.tgz: the newest checkpoints' policies (runs/RUN/policies/) that fit in
+# 15 MB (a returned file's limit is 16 MiB).
 set -u
 cmd=$1 run=$2 follow_s=$3
 shift 3
@@ -37,7 +38,8 @@ for p in "$dir/policy.npz" "$dir/jaxstep/policy.npz"; do
   [ -f "$p" ] && [ ! -f "$OUT/policy.npz" ] && cp "$p" "$OUT/"
 done
 (cd runs && find "$run" -path '*/checkpoints' -prune -o -path '*/tb' -prune -o -type f \
-   -path '*/policies' -prune -o \( -name '*.json' -o -name '*.png' -o -name '*.log' -o -name '*.txt' -o -name policy.npz -o -name best_policy.npz \) \
+   -path '*/policies' -prune -o \( -name '*.json' -o -name '*.png' -o -name '*.log' -o -name '*.txt' -o -name policy.npz -o -name best_policy.npz \
+   -o -path '*/evals/policy_*.npz' \) \
    -print | tar czf "$OUT/$run.tgz" -T -)
 if [ -d "$dir/policies" ]; then
   kept=() total=0

@@ -157,7 +157,7 @@ def test_the_mjx_env_draws_its_episode_at_its_per_axis_levels():
         curriculum_per_axis=True,
     )
     env = StairClimbEnv(cfg)
-    assert env.reset(jax.random.PRNGKey(0)).info["levels"].shape == (4,)
+    assert jax.eval_shape(env.reset, jax.random.PRNGKey(0)).info["levels"].shape == (4,)  # traced, not run
     levels = jnp.array([[3, 0, 0, 0]] * 16)
     state = jax.jit(jax.vmap(env.reset_at))(jax.random.split(jax.random.PRNGKey(1), 16), levels)
     axis, height = np.asarray(state.info["axis"]), np.asarray(state.info["height"])
