@@ -391,12 +391,14 @@ def test_cpu_twin_physics_matches_mjx_for_a_heavy_slippery_episode():
     layout = stairs.StairsConfig()
     env = StairClimbEnv(EnvConfig(physics=PHYSICS))
     ph = {"friction": jnp.float32(0.5), "payload": jnp.float32(4.0)}
-    s = env.state_from(
-        env.start_data_at(jnp.zeros(2), jnp.zeros(()), jnp.float32(0.1), model=env.episode_model(ph)),
-        jnp.float32(0.1),
-        jax.random.PRNGKey(0),
-        physics=ph,
-    )
+    s = jax.jit(
+        lambda ph: env.state_from(
+            env.start_data_at(jnp.zeros(2), jnp.zeros(()), jnp.float32(0.1), model=env.episode_model(ph)),
+            jnp.float32(0.1),
+            jax.random.PRNGKey(0),
+            physics=ph,
+        )
+    )(ph)  # compiled: run op by op, the MJX start is several times slower
     action = jnp.array([0.3, 0.2, 0.0, 0.1])
     out = jax.jit(env.step)(s, action)
     tasks = cpu_episode.CpuTasks(cpu_episode.Scene(layout), cpu_episode.EpisodeConfig(stairs=layout), 2)

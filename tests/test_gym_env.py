@@ -74,9 +74,13 @@ def test_same_rewards_terminations_observations_as_brax_env():
     gym_env = gymnasium.make("jaxstep/StairClimb-v0", start_xy_noise=0.0, start_yaw_noise=0.0).unwrapped
     g_obs, _ = gym_env.reset(seed=0, options={"height": HEIGHT})
     benv = StairClimbEnv(EnvConfig(height_min=HEIGHT, height_max=HEIGHT))
-    state = benv.state_from(
-        benv.start_data_at(jnp.zeros(2), jnp.zeros(()), jnp.float32(HEIGHT)), jnp.float32(HEIGHT), jax.random.PRNGKey(0)
-    )
+    state = jax.jit(
+        lambda: benv.state_from(
+            benv.start_data_at(jnp.zeros(2), jnp.zeros(()), jnp.float32(HEIGHT)),
+            jnp.float32(HEIGHT),
+            jax.random.PRNGKey(0),
+        )
+    )()  # compiled: run op by op, the MJX start is several times slower
     step = jax.jit(benv.step)
 
     def close(go, bo):

@@ -149,7 +149,7 @@ def test_summary_has_the_learning_curve_fields_and_demos_resume(tmp_path):
     assert json.loads((run / "summary.json").read_text())["env_steps"] == 16
 
 
-def test_sigterm_mid_run_leaves_a_checkpoint_policy_and_curves_that_resume(tmp_path):
+def test_sigterm_mid_run_leaves_a_checkpoint_policy_and_curves_that_resume_until_max_minutes(tmp_path):
     run = tmp_path / "run"
     args = [*TINY, "--backend", "cpu", "--workers", "1", "--checkpoint-every", "100000", "--out", str(run)]
     env = {**os.environ, "JAX_PLATFORMS": "cpu"}
@@ -178,9 +178,12 @@ def test_sigterm_mid_run_leaves_a_checkpoint_policy_and_curves_that_resume(tmp_p
     for name in ("policy.npz", "success_rate.png", "return.png", "episodes.json"):
         assert (run / name).stat().st_size > 0
     assert (run / "checkpoints" / str(summary["env_steps"])).is_dir()
-    again = run_cli([*args, "--num-timesteps", str(summary["env_steps"] + 8), "--resume"])
+    # the resumed run stops at its wall limit, after its first chunk (8 env steps), and says so
+    again = run_cli([*args, "--num-timesteps", "100000", "--max-minutes", "0.001", "--resume"])
     assert again.returncode == 0, again.stderr[-2000:]
-    assert json.loads(again.stdout.strip().splitlines()[-1])["env_steps"] == summary["env_steps"] + 8
+    resumed = json.loads(again.stdout.strip().splitlines()[-1])
+    assert resumed["env_steps"] == summary["env_steps"] + 8
+    assert resumed["stopped_by"] == "max-minutes" and resumed["stopped_early"]
 
 
 def test_the_study_table_reports_the_last_and_best_grid_scores_and_dashes_without_an_evaluator():

@@ -600,8 +600,9 @@ class Trainer:
         if any(s is best for s in scores) and best.env_step in ckpt.complete_steps(Path(self.mngr.directory)):
             ckpt.keep_copy(self.mngr, best.env_step, self.out, ckpt.BEST)
 
-    def loop(self) -> tuple[bool, float]:
-        """Chunks until --num-timesteps, --max-minutes or a signal; returns (stopped early, loop end time)."""
+    def loop(self) -> tuple[str | None, float]:
+        """Chunks until --num-timesteps, --max-minutes or a signal; returns (what stopped the run before
+        --num-timesteps: the signal's name, 'max-minutes', or None; the loop's end time)."""
         cfg = self.cfg
         last_ckpt, last_ckpt_time, wall_limit = self.step, time.time(), cfg.max_minutes * 60.0
         while self.step < cfg.num_timesteps and not self.stop.received:
@@ -614,17 +615,17 @@ class Trainer:
                 self.save()
                 last_ckpt, last_ckpt_time = self.step, time.time()
             if wall_limit and time.time() - self.t0 >= wall_limit and self.step < cfg.num_timesteps:
-                return True, time.time()
-        return self.stop.received is not None and self.step < cfg.num_timesteps, time.time()
+                return "max-minutes", time.time()
+        return (self.stop.received if self.step < cfg.num_timesteps else None), time.time()
 
-    def finish(self, stopped_early: bool, loop_end: float) -> dict:
+    def finish(self, stopped_by: str | None, loop_end: float) -> dict:
         """The last evaluation (unless a signal stopped the run), checkpoint and exports; the run's summary."""
         from train import learner
 
         ev, run, step = self.evaluator, self.run, self.step
         if ev is not None:
             self.record(ev.close(wait=self.stop.received is None))
-        self.save(complete=not stopped_early)
+        self.save(complete=stopped_by is None)
         if ev is not None and not self.stop.received and step - self.last_eval > 0:
             ev.submit(self.out / "policy.npz", step)  # the last policy is scored too, unless a signal stopped the run
             self.record(ev.close(wait=True))
@@ -642,8 +643,8 @@ class Trainer:
             "worker_restarts": pool.restarts if pool is not None else 0,
             "gradient_steps": learner.as_int(run.rs.training.gradient_steps),
             "demo_transitions": run.demo_transitions,
-            "stopped_early": stopped_early,
-            "stopped_by": self.stop.received,
+            "stopped_early": stopped_by is not None,
+            "stopped_by": stopped_by,
             "env_steps_per_s": (step - steady[0]) / max(loop_end - steady[1], 1e-9) if steady else None,
             "success_rate_last_200": float(np.mean([e["success"] for e in recent])) if recent else None,
             "return_last_200": float(np.mean([e["return"] for e in recent])) if recent else None,
