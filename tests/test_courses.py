@@ -19,7 +19,38 @@ from tests.test_train import ROOT, expect_one_line_exit_2
 from train.config import TrainConfig
 
 FLIGHTS = EnvConfig(stairs=stairs.StairsConfig(n_stairs=4, tread=0.25), tread_range=(0.22, 0.40), stairs_range=(1, 4))
+PHYSICS = stairs.Physics(friction=(0.4, 1.2), payload=(0.0, 4.0))
 GOAL = task.obs_slice("goal")
+
+
+@pytest.fixture(scope="module")
+def drawn():
+    """One MJX env that draws flights, treads and physics per episode, with its compiled programs: the
+    training wrapper's reset and step (8 envs, episodes of 2 steps) and an episode's start before a course
+    (tread [m], stairs) with physics, shared by the tests that ask them, so that each compiles once."""
+    env = StairClimbEnv(dataclasses.replace(FLIGHTS, physics=PHYSICS))
+    w = wrap_for_training(env, episode_length=2)
+
+    def start(tread, steps, phys):
+        data = env.start_data_at(jnp.zeros(2), jnp.zeros(()), jnp.float32(0.1), tread, steps, env.episode_model(phys))
+        return env.state_from(data, jnp.float32(0.1), jax.random.PRNGKey(0), tread, steps, phys)
+
+    return env, jax.jit(w.reset), jax.jit(w.step), jax.jit(start)
+
+
+def draw_episodes(drawn, seed: int, keys: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """`drawn`'s 8 envs over 3 episodes each (from PRNGKey(seed)): each info field in `keys` at the start and
+    after each of 4 steps, (40,), asserting on the way that every step's metrics count the first (> 0)."""
+    _, reset, step, _ = drawn
+    state = reset(jax.random.split(jax.random.PRNGKey(seed), 8))
+    seen = {k: [np.asarray(state.info[k])] for k in keys}
+    action = jnp.tile(jnp.array([[0.3, 0.0, 0.0, 0.2]]), (8, 1))
+    for _ in range(4):  # episode_length=2: new episodes at steps 2 and 4
+        state = step(state, action)
+        for k in keys:
+            seen[k].append(np.asarray(state.info[k]))
+        assert np.all(np.asarray(state.metrics[keys[0]]) > 0), keys[0]  # counted in every step's metrics
+    return {k: np.concatenate(v) for k, v in seen.items()}
 
 
 def test_longer_courses_get_proportionally_longer_episodes():
@@ -29,36 +60,18 @@ def test_longer_courses_get_proportionally_longer_episodes():
     assert cpu_episode.EpisodeConfig(stairs=stairs.StairsConfig(n_stairs=10, tread=0.4)).episode_steps == 408
 
 
-def test_treads_and_flights_differ_across_envs_and_episodes_and_stay_out_of_the_observation():
-    w = wrap_for_training(StairClimbEnv(FLIGHTS), episode_length=2)
-    reset, step = jax.jit(w.reset), jax.jit(w.step)
-    state = reset(jax.random.split(jax.random.PRNGKey(5), 8))
-    seen = {k: [np.asarray(state.info[k])] for k in ("tread", "stairs")}
-    action = jnp.tile(jnp.array([[0.3, 0.0, 0.0, 0.2]]), (8, 1))
-    for _ in range(4):  # episode_length=2: new episodes at steps 2 and 4
-        state = step(state, action)
-        for k in seen:
-            seen[k].append(np.asarray(state.info[k]))
-        np.testing.assert_array_equal(np.asarray(state.metrics["stairs"]) > 0, True)  # counted per step
-    treads, flights = np.concatenate(seen["tread"]), np.concatenate(seen["stairs"])
-    assert len(np.unique(np.round(seen["tread"][0], 6))) == 8  # across envs
+def test_treads_and_flights_differ_across_envs_and_episodes_and_stay_out_of_the_observation(drawn):
+    seen = draw_episodes(drawn, 5, ("stairs", "tread"))
+    treads, flights = seen["tread"], seen["stairs"]
+    assert len(np.unique(np.round(treads[:8], 6))) == 8  # across envs
     assert len(np.unique(np.round(treads, 6))) >= 8 * 3  # and episodes
     assert np.all((treads >= 0.22) & (treads <= 0.40))
     assert set(flights.tolist()) == {1, 2, 3, 4}
     # The same start before two different courses: only the goal (where the target is) tells them apart.
-    env = StairClimbEnv(FLIGHTS)
-    start = jax.jit(
-        lambda t, n: (
-            env.state_from(
-                env.start_data_at(jnp.zeros(2), jnp.zeros(()), jnp.float32(0.1), t, n),
-                jnp.float32(0.1),
-                jax.random.PRNGKey(0),
-                t,
-                n,
-            ).obs
-        )
-    )
-    a, b = np.asarray(start(jnp.float32(0.22), jnp.int32(1))), np.asarray(start(jnp.float32(0.40), jnp.int32(4)))
+    env, _, _, start = drawn
+    nominal = env.nominal_physics()
+    a = np.asarray(start(jnp.float32(0.22), jnp.int32(1), nominal).obs)
+    b = np.asarray(start(jnp.float32(0.40), jnp.int32(4), nominal).obs)
     rest = np.ones(task.OBS_SIZE, bool)
     rest[GOAL] = False
     np.testing.assert_allclose(a[rest], b[rest], atol=1e-6)
@@ -338,44 +351,25 @@ def test_the_sweep_draws_a_heat_map_over_height_and_flight_length(tmp_path):
 
 # --- physics drawn per episode ------------------------------------------------------------------
 
-PHYSICS = stairs.Physics(friction=(0.4, 1.2), payload=(0.0, 4.0))
 
-
-def test_friction_and_payload_differ_across_envs_and_episodes_and_only_the_com_sees_the_payload():
-    env = StairClimbEnv(EnvConfig(physics=PHYSICS))
-    w = wrap_for_training(env, episode_length=2)
-    state = jax.jit(w.reset)(jax.random.split(jax.random.PRNGKey(7), 6))
-    step = jax.jit(w.step)
-    seen = {k: [np.asarray(state.info[k])] for k in ("friction", "payload")}
-    for _ in range(4):  # episode_length=2: new episodes at steps 2 and 4
-        state = step(state, jnp.tile(jnp.array([[0.3, 0.0, 0.0, 0.2]]), (6, 1)))
-        for k in seen:
-            seen[k].append(np.asarray(state.info[k]))
-        assert np.all(np.asarray(state.metrics["friction"]) > 0)  # and counted in every step's metrics
-    f, p = np.concatenate(seen["friction"]), np.concatenate(seen["payload"])
-    assert len(np.unique(np.round(f, 6))) >= 6 * 3 and np.all((f >= 0.4) & (f <= 1.2))
-    assert len(np.unique(np.round(p, 6))) >= 6 * 3 and np.all((p >= 0.0) & (p <= 4.0))
+def test_friction_and_payload_differ_across_envs_and_episodes_and_only_the_com_sees_the_payload(drawn):
+    seen = draw_episodes(drawn, 7, ("friction", "payload"))
+    f, p = seen["friction"], seen["payload"]
+    assert len(np.unique(np.round(f, 6))) >= 8 * 3 and np.all((f >= 0.4) & (f <= 1.2))
+    assert len(np.unique(np.round(p, 6))) >= 8 * 3 and np.all((p >= 0.0) & (p <= 4.0))
     # The episode's model carries them; the observation has no slot for either: the same start with other
     # physics gives the same observation, but for the whole-body CoM, which the payload really moves.
+    env, _, _, start = drawn
     ph = {"friction": jnp.float32(0.5), "payload": jnp.float32(3.0)}
     m = env.episode_model(ph)
     ids = env.ids
     assert float(m.geom_friction[ids.foot_geoms[0], 0]) == pytest.approx(0.5)
     assert float(m.geom_friction[ids.floor_geom, 0]) == pytest.approx(0.5)
     assert float(m.body_mass[ids.trunk_body]) == pytest.approx(env.mj_model.body_mass[ids.trunk_body] + 3.0)
-    start = jax.jit(
-        lambda phys: (
-            env.state_from(
-                env.start_data_at(jnp.zeros(2), jnp.zeros(()), jnp.float32(0.1), model=env.episode_model(phys)),
-                jnp.float32(0.1),
-                jax.random.PRNGKey(0),
-                physics=phys,
-            ).obs
-        )
-    )
-    a = np.asarray(start(env.nominal_physics()))
-    b = np.asarray(start({"friction": jnp.float32(0.5), "payload": jnp.float32(0.0)}))
-    c = np.asarray(start(ph))
+    course = jnp.float32(0.3), jnp.int32(1)
+    a = np.asarray(start(*course, env.nominal_physics()).obs)
+    b = np.asarray(start(*course, {"friction": jnp.float32(0.5), "payload": jnp.float32(0.0)}).obs)
+    c = np.asarray(start(*course, ph).obs)
     forces, com = task.obs_slice("foot_forces"), task.obs_slice("com")
     np.testing.assert_allclose(a[: forces.start], b[: forces.start], atol=1e-6)  # positions: the same
     np.testing.assert_allclose(a[forces], b[forces], atol=0.01)  # measured forces: what friction moves, a little
@@ -386,19 +380,12 @@ def test_friction_and_payload_differ_across_envs_and_episodes_and_only_the_com_s
     assert np.abs(a[com] - c[com]).max() > 1e-4
 
 
-def test_cpu_twin_physics_matches_mjx_for_a_heavy_slippery_episode():
-    # One stable step with a 4 kg payload and friction 0.5 in both twins: the same feet and CoM.
+def test_cpu_twin_physics_matches_mjx_for_a_heavy_slippery_episode(drawn):
+    # One stable step with a 4 kg payload and friction 0.5 in both twins, on one 10 cm stair of tread 0.3 m:
+    # the same feet and CoM.
     layout = stairs.StairsConfig()
-    env = StairClimbEnv(EnvConfig(physics=PHYSICS))
-    ph = {"friction": jnp.float32(0.5), "payload": jnp.float32(4.0)}
-    s = jax.jit(
-        lambda ph: env.state_from(
-            env.start_data_at(jnp.zeros(2), jnp.zeros(()), jnp.float32(0.1), model=env.episode_model(ph)),
-            jnp.float32(0.1),
-            jax.random.PRNGKey(0),
-            physics=ph,
-        )
-    )(ph)  # compiled: run op by op, the MJX start is several times slower
+    env, _, _, start = drawn
+    s = start(jnp.float32(layout.tread), jnp.int32(1), {"friction": jnp.float32(0.5), "payload": jnp.float32(4.0)})
     action = jnp.array([0.3, 0.2, 0.0, 0.1])
     out = jax.jit(env.step)(s, action)
     tasks = cpu_episode.CpuTasks(cpu_episode.Scene(layout), cpu_episode.EpisodeConfig(stairs=layout), 2)

@@ -179,13 +179,13 @@ def test_heights_differ_across_envs_and_episodes(wrapped):
 
 def test_blowup_in_one_env_ends_it_and_the_others_carry_on(wrapped):
     w, reset, step = wrapped
-    state = reset(jax.random.split(jax.random.PRNGKey(2), 3))
+    state = reset(jax.random.split(jax.random.PRNGKey(2), 4))  # as many envs as above: the same compiled programs
     ps = state.pipeline_state
     state = state.replace(pipeline_state=ps.replace(qvel=ps.qvel.at[1, 0].set(jnp.nan)))
-    nxt = step(state, jnp.tile(jnp.array([[0.3, 0.0, 0.0, 0.2]]), (3, 1)))
+    nxt = step(state, jnp.tile(jnp.array([[0.3, 0.0, 0.0, 0.2]]), (4, 1)))
     done, blowup = np.asarray(nxt.info["finished"]["done"]), np.asarray(nxt.metrics["blowup"])
-    assert blowup.tolist() == [0.0, 1.0, 0.0]
-    assert done.tolist() == [0.0, 1.0, 0.0]
+    assert blowup.tolist() == [0.0, 1.0, 0.0, 0.0]
+    assert done.tolist() == [0.0, 1.0, 0.0, 0.0]
     assert float(nxt.reward[1]) == pytest.approx(TASK.r_fall)
     for leaf in (nxt.obs, nxt.reward, nxt.pipeline_state.qpos, nxt.pipeline_state.qvel):
         assert np.all(np.isfinite(np.asarray(leaf)))  # the blown-up env was reset, nothing non-finite left
