@@ -383,8 +383,11 @@ def retargeted_alpha_loss(alpha_loss, target_entropy: float):
 
 
 def fresh_normalizer(cfg: TrainConfig):
-    """Brax's running statistics of the observation, before any is seen."""
-    return running_statistics.init_state(specs.Array((obs_width(cfg),), jnp.dtype("float32")))
+    """Brax's running statistics of the observation, before any is seen. Its `std_eps` is a float32 array, as
+    a restored checkpoint holds it (Brax's default is a Python float), so that a run and its resume trace the
+    same training step."""
+    state = running_statistics.init_state(specs.Array((obs_width(cfg),), jnp.dtype("float32")))
+    return state.replace(std_eps=jnp.float32(state.std_eps))
 
 
 def anchor_actor(cfg: TrainConfig, nets: sac_networks.SACNetworks):
