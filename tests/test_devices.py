@@ -172,6 +172,34 @@ def test_two_devices_train_checkpoint_resume_and_export(tmp_path, monkeypatch):
     assert ev.returncode == 0, ev.stderr[-3000:]
 
 
+RESTORED = textwrap.dedent("""
+    import json, sys
+    import jax, jax.numpy as jnp, numpy as np
+    from train import checkpoint as ckpt
+    from train import learner
+    from train.config import parse_args
+
+    cfg = parse_args(json.loads(sys.argv[1]))
+    one, two = learner.build(cfg, with_env=False, devices=1), learner.build(cfg, with_env=False, devices=2)
+    ts = learner.init_state(one, cfg.seed, env_state=jnp.zeros((cfg.num_envs, 1))).training
+    key = jax.random.split(jax.random.PRNGKey(0), 2)
+    fresh = learner.RunState(training=learner.replicate(two, ts), env=None, buffer=None, demo=None, key=key)
+    mngr = ckpt.manager(cfg.out, 1)
+    ckpt.save(mngr, 8, fresh, {}, with_buffer=False)
+    restored, _, _ = ckpt.restore(mngr, fresh)
+    avals = lambda t: [[list(np.shape(x)), str(jnp.result_type(x)), jax.typeof(x).weak_type] for x in jax.tree.leaves(t)]
+    print(json.dumps({"fresh": avals(fresh.training), "restored": avals(restored.training)}))
+""")
+
+
+def test_a_restored_training_state_has_the_fresh_ones_shapes_and_types_so_a_resume_hits_the_compile_cache(tmp_path):
+    """The first training step of a run and of its resume see the same abstract state (shape, dtype and weak
+    type of every leaf), or the resume traces and compiles the step again."""
+    got = run_script(RESTORED, [*TINY, "--devices", "2", "--out", str(tmp_path / "run")], tmp_path)
+    differ = [(i, f, r) for i, (f, r) in enumerate(zip(got["fresh"], got["restored"])) if f != r]
+    assert len(got["fresh"]) == len(got["restored"]) and not differ, differ
+
+
 NSTEP = textwrap.dedent("""
     import json, sys
     import jax, jax.numpy as jnp, numpy as np
