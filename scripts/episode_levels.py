@@ -2,7 +2,8 @@
 met the courses the shipping rule's hardest rows ask for (single stairs of 13.5 cm and more, flights of 6 and
 of 8 or more stairs), and how many were played at friction 0.65 or less or drawn from the whole ranges
 (`--curriculum-full-share`), with their success, and how far along their flights the falls came
-(`fall_progress`). Then, level by level, the success and fall rates of the
+(`fall_progress`), and the share and success of the episodes at each flight length and riser nearest the rule's
+5 / 10 / 15 cm (`flight_cells`: which of the rule's flight cells the curriculum drew). Then, level by level, the success and fall rates of the
 episodes in the harder and the easier half of that level's draws on each axis of the course (`axis_split`):
 which axis holds an env at its level. Where the curriculum bands other axes than the riser
 (`--curriculum-height-share`, `--curriculum-per-axis`), the episodes and success at each level of each banded
@@ -99,6 +100,21 @@ def fall_progress(e: list[dict]) -> dict[str, int] | None:
     }
 
 
+def flight_cells(e: list[dict], risers=(0.05, 0.10, 0.15)) -> dict[tuple[int, float], tuple[float, float | None]]:
+    """(stairs, riser [m]) -> (share of the episodes of `e`, their success; None where there were none), each
+    episode at its flight's stairs and the riser of `risers` nearest its own, for every flight length recorded."""
+    height = np.array([x["height"] for x in e])
+    stairs = np.array([x["stairs"] for x in e])
+    success = np.array([x["success"] for x in e], dtype=np.float64)
+    nearest = np.asarray(risers)[np.abs(height[:, None] - np.asarray(risers)[None, :]).argmin(axis=1)]
+    out = {}
+    for n in range(int(stairs.min()), int(stairs.max()) + 1):
+        for r in risers:
+            at = (stairs == n) & (nearest == r)
+            out[(n, r)] = (float(at.mean()), float(success[at].mean()) if at.any() else None)
+    return out
+
+
 def main(path: str, window: int = 20_000) -> None:
     try:
         e = json.load(open(path))
@@ -133,6 +149,15 @@ def main(path: str, window: int = 20_000) -> None:
     progress = fall_progress(e)
     if progress is not None:
         print("falls by the share of their flight passed:", progress)
+    print("episodes by flight x nearest riser: share % (success)")
+    cells = flight_cells(e)
+    for n in sorted({n for n, _ in cells}):
+        row = [
+            f"{r * 100:.0f} cm {share * 100:.1f} ({'-' if ok is None else f'{ok:.2f}'})"
+            for (m, r), (share, ok) in cells.items()
+            if m == n
+        ]
+        print(f"  {n} stairs: " + "; ".join(row))
     last = [x["level"] for x in e if x["env_step"] > e[-1]["env_step"] - window]
     print(f"last {window // 1000}k env steps: levels", np.bincount(last, minlength=levels).tolist())
     for name, (counts, rates) in by_banded_axis(e, levels).items():

@@ -315,6 +315,29 @@ def test_a_height_share_bands_the_other_axes_in_the_rest_of_the_episodes_with_th
     assert min(only.draw_at(rng, 9, frictions)[0] for _ in range(200)) >= 0.165 - 1e-9  # the riser's band only
 
 
+def test_a_riser_banded_level_draws_no_long_low_flight_and_a_full_share_does():
+    """At a height share of 1 a level's riser band caps its flight's stairs at the same level, so the grid preset's
+    curriculum never draws a flight of 3 or 4 stairs of about 5 cm; a full share draws them."""
+    from models.stairs import Courses
+    from tests.test_train import load_script
+
+    split = load_script("episode_levels")
+    rng = np.random.default_rng(0)
+    banded = Courses(heights=(0.05, 0.15), treads=(0.25, 0.35), stairs=(1, 4), levels=10)
+    for courses, drawn in ((banded, False), (dataclasses.replace(banded, full_share=0.3), True)):
+        e = []
+        for _ in range(3000):
+            h, t, n, _, _, _ = courses.draw_at(rng, int(rng.integers(10)))
+            e.append({"height": h, "stairs": n, "success": n < 3})
+        cells = split.flight_cells(e)
+        assert sorted({n for n, _ in cells}) == [1, 2, 3, 4]
+        assert abs(sum(share for share, _ in cells.values()) - 1.0) < 1e-9
+        for n in (3, 4):
+            share, ok = cells[(n, 0.05)]
+            assert (share > 0.005) == drawn and (ok == 0.0 if drawn else ok is None)
+        assert cells[(1, 0.10)][1] == 1.0 and cells[(4, 0.15)][0] > 0.01  # tall long flights either way
+
+
 def test_the_level_split_names_the_axis_that_holds_a_level():
     from tests.test_train import load_script
 
