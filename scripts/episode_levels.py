@@ -3,9 +3,9 @@ met the courses the shipping rule's hardest rows ask for (single stairs of 13.5 
 of 8 or more stairs), and how many were played at friction 0.65 or less or drawn from the whole ranges
 (`--curriculum-full-share`), with their success, and how far along their flights the falls came
 (`fall_progress`), and the share and success of the episodes at each flight length and riser nearest the rule's
-5 / 10 / 15 cm (`flight_cells`: which of the rule's flight cells the curriculum drew). Then, level by level, the success and fall rates of the
-episodes in the harder and the easier half of that level's draws on each axis of the course (`axis_split`):
-which axis holds an env at its level. Where the curriculum bands other axes than the riser
+5 / 10 / 15 cm (`flight_cells`: which of the rule's flight cells the curriculum drew). Then, level by level, the
+success and fall rates of the episodes in the harder and the easier half of that level's draws on each axis of
+the course (`axis_split`): which axis holds an env at its level. Where the curriculum bands other axes than the riser
 (`--curriculum-height-share`, `--curriculum-per-axis`), the episodes and success at each level of each banded
 axis (`by_banded_axis`). With per-axis levels an episode's level is that of the axis it banded, so the tables by
 level mix the axes' levels; read `by_banded_axis` there.
@@ -106,7 +106,8 @@ def flight_cells(e: list[dict], risers=(0.05, 0.10, 0.15)) -> dict[tuple[int, fl
     height = np.array([x["height"] for x in e])
     stairs = np.array([x["stairs"] for x in e])
     success = np.array([x["success"] for x in e], dtype=np.float64)
-    nearest = np.asarray(risers)[np.abs(height[:, None] - np.asarray(risers)[None, :]).argmin(axis=1)]
+    risers_m = np.asarray(risers)
+    nearest = risers_m[np.abs(height[:, None] - risers_m[None, :]).argmin(axis=1)]
     out = {}
     for n in range(int(stairs.min()), int(stairs.max()) + 1):
         for r in risers:

@@ -316,8 +316,8 @@ def test_a_height_share_bands_the_other_axes_in_the_rest_of_the_episodes_with_th
 
 
 def test_a_riser_banded_level_draws_no_long_low_flight_and_a_full_share_does():
-    """At a height share of 1 a level's riser band caps its flight's stairs at the same level, so the grid preset's
-    curriculum never draws a flight of 3 or 4 stairs of about 5 cm; a full share draws them."""
+    """At a height share of 1 a level bands the riser and draws the flight's length only up to the same level's cap,
+    so the grid preset's curriculum never draws a flight of 3 or 4 stairs of about 5 cm; a full share draws them."""
     from models.stairs import Courses
     from tests.test_train import load_script
 
