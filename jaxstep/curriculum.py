@@ -7,7 +7,10 @@ cap, so that a level mixes its hardest flights with easier ones. With a height s
 of the episodes put one of the other axes in the level's band instead and cap the riser, so that the top levels
 also hold long flights, extreme treads and low grip over low and middle risers. With a full share above 0, that
 share of the episodes draws every axis from its whole range, whatever the env's level, and leaves the level as it
-is (`next_level`'s `held`), so that the hardest courses stay in the experience before the envs reach them. d = 0 is the easiest course of the training
+is (`next_level`'s `held`), so that the hardest courses stay in the experience before the envs reach them. With
+whole stairs, every level draws the flight's length from its whole range instead of up to the level's cap, so
+that long flights of low risers come at the low levels, as legged_gym gives each terrain type its own column of
+levels. d = 0 is the easiest course of the training
 ranges (the lowest riser, one step, the tread nearest `EASY_TREAD`, the highest friction) and d -> 1 the hardest
 (the tallest riser, the longest flight, the tread at either end of its range, the lowest friction). After the
 episode the env moves up a level on a success and down one on a fall (a time-out keeps it); an env that
@@ -35,14 +38,17 @@ EASY_TREAD = 0.3  # [m] the tread of difficulty 0 (clipped into the tread range)
 AXES = ("riser", "stairs", "tread", "friction")  # the course's axes, in the order of a difficulty's last index
 
 
-def difficulty(level, u, levels: int, banded=0, per_axis: bool = False):
+def difficulty(level, u, levels: int, banded=0, per_axis: bool = False, whole_stairs: bool = False):
     """level (...) int (per_axis: (..., A), a level per axis), u (..., A) uniform in [0, 1), banded (...) int
     -> (..., A) difficulty: axis `banded` (0, the riser, unless `banded_axis` chose another; -1: none) in its
-    level's band [level / levels, (level + 1) / levels), the other axes in [0, (level + 1) / levels)."""
+    level's band [level / levels, (level + 1) / levels), the other axes in [0, (level + 1) / levels); with
+    `whole_stairs`, the stairs' axis (1) in [0, 1) at every level where it is not the banded one."""
     xp = xp_of(u)
     k = xp.asarray(level) if per_axis else xp.asarray(level)[..., None]
     band = (k + u) / levels
     capped = u * (k + 1) / levels
+    if whole_stairs:
+        capped = xp.where(xp.arange(u.shape[-1]) == 1, u, capped)
     return xp.where(xp.arange(u.shape[-1]) == xp.asarray(banded)[..., None], band, capped)
 
 

@@ -67,6 +67,7 @@ class EnvConfig:
     curriculum_per_axis: bool = False  # a level per course axis, only the banded axis's moving (`Courses`)
     curriculum_demote_progress: float = 0.0  # a fall demotes below this share of the flight passed (`Courses`)
     curriculum_init_level: int = 0  # the highest level an env's first episode is drawn at (`Courses`)
+    curriculum_whole_stairs: bool = False  # every level draws the flight's stairs from their whole range (`Courses`)
 
     def __post_init__(self):
         self.courses.check(self.stairs)
@@ -93,6 +94,7 @@ class EnvConfig:
             per_axis=self.curriculum_per_axis,
             demote_progress=self.curriculum_demote_progress,
             init_level=self.curriculum_init_level,
+            whole_stairs=self.curriculum_whole_stairs,
         )
 
     @property

@@ -166,6 +166,7 @@ class Courses:
     per_axis: bool = False  # a level per course axis (`curriculum.AXES`), only the banded one's moving
     demote_progress: float = 0.0  # a fall demotes below this share of the flight passed (`curriculum.fell_short`)
     init_level: int = 0  # the highest level an env starts at, drawn uniformly (`curriculum.initial_level`)
+    whole_stairs: bool = False  # every level draws the flight's stairs from their whole range, not up to its cap
 
     def banded_others(self, frictions: tuple[float, float] | None) -> tuple[int, ...]:
         """The curriculum's axes besides the riser that have a range to band: stairs 1, tread 2, friction 3."""
@@ -193,6 +194,8 @@ class Courses:
                 f"per-axis curriculum levels need levels and a height share below 1, got {self.levels} levels and "
                 f"height share {self.height_share}"
             )
+        if self.whole_stairs and not self.levels:
+            raise ValueError("whole stairs of the curriculum need curriculum levels, got 0 levels")
         if not 0.0 <= self.demote_progress <= 1.0:
             raise ValueError(f"need 0 <= curriculum demote progress <= 1, got {self.demote_progress}")
         if not 0 <= self.init_level < max(self.levels, 1):
@@ -254,7 +257,8 @@ class Courses:
         xp = xp_of(u)
         full = xp.asarray(full)
         top = xp.where(full[..., None] if self.per_axis else full, self.levels - 1, level)
-        d = curriculum.difficulty(top, u, self.levels, self.banded(a, full, frictions), self.per_axis)
+        banded = self.banded(a, full, frictions)
+        d = curriculum.difficulty(top, u, self.levels, banded, self.per_axis, self.whole_stairs)
         return curriculum.course_at(d, side, self.heights, self.stairs, self.treads, frictions)
 
     def draw(self, rng: np.random.Generator) -> tuple[float, float, int]:

@@ -145,6 +145,13 @@ class TrainConfig:
             "[0, this], as legged_gym's max_init_terrain_level (0: every env starts at the easiest level)"
         },
     )
+    curriculum_whole_stairs: bool = dataclasses.field(
+        default=False,
+        metadata={
+            "help": "every curriculum level draws the flight's stairs from their whole range, so that long flights "
+            "of low risers come at the low levels (false: up to the level's cap, with its riser)"
+        },
+    )
     focus_share: float = dataclasses.field(
         default=0.0,
         metadata={
@@ -584,11 +591,14 @@ class TrainConfig:
                 f"got {self.curriculum_init_level}"
             )
         if not self.curriculum_levels and (
-            self.curriculum_height_share != 1.0 or self.curriculum_full_share or self.curriculum_demote_progress
+            self.curriculum_height_share != 1.0
+            or self.curriculum_full_share
+            or self.curriculum_demote_progress
+            or self.curriculum_whole_stairs
         ):
             raise ValueError(
-                "--curriculum-height-share, --curriculum-full-share and --curriculum-demote-progress need "
-                "--curriculum-levels"
+                "--curriculum-height-share, --curriculum-full-share, --curriculum-demote-progress and "
+                "--curriculum-whole-stairs need --curriculum-levels"
             )
         if self.curriculum_per_axis and not (self.curriculum_levels and self.curriculum_height_share < 1.0):
             raise ValueError(
@@ -708,6 +718,7 @@ GROUPS = {
         "curriculum_per_axis",
         "curriculum_demote_progress",
         "curriculum_init_level",
+        "curriculum_whole_stairs",
         "focus_share",
         "focus_height_min",
         "focus_height_max",

@@ -110,6 +110,7 @@ def env_config(cfg: TrainConfig) -> EnvConfig:
         curriculum_per_axis=cfg.curriculum_per_axis,
         curriculum_demote_progress=cfg.curriculum_demote_progress,
         curriculum_init_level=cfg.curriculum_init_level,
+        curriculum_whole_stairs=cfg.curriculum_whole_stairs,
         **focus_config(cfg),
         task=dataclasses.replace(
             TaskConfig(),
