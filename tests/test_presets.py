@@ -80,6 +80,7 @@ def test_the_paper_preset_is_the_papers_setup():
         (["--curriculum-init-level", "10"], "--curriculum-init-level"),
         (["--curriculum-demote-progress", "1.5"], "--curriculum-demote-progress"),
         (["--preset", "base", "--curriculum-demote-progress", "0.5"], "need --curriculum-levels"),
+        (["--preset", "base", "--curriculum-whole-stairs", "true"], "need --curriculum-levels"),
         (["--preset", "base", "--curriculum-init-level", "1"], "--curriculum-init-level"),
         (["--eval-every", "-5"], "--eval-every"),
         (["--eval-episodes", "0"], "--eval-episodes"),
@@ -336,6 +337,25 @@ def test_a_riser_banded_level_draws_no_long_low_flight_and_a_full_share_does():
             share, ok = cells[(n, 0.05)]
             assert (share > 0.005) == drawn and (ok == 0.0 if drawn else ok is None)
         assert cells[(1, 0.10)][1] == 1.0 and cells[(4, 0.15)][0] > 0.01  # tall long flights either way
+
+
+def test_whole_stairs_draw_long_low_flights_at_the_low_levels_and_keep_the_riser_band():
+    """With whole stairs every level draws the flight's length from its whole range, so a low level meets 3 and 4
+    stairs of about 5 cm, while the riser stays in the level's band."""
+    rng = np.random.default_rng(0)
+    courses = stairs.Courses(heights=(0.05, 0.15), treads=(0.25, 0.35), stairs=(1, 4), levels=10, whole_stairs=True)
+    for level in (0, 1, 5, 9):
+        drawn = np.array([courses.draw_at(rng, level)[:3] for _ in range(800)], dtype=float)
+        h, n = drawn[:, 0], drawn[:, 2]
+        lo, hi = 0.05 + 0.01 * level, 0.05 + 0.01 * (level + 1)
+        assert lo - 1e-9 <= h.min() and h.max() <= hi + 1e-9  # the riser in its band
+        assert set(n) == {1, 2, 3, 4} and all(0.15 < (n == k).mean() < 0.35 for k in (1, 2, 3, 4))
+    capped = np.array([dataclasses.replace(courses, whole_stairs=False).draw_at(rng, 0)[2] for _ in range(400)])
+    assert set(capped) == {1}  # without it, level 0 holds one stair
+    with pytest.raises(ValueError, match="whole stairs"):
+        stairs.Courses(heights=(0.05, 0.15), treads=(0.25, 0.35), stairs=(1, 4), whole_stairs=True).check(
+            stairs.StairsConfig()
+        )
 
 
 def test_the_level_split_names_the_axis_that_holds_a_level():
