@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import shutil
 import time
 from pathlib import Path
@@ -439,6 +440,20 @@ def test_a_cpu_worker_draws_each_envs_course_at_its_level():
 # --- the in-training evaluator ---------------------------------------------------------------------------
 
 
+def assert_runs_below_the_training(pid: int) -> None:
+    """The evaluator's process `pid` runs at nice 10 in the trainer's session and scheduling group (where the
+    kernel groups by session), so that its nice counts against the training's processes, and in a process group
+    of its own, out of reach of a terminal's Ctrl-C."""
+    deadline = time.time() + 5.0
+    while os.getpriority(os.PRIO_PROCESS, pid) != os.getpriority(os.PRIO_PROCESS, 0) + 10:
+        assert time.time() < deadline, "the evaluator does not run at nice 10"  # `nice` sets it before its exec
+        time.sleep(0.05)
+    assert os.getsid(pid) == os.getsid(0) and os.getpgid(pid) == pid != os.getpgid(0)
+    autogroup = Path(f"/proc/{pid}/autogroup")
+    if autogroup.exists():
+        assert autogroup.read_text().split()[0] == Path("/proc/self/autogroup").read_text().split()[0]
+
+
 def test_the_evaluator_keeps_the_better_of_two_policy_files_without_blocking(tmp_path):
     from train.evaluator import GridEvaluator
 
@@ -449,6 +464,7 @@ def test_the_evaluator_keeps_the_better_of_two_policy_files_without_blocking(tmp
         t = time.time()
         assert ev.submit(policy, step)
         assert time.time() - t < 2.0 and ev.busy  # returns at once, the episodes run in another process
+        assert_runs_below_the_training(ev._job[0].pid)
         assert not ev.submit(policy, step + 1)  # one at a time
         while ev.busy:
             time.sleep(0.2)

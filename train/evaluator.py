@@ -149,8 +149,9 @@ class GridEvaluator:
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,
             env=env,
-            start_new_session=True,
-        )
+            process_group=0,
+        )  # its own process group: a terminal's Ctrl-C reaches only the trainer, which ends it (`close`); not its
+        # own session, to which autogroup scheduling would give an equal share of the CPU whatever its nice
         log.close()
         self._job = (proc, env_step, copy, out)
         return True
