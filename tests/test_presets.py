@@ -480,6 +480,19 @@ def test_the_evaluator_keeps_the_better_of_two_policy_files_without_blocking(tmp
     assert again.adopt(ev.scores[1]) and again.picked_step() == 200
 
 
+def test_the_overlap_split_puts_the_log_lines_between_a_submit_and_its_score_beside_the_evaluation():
+    from tests.test_train import load_script
+
+    overlap = load_script("eval_overlap")
+    lines = [json.dumps({"env_steps": 100 * k, "sps": "100"}) for k in range(1, 6)]  # 100-500: alone
+    lines += [json.dumps({"env_steps": 500 + 100 * k, "sps": "50"}) for k in range(1, 4)]  # 600-800: beside
+    lines += [json.dumps({"evaluated": 500, "mean_success": 0.5}), "a line that is not JSON"]
+    lines += [json.dumps({"env_steps": 800 + 100 * k, "sps": "90"}) for k in range(1, 3)]  # 900-1000: alone
+    out = overlap.split(lines)
+    assert out["beside"]["lines"] == 3 and out["beside"]["env_steps"] == 300 and out["beside"]["sps_median"] == 50
+    assert out["alone"]["lines"] == 7 and out["alone"]["env_steps"] == 700 and out["alone"]["sps_median"] == 100
+
+
 def test_a_resume_merges_the_finished_evaluations_up_to_its_step_into_the_checkpoints(tmp_path):
     from train.evaluator import merge_scores, scores_on_disk
 

@@ -1,0 +1,64 @@
+"""How fast a run trained while its in-training evaluator ran, against while it did not, from its log.
+
+An evaluation of the actor at env step N runs from the chunk that ended at N until the log's
+`{"evaluated": N, ...}` line; the log lines written in between ran beside it. Prints, for the chunks beside an
+evaluation and for the others, how many log lines there were, the env steps they cover and the median and
+quartiles of their logged env steps/s.
+
+    python scripts/eval_overlap.py runs/grid/train.log [more logs]
+"""
+
+import json
+import sys
+
+import numpy as np
+
+
+def evaluations_started(lines: list[str]) -> list[int]:
+    """The env steps at which the log's evaluations started."""
+    steps = []
+    for line in lines:
+        try:
+            rec = json.loads(line)
+        except ValueError:
+            continue
+        if isinstance(rec, dict) and "evaluated" in rec:
+            steps.append(int(rec["evaluated"]))
+    return steps
+
+
+def split(lines: list[str]) -> dict[str, dict]:
+    """{'beside', 'alone'} -> log lines, env steps, and the logged env steps/s's median and quartiles."""
+    started = set(evaluations_started(lines))
+    rows, last_step, pending = [], 0, set()
+    for line in lines:
+        try:
+            rec = json.loads(line)
+        except ValueError:
+            continue
+        if not isinstance(rec, dict):
+            continue
+        if "evaluated" in rec:
+            pending.discard(int(rec["evaluated"]))
+        elif "sps" in rec and "env_steps" in rec:
+            step = int(rec["env_steps"])
+            rows.append((step - last_step, float(rec["sps"]), bool(pending)))
+            pending |= {n for n in started if last_step < n <= step}  # submitted at the end of this line's last chunk
+            last_step = step
+    out = {}
+    for name, flag in (("beside", True), ("alone", False)):
+        sel = [(n, s) for n, s, b in rows if b == flag]
+        sps = np.asarray([s for _, s in sel])
+        out[name] = {
+            "lines": len(sel),
+            "env_steps": int(sum(n for n, _ in sel)),
+            "sps_median": float(np.median(sps)) if len(sps) else None,
+            "sps_quartiles": [float(q) for q in np.percentile(sps, [25, 75])] if len(sps) else None,
+        }
+    return out
+
+
+if __name__ == "__main__":
+    for path in sys.argv[1:]:
+        with open(path) as f:
+            print(json.dumps({"log": path, **split(f.read().splitlines())}))
