@@ -480,6 +480,17 @@ def test_the_evaluator_keeps_the_better_of_two_policy_files_without_blocking(tmp
     assert again.adopt(ev.scores[1]) and again.picked_step() == 200
 
 
+def test_an_evaluation_beside_cpu_training_takes_one_process_and_the_last_one_every_core(monkeypatch):
+    from train.evaluator import select_command
+
+    monkeypatch.setattr(os, "cpu_count", lambda: 16)
+    for backend, beside in (("cpu", "1"), ("mjx", "8")):
+        cfg = TrainConfig(backend=backend)
+        for training, workers in ((True, beside), (False, "16")):
+            cmd = select_command(cfg, Path("p.npz"), Path("o.json"), training)
+            assert cmd[cmd.index("--workers") + 1] == workers
+
+
 def test_the_overlap_split_puts_the_log_lines_between_a_submit_and_its_score_beside_the_evaluation():
     from tests.test_train import load_script
 

@@ -39,14 +39,18 @@ class Score(NamedTuple):
         }
 
 
-def eval_workers(backend: str) -> int:
-    """Processes of an evaluation: one beside the CPU twin's training workers; on a GPU machine, whose CPU
-    cores are otherwise idle, half of them (at most 8)."""
-    return 1 if backend == "cpu" else max(1, min(8, (os.cpu_count() or 2) // 2))
+def eval_workers(backend: str, training: bool = True) -> int:
+    """Processes of an evaluation: while training runs, one beside the CPU twin's training workers, and on a
+    GPU machine, whose CPU cores are otherwise idle, half of them (at most 8); after it, every core."""
+    cores = os.cpu_count() or 2
+    if not training:
+        return cores
+    return 1 if backend == "cpu" else max(1, min(8, cores // 2))
 
 
-def select_command(cfg, policy: Path, out: Path) -> list[str]:
-    """The `eval.select` command line that scores `policy` on `cfg`'s evaluation grid into `out` (JSON)."""
+def select_command(cfg, policy: Path, out: Path, training: bool = True) -> list[str]:
+    """The `eval.select` command line that scores `policy` on `cfg`'s evaluation grid into `out` (JSON), with
+    `eval_workers`' processes."""
     return [
         sys.executable,
         "-m",
@@ -64,7 +68,7 @@ def select_command(cfg, policy: Path, out: Path) -> list[str]:
         "--seed",
         "0",
         "--workers",
-        str(eval_workers(cfg.backend)),
+        str(eval_workers(cfg.backend, training)),
         "--progress",
         "false",
         "--out",
@@ -132,8 +136,9 @@ class GridEvaluator:
     def busy(self) -> bool:
         return self._job is not None and self._job[0].poll() is None
 
-    def submit(self, policy: Path, env_step: int) -> bool:
-        """Starts scoring a copy of `policy` (taken now: the run rewrites its files); False while one runs."""
+    def submit(self, policy: Path, env_step: int, training: bool = True) -> bool:
+        """Starts scoring a copy of `policy` (taken now: the run rewrites its files); False while one runs.
+        `training`: whether training goes on beside it (False: the run's last file, on every core)."""
         if self.busy:
             return False
         self.poll()
@@ -144,7 +149,7 @@ class GridEvaluator:
         env = {**os.environ, "JAX_PLATFORMS": "cpu"}
         nice = ["nice", "-n", str(self.nice)] if self.nice and shutil.which("nice") else []
         proc = subprocess.Popen(
-            [*nice, *select_command(self.cfg, copy, out)],
+            [*nice, *select_command(self.cfg, copy, out, training)],
             stdout=log,
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,

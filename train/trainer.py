@@ -627,7 +627,7 @@ class Trainer:
             self.record(ev.close(wait=self.stop.received is None))
         self.save(complete=stopped_by is None)
         if ev is not None and not self.stop.received and step - self.last_eval > 0:
-            ev.submit(self.out / "policy.npz", step)  # the last policy is scored too, unless a signal stopped the run
+            ev.submit(self.out / "policy.npz", step, training=False)  # the last file, unless a signal stopped the run
             self.record(ev.close(wait=True))
         self.logger.close()
         recent, steady, pool = run.episodes[-200:], self.steady, self.pool
