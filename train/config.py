@@ -343,7 +343,8 @@ class TrainConfig:
     eval_every: int = dataclasses.field(
         default=0,
         metadata={
-            "help": "env steps between runs of the current actor on the evaluation grid in the CPU twin (0: off)"
+            "help": "env steps between runs of the current actor on the evaluation grid in the CPU twin, at least: "
+            "one starts only after the one before has finished (0: off)"
         },
     )
     eval_episodes: int = dataclasses.field(
