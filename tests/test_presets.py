@@ -445,7 +445,8 @@ def assert_runs_below_the_training(pid: int) -> None:
     kernel groups by session), so that its nice counts against the training's processes, and in a process group
     of its own, out of reach of a terminal's Ctrl-C."""
     deadline = time.time() + 5.0
-    while os.getpriority(os.PRIO_PROCESS, pid) != os.getpriority(os.PRIO_PROCESS, 0) + 10:
+    expected = min(os.getpriority(os.PRIO_PROCESS, 0) + 10, 19)  # nice saturates at 19
+    while os.getpriority(os.PRIO_PROCESS, pid) != expected:
         assert time.time() < deadline, "the evaluator does not run at nice 10"  # `nice` sets it before its exec
         time.sleep(0.05)
     assert os.getsid(pid) == os.getsid(0) and os.getpgid(pid) == pid != os.getpgid(0)
