@@ -441,8 +441,8 @@ def test_a_cpu_worker_draws_each_envs_course_at_its_level():
 
 
 def assert_runs_below_the_training(pid: int) -> None:
-    """The evaluator's process `pid` runs at nice 10 in the trainer's session and scheduling group (where the
-    kernel groups by session), so that its nice counts against the training's processes, and in a process group
+    """The evaluator's process `pid` runs at nice 10 with the trainer's SID and autogroup (where the kernel
+    groups by SID), so that its nice counts against the training's processes, and in a process group
     of its own, out of reach of a terminal's Ctrl-C."""
     deadline = time.time() + 5.0
     expected = min(os.getpriority(os.PRIO_PROCESS, 0) + 10, 19)  # nice saturates at 19

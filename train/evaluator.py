@@ -155,8 +155,8 @@ class GridEvaluator:
             stdin=subprocess.DEVNULL,
             env=env,
             process_group=0,
-        )  # its own process group: a terminal's Ctrl-C reaches only the trainer, which ends it (`close`); not its
-        # own session, to which autogroup scheduling would give an equal share of the CPU whatever its nice
+        )  # its own process group: a terminal's Ctrl-C reaches only the trainer, which ends it (`close`); no `setsid`:
+        # a new SID gets an autogroup of its own, to which the kernel gives an equal share of the CPU whatever its nice
         log.close()
         self._job = (proc, env_step, copy, out)
         return True
