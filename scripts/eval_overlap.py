@@ -14,30 +14,25 @@ import sys
 import numpy as np
 
 
-def evaluations_started(lines: list[str]) -> list[int]:
-    """The env steps at which the log's evaluations started."""
-    steps = []
+def log_records(lines: list[str]) -> list[dict]:
+    """The JSON objects among a log's lines, in order."""
+    records = []
     for line in lines:
         try:
             rec = json.loads(line)
         except ValueError:
             continue
-        if isinstance(rec, dict) and "evaluated" in rec:
-            steps.append(int(rec["evaluated"]))
-    return steps
+        if isinstance(rec, dict):
+            records.append(rec)
+    return records
 
 
 def split(lines: list[str]) -> dict[str, dict]:
     """{'beside', 'alone'} -> log lines, env steps, and the logged env steps/s's median and quartiles."""
-    started = set(evaluations_started(lines))
+    records = log_records(lines)
+    started = {int(rec["evaluated"]) for rec in records if "evaluated" in rec}  # at the end of the chunk at N
     rows, last_step, pending = [], 0, set()
-    for line in lines:
-        try:
-            rec = json.loads(line)
-        except ValueError:
-            continue
-        if not isinstance(rec, dict):
-            continue
+    for rec in records:
         if "evaluated" in rec:
             pending.discard(int(rec["evaluated"]))
         elif "sps" in rec and "env_steps" in rec:
@@ -59,6 +54,14 @@ def split(lines: list[str]) -> dict[str, dict]:
 
 
 if __name__ == "__main__":
+    if len(sys.argv) < 2:
+        print("usage: python scripts/eval_overlap.py runs/NAME/train.log [more logs]", file=sys.stderr)
+        sys.exit(2)
     for path in sys.argv[1:]:
-        with open(path) as f:
-            print(json.dumps({"log": path, **split(f.read().splitlines())}))
+        try:
+            with open(path) as f:
+                lines = f.read().splitlines()
+        except (OSError, UnicodeDecodeError) as e:
+            print(f"eval_overlap: cannot read {path}: {e}", file=sys.stderr)
+            sys.exit(2)
+        print(json.dumps({"log": path, **split(lines)}))

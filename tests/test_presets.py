@@ -505,6 +505,16 @@ def test_the_overlap_split_puts_the_log_lines_between_a_submit_and_its_score_bes
     assert out["alone"]["lines"] == 7 and out["alone"]["env_steps"] == 700 and out["alone"]["sps_median"] == 100
 
 
+def test_the_overlap_script_on_a_missing_log_says_so_in_one_line_and_exits_2(tmp_path):
+    import subprocess
+    import sys
+
+    script = Path(__file__).resolve().parents[1] / "scripts" / "eval_overlap.py"
+    for args in ([str(tmp_path / "missing.log")], []):
+        proc = subprocess.run([sys.executable, str(script), *args], capture_output=True, text=True)
+        assert proc.returncode == 2 and proc.stdout == "" and len(proc.stderr.strip().splitlines()) == 1
+
+
 def test_a_resume_merges_the_finished_evaluations_up_to_its_step_into_the_checkpoints(tmp_path):
     from train.evaluator import merge_scores, scores_on_disk
 
