@@ -441,18 +441,18 @@ def test_a_cpu_worker_draws_each_envs_course_at_its_level():
 
 
 def assert_runs_below_the_training(pid: int) -> None:
-    """The evaluator's process `pid` runs at nice 10 with the trainer's SID and autogroup (where the kernel
-    groups by SID), so that its nice counts against the training's processes, and in a process group
-    of its own, out of reach of a terminal's Ctrl-C."""
+    """The evaluator's process `pid` runs at nice 10 with the trainer's SID, cgroup and autogroup, so that its
+    nice counts against the training's processes, and in a process group of its own, out of reach of a
+    terminal's Ctrl-C. A process in no autogroup of its own (as where autogroups are off) reads an empty file."""
     deadline = time.time() + 5.0
     expected = min(os.getpriority(os.PRIO_PROCESS, 0) + 10, 19)  # nice saturates at 19
     while os.getpriority(os.PRIO_PROCESS, pid) != expected:
         assert time.time() < deadline, "the evaluator does not run at nice 10"  # `nice` sets it before its exec
         time.sleep(0.05)
     assert os.getsid(pid) == os.getsid(0) and os.getpgid(pid) == pid != os.getpgid(0)
-    autogroup = Path(f"/proc/{pid}/autogroup")
-    if autogroup.exists():
-        assert autogroup.read_text().split()[0] == Path("/proc/self/autogroup").read_text().split()[0]
+    for group in ("cgroup", "autogroup"):  # the scheduling groups within which nice ranks processes
+        if Path(f"/proc/self/{group}").exists():
+            assert Path(f"/proc/{pid}/{group}").read_text() == Path(f"/proc/self/{group}").read_text(), group
 
 
 def test_the_evaluator_keeps_the_better_of_two_policy_files_without_blocking(tmp_path):
