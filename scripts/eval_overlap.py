@@ -1,7 +1,9 @@
 """How fast a run trained while its in-training evaluator ran, against while it did not, from its log.
 
-An evaluation of the actor at env step N runs from the chunk that ended at N until the log's
-`{"evaluated": N, ...}` line; the log lines written in between ran beside it. Prints, for the chunks beside an
+An evaluation of the actor at env step N runs from the log's `{"evaluating": N}` line until its
+`{"evaluated": N, ...}` line; the log lines written in between ran beside it. In a log without "evaluating" lines
+(written before the trainer had them) it starts at the end of the chunk that ended at N, and one still running at
+the log's end is counted as not running. Prints, for the chunks beside an
 evaluation and for the others, how many log lines there were, the env steps they cover and the median and
 quartiles of their logged env steps/s.
 
@@ -30,15 +32,18 @@ def log_records(lines: list[str]) -> list[dict]:
 def split(lines: list[str]) -> dict[str, dict]:
     """{'beside', 'alone'} -> log lines, env steps, and the logged env steps/s's median and quartiles."""
     records = log_records(lines)
-    started = {int(rec["evaluated"]) for rec in records if "evaluated" in rec}  # at the end of the chunk at N
+    announced = any("evaluating" in rec for rec in records)
+    started = set() if announced else {int(rec["evaluated"]) for rec in records if "evaluated" in rec}
     rows, last_step, pending = [], 0, set()
     for rec in records:
-        if "evaluated" in rec:
+        if "evaluating" in rec:
+            pending.add(int(rec["evaluating"]))
+        elif "evaluated" in rec:
             pending.discard(int(rec["evaluated"]))
         elif "sps" in rec and "env_steps" in rec:
             step = int(rec["env_steps"])
             rows.append((step - last_step, float(rec["sps"]), bool(pending)))
-            pending |= {n for n in started if last_step < n <= step}  # submitted at the end of this line's last chunk
+            pending |= {n for n in started if last_step < n <= step}  # inferred: submitted after this line's chunk
             last_step = step
     out = {}
     for name, flag in (("beside", True), ("alone", False)):

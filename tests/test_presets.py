@@ -503,6 +503,11 @@ def test_the_overlap_split_puts_the_log_lines_between_a_submit_and_its_score_bes
     out = overlap.split(lines)
     assert out["beside"]["lines"] == 3 and out["beside"]["env_steps"] == 300 and out["beside"]["sps_median"] == 50
     assert out["alone"]["lines"] == 7 and out["alone"]["env_steps"] == 700 and out["alone"]["sps_median"] == 100
+    # the trainer's "evaluating" lines mark the start, so one still running at a live log's end counts as beside
+    live = [json.dumps({"env_steps": 100 * k, "sps": "100"}) for k in range(1, 3)] + [json.dumps({"evaluating": 200})]
+    live += [json.dumps({"env_steps": 200 + 100 * k, "sps": "50"}) for k in range(1, 4)]
+    out = overlap.split(live)
+    assert out["beside"]["lines"] == 3 and out["beside"]["env_steps"] == 300 and out["alone"]["lines"] == 2
 
 
 def test_the_overlap_script_on_a_missing_log_says_so_in_one_line_and_exits_2(tmp_path):
@@ -719,6 +724,9 @@ def test_a_run_scores_its_actor_during_training_and_keeps_the_best_files_checkpo
     summary = json.loads((run / "summary.json").read_text())
     steps = [e["env_step"] for e in summary["evaluations"]]
     assert steps[-1] == summary["env_steps"] == 16 and len(steps) >= 2  # during training and at its end
+    marks = [json.loads(line) for line in res.stderr.splitlines() if line.startswith('{"evaluat')]
+    assert [m.get("evaluating", m.get("evaluated")) for m in marks] == [s for s in steps for _ in (0, 1)]
+    assert all("evaluating" in m for m in marks[::2])  # the log says when each evaluation started
     picked = json.loads(str(np.load(run / "best_policy.npz")["header"]))["picked_by"]
     assert picked["env_step"] == summary["best"]["env_step"] and picked["grid"]["stairs"] == "1"
     assert ckpt.complete_steps(run / ckpt.BEST) == [picked["env_step"]]

@@ -587,9 +587,15 @@ class Trainer:
         if self.step - self.last_eval < self.cfg.eval_every or self.evaluator.busy:
             return False
         self.save()  # the checkpoint of the state scored, which `best/` keeps if it scores best
-        self.evaluator.submit(self.out / "policy.npz", self.step)
+        self.submit(training=True)
         self.last_eval = self.step
         return True
+
+    def submit(self, training: bool) -> None:
+        """Starts scoring the exported actor at this env step, and says so in the log; its score comes later as
+        an "evaluated" line."""
+        self.evaluator.submit(self.out / "policy.npz", self.step, training=training)
+        print(json.dumps({"evaluating": self.step}), file=sys.stderr, flush=True)
 
     def record(self, scores) -> None:
         """Finished evaluations into the run and TensorBoard; a new best's checkpoint is kept in `best/`."""
@@ -627,7 +633,7 @@ class Trainer:
             self.record(ev.close(wait=self.stop.received is None))
         self.save(complete=stopped_by is None)
         if ev is not None and not self.stop.received and step - self.last_eval > 0:
-            ev.submit(self.out / "policy.npz", step, training=False)  # the last file, unless a signal stopped the run
+            self.submit(training=False)  # the last file, unless a signal stopped the run
             self.record(ev.close(wait=True))
         self.logger.close()
         recent, steady, pool = run.episodes[-200:], self.steady, self.pool
