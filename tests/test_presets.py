@@ -469,6 +469,7 @@ def test_the_evaluator_keeps_the_better_of_two_policy_files_without_blocking(tmp
         assert not ev.submit(policy, step + 1)  # one at a time
         while ev.busy:
             time.sleep(0.2)
+        assert not ev.submit(policy, step + 2)  # ended but not yet collected: its score waits for `poll`
         assert len(ev.poll()) == 1
     assert [s.env_step for s in ev.scores] == [100, 200]
     assert ev.scores[0].mean_success == 1.0 and ev.scores[1].mean_success < 1.0

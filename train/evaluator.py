@@ -137,11 +137,11 @@ class GridEvaluator:
         return self._job is not None and self._job[0].poll() is None
 
     def submit(self, policy: Path, env_step: int, training: bool = True) -> bool:
-        """Starts scoring a copy of `policy` (taken now: the run rewrites its files); False while one runs.
-        `training`: whether training goes on beside it (False: the run's last file, on every core)."""
-        if self.busy:
+        """Starts scoring a copy of `policy` (taken now: the run rewrites its files); False while one runs or
+        its score waits for `poll`. `training`: whether training goes on beside it (False: the run's last file,
+        on every core)."""
+        if self._job is not None:
             return False
-        self.poll()
         copy = self.dir / f"policy_{env_step:010d}.npz"
         shutil.copyfile(policy, copy)
         out = self.dir / f"select_{env_step:010d}.json"

@@ -583,8 +583,9 @@ class Trainer:
         scoring its actor. Returns whether it checkpointed."""
         if self.evaluator is None:
             return False
+        busy = self.evaluator.busy  # before the poll, so that a job which ends in between is collected by it
         self.record(self.evaluator.poll())
-        if self.step - self.last_eval < self.cfg.eval_every or self.evaluator.busy:
+        if self.step - self.last_eval < self.cfg.eval_every or busy:
             return False
         self.save()  # the checkpoint of the state scored, which `best/` keeps if it scores best
         self.submit(training=True)
@@ -594,8 +595,8 @@ class Trainer:
     def submit(self, training: bool) -> None:
         """Starts scoring the exported actor at this env step, and says so in the log; its score comes later as
         an "evaluated" line."""
-        self.evaluator.submit(self.out / "policy.npz", self.step, training=training)
-        print(json.dumps({"evaluating": self.step}), file=sys.stderr, flush=True)
+        if self.evaluator.submit(self.out / "policy.npz", self.step, training=training):
+            print(json.dumps({"evaluating": self.step}), file=sys.stderr, flush=True)
 
     def record(self, scores) -> None:
         """Finished evaluations into the run and TensorBoard; a new best's checkpoint is kept in `best/`."""
